@@ -1,0 +1,11 @@
+#pragma once
+// Each subcommand of the `polyelastic` executable registers itself here. A
+// command's file only parses its options, calls one library function and
+// prints; library exceptions reach main(), which turns them into exit codes.
+#include <CLI/CLI.hpp>
+
+namespace polyelastic::app {
+
+void add_emt(CLI::App& app);
+
+}  // namespace polyelastic::app

@@ -1,0 +1,36 @@
+// polyelastic: estimate the constraint number Z_c and fabric anisotropy a_c of
+// a granular packing from its elastic moduli (paper Eq. 29), and calibrate the
+// model per particle shape with the embedded DEM engine.
+#include <iostream>
+
+#include "commands.hpp"
+#include "polyelastic/common/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "polyelastic: microstructure (Z_c, a_c) of granular packings from their elastic moduli,\n"
+      "C_ij = E* (n + m Phi Z_c)(r_ij + s_ij a_c) (Eq. 29 of the paper in docs/).\n"
+      "Run 'polyelastic <command> --help' for the options of one command."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "polyelastic 0.1.0");
+  polyelastic::app::add_emt(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const polyelastic::InputError& e) {
+    std::cerr << "polyelastic: input error: " << e.what() << "\n";
+    return 2;
+  } catch (const polyelastic::ConfigError& e) {
+    std::cerr << "polyelastic: invalid option: " << e.what() << "\n";
+    return 2;
+  } catch (const polyelastic::NumericalError& e) {
+    std::cerr << "polyelastic: numerical failure: " << e.what() << "\n";
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "polyelastic: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

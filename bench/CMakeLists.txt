@@ -1,0 +1,1 @@
+# Google Benchmark programs (Release builds); figures go to bench/RESULTS.md.

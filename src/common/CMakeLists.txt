@@ -1,0 +1,2 @@
+polyelastic_module(common
+  SOURCES error.cpp csv.cpp)

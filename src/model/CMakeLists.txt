@@ -1,0 +1,3 @@
+polyelastic_module(model
+  SOURCES model.cpp calibration.cpp
+  DEPS polyelastic::elasticity nlohmann_json::nlohmann_json)

@@ -1,0 +1,76 @@
+#include "polyelastic/model/model.hpp"
+
+namespace polyelastic {
+
+const std::array<std::string, kNumModelParameters>& parameter_names() {
+  static const std::array<std::string, kNumModelParameters> names = {
+      "n",     "m",     "r_C11", "r_C22", "r_C12", "r_C23", "r_C44",
+      "r_C55", "s_C11", "s_C22", "s_C12", "s_C23", "s_C44", "s_C55"};
+  return names;
+}
+
+int r_index(Modulus m) { return 2 + static_cast<int>(m); }
+int s_index(Modulus m) { return 2 + static_cast<int>(kNumTIModuli) + static_cast<int>(m); }
+
+ParameterVector ModelParameters::to_vector() const {
+  ParameterVector p;
+  p[kIndexN] = n;
+  p[kIndexM] = m;
+  const auto ra = r.as_array(), sa = s.as_array();
+  for (std::size_t i = 0; i < kNumTIModuli; ++i) {
+    p[2 + i] = ra[i];
+    p[2 + kNumTIModuli + i] = sa[i];
+  }
+  return p;
+}
+
+ModelParameters ModelParameters::from_vector(const ParameterVector& p) {
+  ModelParameters mp;
+  mp.n = p[kIndexN];
+  mp.m = p[kIndexM];
+  std::array<double, kNumTIModuli> ra{}, sa{};
+  for (std::size_t i = 0; i < kNumTIModuli; ++i) {
+    ra[i] = p[2 + i];
+    sa[i] = p[2 + kNumTIModuli + i];
+  }
+  mp.r = TIModuli::from_array(ra);
+  mp.s = TIModuli::from_array(sa);
+  return mp;
+}
+
+double ModelParameters::modulus(Modulus id, double x, double a) const {
+  if (id == Modulus::K) return bulk(x);                 // Eq. 27
+  return eq29(n, m, r.get(id), s.get(id), x, a);        // Eq. 29
+}
+
+TIModuli ModelParameters::moduli(double x, double a) const {
+  TIModuli t;
+  for (std::size_t i = 0; i < kNumTIModuli; ++i) {
+    const auto id = static_cast<Modulus>(i);
+    t.set(id, modulus(id, x, a));
+  }
+  return t;
+}
+
+Eigen::Vector2d ModelParameters::gradient_state(Modulus id, double x, double a) const {
+  if (id == Modulus::K) return {m, 0.0};
+  const double rr = r.get(id), ss = s.get(id);
+  return {m * (rr + ss * a), bulk(x) * ss};
+}
+
+ParameterVector ModelParameters::gradient_parameters(Modulus id, double x, double a) const {
+  ParameterVector g = ParameterVector::Zero();
+  if (id == Modulus::K) {
+    g[kIndexN] = 1.0;
+    g[kIndexM] = x;
+    return g;
+  }
+  const double aniso = r.get(id) + s.get(id) * a;
+  g[kIndexN] = aniso;
+  g[kIndexM] = x * aniso;
+  g[r_index(id)] = bulk(x);
+  g[s_index(id)] = bulk(x) * a;
+  return g;
+}
+
+}  // namespace polyelastic

@@ -1,0 +1,16 @@
+include(GoogleTest)
+
+# polyelastic_test(<name> SOURCES ... DEPS ...): one GoogleTest binary per module.
+function(polyelastic_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(test_${name} ${ARG_SOURCES})
+  target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} GTest::gtest_main polyelastic_warnings)
+  target_compile_definitions(test_${name} PRIVATE
+    POLYELASTIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(elasticity)
+add_subdirectory(model)
+add_subdirectory(geometry)

@@ -1,0 +1,1 @@
+polyelastic_test(common SOURCES test_csv.cpp DEPS polyelastic::common)

@@ -1,0 +1,1 @@
+polyelastic_test(elasticity SOURCES test_voigt.cpp DEPS polyelastic::elasticity)

@@ -1,0 +1,1 @@
+polyelastic_test(model SOURCES test_model.cpp DEPS polyelastic::model)
