@@ -1,0 +1,3 @@
+polyelastic_module(micro
+  SOURCES microstructure.cpp
+  DEPS polyelastic::geometry)

@@ -1,0 +1,1 @@
+polyelastic_test(micro SOURCES test_microstructure.cpp DEPS polyelastic::micro)
