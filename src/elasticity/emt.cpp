@@ -1,6 +1,8 @@
 #include "polyelastic/elasticity/emt.hpp"
 
 #include <cmath>
+#include <memory>
+#include <string>
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_integration.h>
@@ -34,11 +36,28 @@ TIModuli emt_s(double at) {
 }
 
 double emt_m(double mean_l2_over_d2, double vp_over_d3) {
-  if (!(vp_over_d3 > 0)) throw ConfigError("emt_m: particle volume must be positive");
+  if (!(vp_over_d3 > 0) || !std::isfinite(vp_over_d3))
+    throw ConfigError("emt_m: particle volume V_p/d^3 must be positive and finite");
+  if (!(mean_l2_over_d2 > 0) || !std::isfinite(mean_l2_over_d2))
+    throw ConfigError("emt_m: <l^2>/d^2 must be positive and finite");
   return mean_l2_over_d2 / (18.0 * vp_over_d3);  // Eq. 26
 }
 
-double emt_m_spheres() { return emt_m(1.0, M_PI / 6.0); }
+double emt_m_spheres() { return emt_m(1.0, kSphereVolumeOverD3); }
+
+EmtRow emt_row(double alpha_t, double mean_l2_over_d2, double vp_over_d3) {
+  if (!(alpha_t >= 0 && alpha_t <= 1))
+    throw ConfigError("emt_row: alpha_t = k_t/k_n must lie in [0, 1]");
+  EmtRow row;
+  row.alpha_t = alpha_t;
+  row.mean_l2_over_d2 = mean_l2_over_d2;
+  row.vp_over_d3 = vp_over_d3;
+  row.r = emt_r(alpha_t);
+  row.s = emt_s(alpha_t);
+  row.n = 0.0;  // Eq. 25: K^EMT = m E* Phi Z_c has no intercept
+  row.m = emt_m(mean_l2_over_d2, vp_over_d3);
+  return row;
+}
 
 namespace {
 
@@ -80,6 +99,7 @@ struct Outer {
   Integrand* in;
   gsl_integration_workspace* ws;
   double tol;
+  int status = GSL_SUCCESS;  // first failure of an inner (phi) integral
 };
 
 double outer(double theta, void* p) {
@@ -87,34 +107,45 @@ double outer(double theta, void* p) {
   o->in->theta = theta;
   gsl_function f{&inner, o->in};
   double r = 0, err = 0;
-  gsl_integration_qag(&f, 0, 2 * M_PI, o->tol, o->tol, 1000, GSL_INTEG_GAUSS61, o->ws, &r, &err);
+  // The inner status cannot be returned through GSL; it is kept and checked
+  // after the outer integral so that an inaccurate phi integral is not hidden.
+  const int status =
+      gsl_integration_qag(&f, 0, 2 * M_PI, o->tol, o->tol, 1000, GSL_INTEG_GAUSS61, o->ws, &r, &err);
+  if (status != GSL_SUCCESS && o->status == GSL_SUCCESS) o->status = status;
   return r;
 }
+
+struct WorkspaceDeleter {
+  void operator()(gsl_integration_workspace* w) const { gsl_integration_workspace_free(w); }
+};
+using Workspace = std::unique_ptr<gsl_integration_workspace, WorkspaceDeleter>;
 
 }  // namespace
 
 Voigt6 emt_voigt_by_quadrature(double alpha_t, double a_c, double tol) {
-  gsl_set_error_handler_off();  // errors are reported through return codes below
-  gsl_integration_workspace* wi = gsl_integration_workspace_alloc(1000);
-  gsl_integration_workspace* wo = gsl_integration_workspace_alloc(1000);
+  if (!(tol > 0)) throw ConfigError("emt_voigt_by_quadrature: tolerance must be positive");
+  // Errors are reported through return codes below. Note that this sets GSL's
+  // process-wide handler; the default one would abort().
+  gsl_set_error_handler_off();
+  const Workspace wi(gsl_integration_workspace_alloc(1000));
+  const Workspace wo(gsl_integration_workspace_alloc(1000));
+  if (!wi || !wo) throw NumericalError("EMT quadrature: cannot allocate GSL workspaces");
   Voigt6 v;
   for (int I = 0; I < 6; ++I)
     for (int J = I; J < 6; ++J) {
       Integrand in{alpha_t, a_c, I, J, 0};
-      Outer o{&in, wi, tol};
+      Outer o{&in, wi.get(), tol, GSL_SUCCESS};
       gsl_function f{&outer, &o};
       double r = 0, err = 0;
-      const int status =
-          gsl_integration_qag(&f, 0, M_PI, tol, tol, 1000, GSL_INTEG_GAUSS61, wo, &r, &err);
-      if (status != GSL_SUCCESS) {
-        gsl_integration_workspace_free(wi);
-        gsl_integration_workspace_free(wo);
-        throw NumericalError(std::string("EMT quadrature failed: ") + gsl_strerror(status));
-      }
+      int status =
+          gsl_integration_qag(&f, 0, M_PI, tol, tol, 1000, GSL_INTEG_GAUSS61, wo.get(), &r, &err);
+      if (status == GSL_SUCCESS) status = o.status;
+      if (status != GSL_SUCCESS)
+        throw NumericalError(std::string("EMT quadrature failed for Voigt entry (") +
+                             std::to_string(I) + ", " + std::to_string(J) +
+                             "): " + gsl_strerror(status));
       v(I, J) = v(J, I) = r;
     }
-  gsl_integration_workspace_free(wi);
-  gsl_integration_workspace_free(wo);
   return v;
 }
 

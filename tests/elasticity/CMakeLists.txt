@@ -1,1 +1,1 @@
-polyelastic_test(elasticity SOURCES test_voigt.cpp DEPS polyelastic::elasticity)
+polyelastic_test(elasticity SOURCES test_voigt.cpp test_emt.cpp DEPS polyelastic::elasticity)
