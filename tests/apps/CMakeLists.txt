@@ -1,0 +1,5 @@
+# Tests that run the built `polyelastic` executable (exit status and output).
+polyelastic_test(app_emt SOURCES test_cmd_emt.cpp
+  DEPS polyelastic::elasticity nlohmann_json::nlohmann_json)
+target_compile_definitions(test_app_emt PRIVATE POLYELASTIC_EXE="$<TARGET_FILE:polyelastic>")
+add_dependencies(test_app_emt polyelastic)
