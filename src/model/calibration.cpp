@@ -1,8 +1,12 @@
 #include "polyelastic/model/calibration.hpp"
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
@@ -16,6 +20,20 @@ using nlohmann::json;
 
 namespace {
 
+using CovMatrix = Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>;
+
+// Relative tolerances of the covariance checks. Both are far above the
+// rounding of a 17-digit JSON round trip and of Ceres' covariance (a few
+// 1e-16 relative), and far below any genuine asymmetry or negative variance.
+constexpr double kSymmetryTol = 1e-9;    // |C_ik - C_ki| / sqrt(C_ii C_kk)
+constexpr double kEigenvalueTol = 1e-9;  // smallest eigenvalue of the correlation matrix
+
+// Line (1-based) of byte offset `byte` in `text` (nlohmann reports bytes read).
+std::size_t line_of(const std::string& text, std::size_t byte) {
+  const std::size_t end = std::min(byte, text.size());
+  return 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n'));
+}
+
 // Validation helpers: every failure names the file and the JSON key path.
 struct Reader {
   const std::string& path;
@@ -23,62 +41,200 @@ struct Reader {
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
     throw InputError(path, 0, "key '" + key + "': " + what);
   }
+  static std::string join(const std::string& where, const std::string& key) {
+    return where.empty() ? key : where + "." + key;
+  }
   const json& member(const json& obj, const std::string& key, const std::string& where) const {
-    const std::string full = where.empty() ? key : where + "." + key;
     if (!obj.is_object()) fail(where, "expected an object");
     auto it = obj.find(key);
-    if (it == obj.end()) fail(full, "missing");
+    if (it == obj.end()) fail(join(where, key), "missing");
     return *it;
   }
-  double number(const json& obj, const std::string& key, const std::string& where = "") const {
-    const std::string full = where.empty() ? key : where + "." + key;
-    const json& v = member(obj, key, where);
+  // Rejects keys that the schema does not define, so that a misspelt optional
+  // key (say "phi_zc_rang") is an error rather than silently a default.
+  void only_keys(const json& obj, const std::string& where, std::initializer_list<const char*> allowed) const {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+      bool ok = false;
+      for (const char* a : allowed) ok = ok || it.key() == a;
+      if (!ok) {
+        std::string list;
+        for (const char* a : allowed) list += std::string(list.empty() ? "" : " ") + a;
+        fail(join(where, it.key()), "unknown key (" + std::string(kCalibrationSchema) + " allows: " + list + ")");
+      }
+    }
+  }
+  double as_number(const json& v, const std::string& full) const {
     if (!v.is_number()) fail(full, "expected a number, found " + std::string(v.type_name()));
     const double d = v.get<double>();
     if (!std::isfinite(d)) fail(full, "not a finite number");
     return d;
   }
+  double number(const json& obj, const std::string& key, const std::string& where = "") const {
+    return as_number(member(obj, key, where), join(where, key));
+  }
   std::string string(const json& obj, const std::string& key, const std::string& where = "") const {
-    const std::string full = where.empty() ? key : where + "." + key;
+    const std::string full = join(where, key);
     const json& v = member(obj, key, where);
     if (!v.is_string()) fail(full, "expected a string, found " + std::string(v.type_name()));
     return v.get<std::string>();
   }
+  bool boolean(const json& obj, const std::string& key, const std::string& where = "") const {
+    const json& v = member(obj, key, where);
+    if (!v.is_boolean()) fail(join(where, key), "expected true or false, found " + std::string(v.type_name()));
+    return v.get<bool>();
+  }
+  // A non-negative integer, or null (meaning "not known", e.g. published values).
+  int count_or_null(const json& obj, const std::string& key, const std::string& where) const {
+    const json& v = member(obj, key, where);
+    if (v.is_null()) return 0;
+    const double d = as_number(v, join(where, key));
+    if (d != std::floor(d) || d < 0 || d > INT_MAX)
+      fail(join(where, key), "expected a non-negative integer or null");
+    return static_cast<int>(d);
+  }
+  double nonneg_or_null(const json& obj, const std::string& key, const std::string& where) const {
+    const json& v = member(obj, key, where);
+    if (v.is_null()) return 0;
+    const double d = as_number(v, join(where, key));
+    if (d < 0) fail(join(where, key), "must be >= 0 (or null)");
+    return d;
+  }
+  std::pair<double, double> range(const json& obj, const std::string& key, const std::string& where,
+                                  double lo, double hi) const {
+    const std::string full = join(where, key);
+    const json& v = member(obj, key, where);
+    if (!v.is_array() || v.size() != 2) fail(full, "expected [min, max]");
+    const double a = as_number(v[0], full + "[0]"), b = as_number(v[1], full + "[1]");
+    if (a > b) fail(full, "min > max");
+    if (a < lo || b > hi)
+      fail(full, "outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return {a, b};
+  }
   TIModuli moduli(const json& obj, const std::string& key) const {
     const json& v = member(obj, key, "");
     if (!v.is_object()) fail(key, "expected an object keyed C11 C22 C12 C23 C44 C55");
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (it.key() == "K") fail(key + ".K", "K has r = 1, s = 0 by definition (the gauge) and is not stored");
+      bool known = false;
+      for (std::size_t i = 0; i < kNumTIModuli; ++i) known = known || it.key() == kModulusNames[i];
+      if (!known) fail(key + "." + it.key(), "unknown modulus (expected C11 C22 C12 C23 C44 C55)");
+    }
     TIModuli t;
     for (std::size_t i = 0; i < kNumTIModuli; ++i)
       t.set(static_cast<Modulus>(i), number(v, kModulusNames[i], key));
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      try {
-        if (modulus_from_name(it.key()) == Modulus::K) fail(key + ".K", "K has r = 1, s = 0 by definition");
-      } catch (const ConfigError&) {
-        fail(key + "." + it.key(), "unknown modulus");
-      }
-    }
     return t;
   }
 };
+
+// JSON allows duplicate keys and nlohmann keeps the last one; a calibration
+// with two "m" is ambiguous, so the parse callback refuses it.
+struct DuplicateKeyGuard {
+  std::vector<std::set<std::string>> objects;  // keys seen, per open object/array (arrays: empty)
+  std::vector<std::string> path;               // current key at each level
+  std::string duplicate;                       // dotted path of the first duplicate
+
+  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        objects.emplace_back();
+        path.emplace_back();
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!objects.empty()) objects.pop_back();
+        if (!path.empty()) path.pop_back();
+        break;
+      case json::parse_event_t::key: {
+        const std::string k = parsed.get<std::string>();
+        if (!objects.empty()) {
+          path.back() = k;
+          if (!objects.back().insert(k).second && duplicate.empty()) {
+            for (const auto& p : path)
+              if (!p.empty()) duplicate += (duplicate.empty() ? "" : ".") + p;
+          }
+        }
+        break;
+      }
+      case json::parse_event_t::value:
+        break;
+    }
+    return true;
+  }
+};
+
+void check_covariance(const Reader& rd, const CovMatrix& M) {
+  const auto& names = parameter_names();
+  // Variances first: they name the culprit parameter directly.
+  for (int i = 0; i < kNumModelParameters; ++i)
+    if (M(i, i) < 0) rd.fail("covariance.matrix", "negative variance of " + names[i]);
+  if (M.diagonal().maxCoeff() == 0)
+    rd.fail("covariance.matrix", "all variances are zero; write null when the covariance is unknown");
+  // Work with the correlation matrix so that the checks do not depend on the
+  // very different scales of n, m, r and s. A zero variance (a parameter held
+  // fixed) must have a zero row and column.
+  Eigen::Matrix<double, kNumModelParameters, 1> sd = M.diagonal().cwiseSqrt();
+  CovMatrix R = CovMatrix::Zero();
+  for (int i = 0; i < kNumModelParameters; ++i)
+    for (int k = 0; k < kNumModelParameters; ++k) {
+      if (sd[i] == 0 || sd[k] == 0) {
+        if (M(i, k) != 0)
+          rd.fail("covariance.matrix", "entry (" + names[i] + ", " + names[k] +
+                                           ") is non-zero although one of the two variances is zero");
+        continue;
+      }
+      R(i, k) = M(i, k) / (sd[i] * sd[k]);
+    }
+  for (int i = 0; i < kNumModelParameters; ++i)
+    for (int k = i + 1; k < kNumModelParameters; ++k)
+      if (std::abs(R(i, k) - R(k, i)) > kSymmetryTol)
+        rd.fail("covariance.matrix", "not symmetric: entries (" + names[i] + ", " + names[k] +
+                                         ") and (" + names[k] + ", " + names[i] + ") differ");
+  // Positive SEMI-definite, not definite: a fit with the consistency
+  // constraints (sum_w r = 1, sum_w s = 0, Eq. 6 for r and s) moves the
+  // parameters only within a subspace, and a parameter held fixed has zero
+  // variance; both give an exactly singular covariance that is valid. What is
+  // never valid is a negative variance along some direction.
+  const CovMatrix Rs = 0.5 * (R + R.transpose());
+  Eigen::SelfAdjointEigenSolver<CovMatrix> es(Rs);
+  const double lmin = es.eigenvalues()[0];
+  if (lmin < -kEigenvalueTol) {
+    // Name the parameters that dominate the offending direction.
+    const auto v = es.eigenvectors().col(0);
+    std::vector<std::pair<double, int>> w;
+    for (int i = 0; i < kNumModelParameters; ++i) w.emplace_back(std::abs(v[i]), i);
+    std::sort(w.rbegin(), w.rend());
+    std::ostringstream msg;
+    msg << "not positive semi-definite: the correlation matrix has eigenvalue " << lmin
+        << " (direction mostly along " << names[w[0].second] << ", " << names[w[1].second] << ")";
+    rd.fail("covariance.matrix", msg.str());
+  }
+}
 
 }  // namespace
 
 Calibration parse_calibration(const std::string& text, const std::string& path) {
   json j;
+  DuplicateKeyGuard guard;
   try {
-    j = json::parse(text);
+    j = json::parse(text, std::ref(guard));
   } catch (const json::parse_error& e) {
+    throw InputError(path, line_of(text, e.byte), std::string("invalid JSON: ") + e.what());
+  } catch (const json::exception& e) {
+    // e.g. out_of_range 406 for a number such as 1e999 that overflows a double
     throw InputError(path, 0, std::string("invalid JSON: ") + e.what());
   }
   Reader rd{path};
+  if (!guard.duplicate.empty()) rd.fail(guard.duplicate, "appears twice");
   if (!j.is_object()) rd.fail("(top level)", "expected a JSON object");
-  if (j.contains("schema")) {
-    const std::string schema = rd.string(j, "schema");
-    if (schema != kCalibrationSchema)
-      rd.fail("schema", "'" + schema + "' is not " + kCalibrationSchema);
-  }
+  rd.only_keys(j, "", {"schema", "shape", "alpha_t", "estar_definition", "n", "m", "r", "s",
+                       "covariance", "fit", "published", "provenance"});
+  const std::string schema = rd.string(j, "schema");
+  if (schema != kCalibrationSchema)
+    rd.fail("schema", "'" + schema + "' is not " + kCalibrationSchema + " (unknown schema)");
   Calibration c;
   c.shape = rd.string(j, "shape");
+  if (c.shape.empty()) rd.fail("shape", "empty");
   c.alpha_t = rd.number(j, "alpha_t");
   if (c.alpha_t < 0 || c.alpha_t > 1) rd.fail("alpha_t", "must lie in [0, 1]");
   if (j.contains("estar_definition")) c.estar_definition = rd.string(j, "estar_definition");
@@ -92,6 +248,8 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   if (!cov.is_null()) {
     // {"order": [names...], "matrix": [[...], ...]}; the order may be any
     // permutation of parameter_names(), stored back in canonical order.
+    if (!cov.is_object()) rd.fail("covariance", "expected null or an object {order, matrix}");
+    rd.only_keys(cov, "covariance", {"order", "matrix"});
     const json& order = rd.member(cov, "order", "covariance");
     const json& mat = rd.member(cov, "matrix", "covariance");
     if (!order.is_array() || order.size() != kNumModelParameters)
@@ -110,87 +268,53 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
         if (idx[q] == k) rd.fail("covariance.order", "parameter '" + nm + "' twice");
       idx[i] = k;
     }
+    const std::string n14 = std::to_string(kNumModelParameters);
     if (!mat.is_array() || mat.size() != kNumModelParameters)
-      rd.fail("covariance.matrix", "expected a 14 x 14 array");
-    Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> M;
+      rd.fail("covariance.matrix", "expected a " + n14 + " x " + n14 + " array, found " +
+                                       (mat.is_array() ? std::to_string(mat.size()) + " rows" : std::string(mat.type_name())));
+    CovMatrix M;
     for (int i = 0; i < kNumModelParameters; ++i) {
       if (!mat[i].is_array() || mat[i].size() != kNumModelParameters)
-        rd.fail("covariance.matrix", "row " + std::to_string(i) + " is not an array of 14 numbers");
-      for (int k = 0; k < kNumModelParameters; ++k) {
-        const json& v = mat[i][k];
-        if (!v.is_number() || !std::isfinite(v.get<double>()))
-          rd.fail("covariance.matrix", "entry [" + std::to_string(i) + "][" + std::to_string(k) +
-                                           "] is not a finite number");
-        M(idx[i], idx[k]) = v.get<double>();
-      }
+        rd.fail("covariance.matrix", "row " + std::to_string(i) + " is not an array of " + n14 + " numbers");
+      for (int k = 0; k < kNumModelParameters; ++k)
+        M(idx[i], idx[k]) = rd.as_number(mat[i][k], "covariance.matrix[" + std::to_string(i) + "][" +
+                                                        std::to_string(k) + "]");
     }
-    const double scale = M.cwiseAbs().maxCoeff();
-    if ((M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale)
-      rd.fail("covariance.matrix", "not symmetric");
-    // Positive semi-definite is required; exact zeros are allowed for
-    // parameters that were held fixed (e.g. r by the consistency constraints).
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> es(M);
-    if (es.eigenvalues().minCoeff() < -1e-10 * std::max(scale, 1e-300))
-      rd.fail("covariance.matrix", "not positive semi-definite (smallest eigenvalue " +
-                                       std::to_string(es.eigenvalues().minCoeff()) + ")");
-    c.covariance = M;
+    check_covariance(rd, M);
+    c.covariance = 0.5 * (M + M.transpose());  // exactly symmetric for downstream Cholesky/LDLT
   }
 
-  if (j.contains("fit")) {
-    const json& f = j["fit"];
-    if (!f.is_object()) rd.fail("fit", "expected an object");
-    auto num = [&](const char* k, double& out) {
-      if (f.contains(k)) out = rd.number(f, k, "fit");
-    };
-    auto integer = [&](const char* k, int& out) {
-      if (f.contains(k)) {
-        const double v = rd.number(f, k, "fit");
-        if (v != std::floor(v) || v < 0) rd.fail(std::string("fit.") + k, "expected a non-negative integer");
-        out = static_cast<int>(v);
-      }
-    };
-    if (f.contains("method")) c.fit.method = rd.string(f, "method", "fit");
-    num("chi2", c.fit.chi2);
-    integer("dof", c.fit.dof);
-    num("rms", c.fit.rms);
-    integer("n_points", c.fit.n_points);
-    integer("n_instances", c.fit.n_instances);
-    if (f.contains("phi_zc_range")) {
-      const json& r = f["phi_zc_range"];
-      if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
-        rd.fail("fit.phi_zc_range", "expected [min, max]");
-      c.fit.phi_zc_min = r[0].get<double>();
-      c.fit.phi_zc_max = r[1].get<double>();
+  const json& f = rd.member(j, "fit", "");
+  if (!f.is_object()) rd.fail("fit", "expected an object");
+  rd.only_keys(f, "fit", {"method", "chi2", "dof", "rms", "n_points", "n_instances", "phi_zc_range",
+                          "ac_range", "frictions", "constraints", "loss"});
+  c.fit.method = rd.string(f, "method", "fit");
+  if (c.fit.method.empty()) rd.fail("fit.method", "empty");
+  if (f.contains("chi2")) c.fit.chi2 = rd.nonneg_or_null(f, "chi2", "fit");
+  if (f.contains("dof")) c.fit.dof = rd.count_or_null(f, "dof", "fit");
+  if (f.contains("rms")) c.fit.rms = rd.nonneg_or_null(f, "rms", "fit");
+  if (f.contains("n_points")) c.fit.n_points = rd.count_or_null(f, "n_points", "fit");
+  if (f.contains("n_instances")) c.fit.n_instances = rd.count_or_null(f, "n_instances", "fit");
+  // The calibrated ranges are what `invert` flags against, so they are required.
+  std::tie(c.fit.phi_zc_min, c.fit.phi_zc_max) = rd.range(f, "phi_zc_range", "fit", 0.0, 1e6);
+  // a_c of Eq. 10 is physical only in [-1/2, 1] (P(Omega) >= 0).
+  std::tie(c.fit.ac_min, c.fit.ac_max) = rd.range(f, "ac_range", "fit", -0.5, 1.0);
+  if (f.contains("frictions")) {
+    const json& r = f["frictions"];
+    if (!r.is_array()) rd.fail("fit.frictions", "expected an array of numbers");
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const double mu = rd.as_number(r[i], "fit.frictions[" + std::to_string(i) + "]");
+      if (mu < 0) rd.fail("fit.frictions[" + std::to_string(i) + "]", "friction must be >= 0");
+      c.fit.frictions.push_back(mu);
     }
-    if (f.contains("ac_range")) {
-      const json& r = f["ac_range"];
-      if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number())
-        rd.fail("fit.ac_range", "expected [min, max]");
-      c.fit.ac_min = r[0].get<double>();
-      c.fit.ac_max = r[1].get<double>();
-    }
-    if (f.contains("frictions")) {
-      const json& r = f["frictions"];
-      if (!r.is_array()) rd.fail("fit.frictions", "expected an array of numbers");
-      for (const auto& v : r) {
-        if (!v.is_number()) rd.fail("fit.frictions", "expected an array of numbers");
-        c.fit.frictions.push_back(v.get<double>());
-      }
-    }
-    if (f.contains("constraints")) {
-      if (!f["constraints"].is_boolean()) rd.fail("fit.constraints", "expected true or false");
-      c.fit.constraints = f["constraints"].get<bool>();
-    }
-    if (f.contains("loss")) c.fit.loss = rd.string(f, "loss", "fit");
   }
-  if (j.contains("published")) {
-    if (!j["published"].is_boolean()) rd.fail("published", "expected true or false");
-    c.published = j["published"].get<bool>();
-  }
-  if (j.contains("provenance")) {
-    if (!j["provenance"].is_object()) rd.fail("provenance", "expected an object");
-    c.provenance_json = j["provenance"].dump();
-  }
+  if (f.contains("constraints")) c.fit.constraints = rd.boolean(f, "constraints", "fit");
+  if (f.contains("loss")) c.fit.loss = rd.string(f, "loss", "fit");
+
+  if (j.contains("published")) c.published = rd.boolean(j, "published");
+  const json& prov = rd.member(j, "provenance", "");
+  if (!prov.is_object()) rd.fail("provenance", "expected an object");
+  c.provenance_json = prov.dump();
   return c;
 }
 
@@ -199,6 +323,7 @@ Calibration read_calibration(const std::string& path) {
   if (!f) throw InputError(path, 0, "cannot open calibration file");
   std::ostringstream ss;
   ss << f.rdbuf();
+  if (f.bad()) throw InputError(path, 0, "error while reading calibration file");
   return parse_calibration(ss.str(), path);
 }
 
@@ -233,11 +358,14 @@ std::string calibration_to_json(const Calibration& c) {
   }
   json f;
   f["method"] = c.fit.method;
-  f["chi2"] = c.fit.chi2;
-  f["dof"] = c.fit.dof;
-  f["rms"] = c.fit.rms;
-  f["n_points"] = c.fit.n_points;
-  f["n_instances"] = c.fit.n_instances;
+  // Without data points (published values, EMT) the goodness-of-fit figures
+  // do not exist: write null rather than a misleading 0.
+  const bool fitted = c.fit.n_points > 0;
+  f["chi2"] = fitted ? json(c.fit.chi2) : json(nullptr);
+  f["dof"] = fitted ? json(c.fit.dof) : json(nullptr);
+  f["rms"] = fitted ? json(c.fit.rms) : json(nullptr);
+  f["n_points"] = fitted ? json(c.fit.n_points) : json(nullptr);
+  f["n_instances"] = fitted ? json(c.fit.n_instances) : json(nullptr);
   f["phi_zc_range"] = {c.fit.phi_zc_min, c.fit.phi_zc_max};
   f["ac_range"] = {c.fit.ac_min, c.fit.ac_max};
   f["frictions"] = c.fit.frictions;
@@ -245,8 +373,23 @@ std::string calibration_to_json(const Calibration& c) {
   f["loss"] = c.fit.loss;
   j["fit"] = f;
   j["published"] = c.published;
-  j["provenance"] = json::parse(c.provenance_json.empty() ? "{}" : c.provenance_json);
-  return j.dump(2) + "\n";
+  json prov;
+  try {
+    prov = json::parse(c.provenance_json.empty() ? "{}" : c.provenance_json);
+  } catch (const json::exception& e) {
+    throw ConfigError(std::string("calibration provenance is not valid JSON: ") + e.what());
+  }
+  if (!prov.is_object()) throw ConfigError("calibration provenance must be a JSON object");
+  j["provenance"] = prov;
+  std::string text = j.dump(2) + "\n";
+  // What is written must read back: the same validation as on input (a NaN
+  // would be dumped as null, a bad covariance would be refused next time).
+  try {
+    (void)parse_calibration(text, "(calibration being written)");
+  } catch (const InputError& e) {
+    throw NumericalError(std::string("refusing to write an invalid calibration: ") + e.what());
+  }
+  return text;
 }
 
 void write_calibration(const std::string& path, const Calibration& c) {

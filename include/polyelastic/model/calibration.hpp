@@ -16,13 +16,13 @@ inline constexpr const char* kCalibrationSchema = "polyelastic.calibration/1";
 
 struct FitDiagnostics {
   std::string method;        ///< "ceres-joint", "two-stage", "published", "emt"
-  double chi2 = 0;           ///< weighted sum of squares at the optimum
-  int dof = 0;               ///< data points minus free parameters
-  double rms = 0;            ///< RMS relative residual of the moduli
-  int n_points = 0;          ///< moduli values used
+  double chi2 = 0;           ///< weighted sum of squares at the optimum (0: unknown)
+  int dof = 0;               ///< data points minus free parameters (0: unknown)
+  double rms = 0;            ///< RMS relative residual of the moduli (0: unknown)
+  int n_points = 0;          ///< moduli values used; 0 = no data (published, EMT)
   int n_instances = 0;       ///< trajectory rows used
-  double phi_zc_min = 0, phi_zc_max = 0;  ///< calibrated range of Phi Z_c
-  double ac_min = 0, ac_max = 0;          ///< calibrated range of a_c
+  double phi_zc_min = 0, phi_zc_max = 0;  ///< calibrated range of Phi Z_c (required in files)
+  double ac_min = 0, ac_max = 0;          ///< calibrated range of a_c, within [-1/2, 1] (required)
   std::vector<double> frictions;          ///< interparticle frictions in the fit
   bool constraints = false;               ///< consistency relations imposed
   std::string loss = "none";              ///< robust loss used
@@ -41,15 +41,28 @@ struct Calibration {
   std::string provenance_json = "{}";   ///< free-form JSON object (source, command, date, ...)
 };
 
-/// Reads and validates a calibration file. Throws InputError naming the file
-/// and the key for: unreadable file, invalid JSON, wrong schema, missing keys,
-/// wrong types, non-finite numbers, m <= 0, a covariance that is not square of
-/// the right order or not symmetric positive definite.
+/// Reads and validates a calibration file (schema in docs/formats.md).
+/// Throws InputError naming the file (and the line, for JSON syntax errors)
+/// and the key path (e.g. "r.C44", "fit.ac_range[1]") for: unreadable file,
+/// invalid JSON, a number that overflows a double (1e999), a duplicate key,
+/// a missing or unknown schema, a missing required key, an unknown key, wrong
+/// types, non-finite numbers, alpha_t outside [0, 1], m <= 0, ranges that are
+/// not [min <= max] (a_c within [-1/2, 1]), and a covariance that is not
+/// 14 x 14 in a permutation of parameter_names(), not symmetric, or not
+/// positive SEMI-definite. Semi-definite is accepted on purpose: a fit with
+/// the consistency constraints or with parameters held fixed has an exactly
+/// singular covariance (see check_covariance in calibration.cpp).
 Calibration read_calibration(const std::string& path);
 /// Same from JSON text (path used in messages).
 Calibration parse_calibration(const std::string& text, const std::string& path);
-/// Serializes (pretty JSON) and writes atomically.
+/// Serializes (pretty JSON, 17 significant digits so that doubles round-trip
+/// exactly). The text is validated by parse_calibration before it is returned;
+/// an invalid calibration (NaN, bad covariance, ...) throws NumericalError,
+/// so nothing unreadable is ever written. chi2, dof, rms, n_points and
+/// n_instances are written as null when fit.n_points == 0 (no data behind the
+/// values: published or EMT rows).
 std::string calibration_to_json(const Calibration& c);
+/// calibration_to_json, then write_file_atomic: nothing partial is written.
 void write_calibration(const std::string& path, const Calibration& c);
 
 }  // namespace polyelastic
