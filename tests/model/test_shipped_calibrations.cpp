@@ -159,3 +159,25 @@ TEST(ShippedCalibrations, EmtRowIsTheClosedFormAtAlpha08) {
   EXPECT_EQ(c.fit.ac_max, 1.0);
   expect_reference(json::parse(c.provenance_json));
 }
+
+// The worked example of docs/model.md, so that the page stays true.
+TEST(ShippedCalibrations, DocsModelWorkedExample) {
+  const Calibration c = read_calibration(kDir + "paper-table1-dodecahedra.json");
+  const double phi_zc = 7.0, a_c = 5.0 * (0.40 - 0.30) / 2.0;
+  EXPECT_NEAR(a_c, 0.25, 1e-15);
+  EXPECT_NEAR(c.params.bulk(phi_zc), 0.637, 1e-12);
+  const TIModuli m = c.params.moduli(phi_zc, a_c);
+  EXPECT_NEAR(m.C11, 2.3281, 5e-5);
+  EXPECT_NEAR(m.C22, 1.1004, 5e-5);
+  EXPECT_NEAR(m.C12, 0.2050, 5e-5);
+  EXPECT_NEAR(m.C23, 0.1516, 5e-5);
+  EXPECT_NEAR(m.C44, 0.4513, 5e-5);
+  EXPECT_NEAR(m.C55, 0.8657, 5e-5);
+  EXPECT_NEAR(m.K(), 0.6280, 5e-5);  // Eq. 23 on the model moduli, not 0.637
+  EXPECT_NEAR(m.C22 - m.C23 - 2 * m.C44, 0.046, 5e-4);
+  EXPECT_NEAR((m.C11 / c.params.bulk(phi_zc) - c.params.r.C11) / c.params.s.C11, 0.25, 1e-12);
+  const Calibration e = read_calibration(kDir + "emt-alpha0.8.json");
+  EXPECT_NEAR(e.params.bulk(phi_zc), 0.735, 1e-12);
+  EXPECT_NEAR(e.params.modulus(Modulus::C11, phi_zc, a_c), 2.457, 5e-4);
+  EXPECT_NEAR(e.params.modulus(Modulus::C44, phi_zc, a_c), 0.869, 5e-4);
+}
