@@ -297,8 +297,11 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   if (f.contains("n_instances")) c.fit.n_instances = rd.count_or_null(f, "n_instances", "fit");
   // The calibrated ranges are what `invert` flags against, so they are required.
   std::tie(c.fit.phi_zc_min, c.fit.phi_zc_max) = rd.range(f, "phi_zc_range", "fit", 0.0, 1e6);
-  // a_c of Eq. 10 is physical only in [-1/2, 1] (P(Omega) >= 0).
-  std::tie(c.fit.ac_min, c.fit.ac_max) = rd.range(f, "ac_range", "fit", -0.5, 1.0);
+  // The hard limits are those of a_c = 5 (F1 - F2)/2 for ANY fabric (trace 1,
+  // F1 in [0, 1]): [-5/4, 5/2]. The narrower [-1/2, 1] where the Eq. 10 P(Omega)
+  // is non-negative is where Eq. 29 is meant to hold, but a fit to measured
+  // fabrics may legitimately report data beyond it, so it is not enforced here.
+  std::tie(c.fit.ac_min, c.fit.ac_max) = rd.range(f, "ac_range", "fit", -1.25, 2.5);
   if (f.contains("frictions")) {
     const json& r = f["frictions"];
     if (!r.is_array()) rd.fail("fit.frictions", "expected an array of numbers");

@@ -354,8 +354,13 @@ TEST(Calibration, ValuesOutOfRange) {
   j["m"] = 0.0;
   expect_input_error(j, "key 'm': must be positive");
   j = valid_json();
-  j["fit"]["ac_range"] = {0.0, 1.2};
-  expect_input_error(j, "key 'fit.ac_range': outside [-0.5");
+  j["fit"]["ac_range"] = {0.0, 2.6};  // 5 (F1 - F2)/2 cannot exceed 5/2
+  expect_input_error(j, "key 'fit.ac_range': outside [-1.25");
+  j["fit"]["ac_range"] = {-1.3, 0.5};
+  expect_input_error(j, "key 'fit.ac_range': outside [-1.25");
+  j["fit"]["ac_range"] = {-0.02, 1.2};  // beyond Eq. 10's P >= 0, but a possible fabric: accepted
+  EXPECT_NO_THROW((void)parse_calibration(j.dump(), "x.json"));
+  j = valid_json();
   j = valid_json();
   j["fit"]["phi_zc_range"] = {5.0, 3.0};
   expect_input_error(j, "key 'fit.phi_zc_range': min > max");

@@ -22,7 +22,7 @@ struct FitDiagnostics {
   int n_points = 0;          ///< moduli values used; 0 = no data (published, EMT)
   int n_instances = 0;       ///< trajectory rows used
   double phi_zc_min = 0, phi_zc_max = 0;  ///< calibrated range of Phi Z_c (required in files)
-  double ac_min = 0, ac_max = 0;          ///< calibrated range of a_c, within [-1/2, 1] (required)
+  double ac_min = 0, ac_max = 0;          ///< calibrated range of a_c, within [-5/4, 5/2] (required)
   std::vector<double> frictions;          ///< interparticle frictions in the fit
   bool constraints = false;               ///< consistency relations imposed
   std::string loss = "none";              ///< robust loss used
@@ -47,7 +47,7 @@ struct Calibration {
 /// invalid JSON, a number that overflows a double (1e999), a duplicate key,
 /// a missing or unknown schema, a missing required key, an unknown key, wrong
 /// types, non-finite numbers, alpha_t outside [0, 1], m <= 0, ranges that are
-/// not [min <= max] (a_c within [-1/2, 1]), and a covariance that is not
+/// not [min <= max] (a_c within [-5/4, 5/2], the values 5 (F1 - F2)/2 can take), and a covariance that is not
 /// 14 x 14 in a permutation of parameter_names(), not symmetric, or not
 /// positive SEMI-definite. Semi-definite is accepted on purpose: a fit with
 /// the consistency constraints or with parameters held fixed has an exactly
