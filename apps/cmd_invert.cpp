@@ -1,0 +1,106 @@
+// `polyelastic invert`: Phi Z_c, Z_c and a_c with uncertainty from measured
+// moduli, by inverting Eq. 29 with a calibration.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/inverse/run.hpp"
+
+namespace polyelastic::app {
+
+namespace {
+struct InvertArgs {
+  std::string calibration, measurements, out, id = "cli";
+  std::array<double, kNumModuli> value = Measurement::filled(kNotGiven);
+  std::array<double, kNumModuli> sigma = Measurement::filled(kNotGiven);
+  double phi = kNotGiven, sigma_phi = kNotGiven;
+  double alpha_t = kNotGiven;
+  double sigma_rel = 0.01, sigma_abs = 0.0, estar = 1.0;
+  int samples = 0;
+  std::uint64_t seed = 1;
+  bool no_cal_cov = false, json = false;
+};
+}  // namespace
+
+void add_invert(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "invert",
+      "Estimate Phi Z_c, Z_c and a_c with standard errors and 95 % intervals from measured elastic\n"
+      "moduli by inverting C_ij = E* (n + m Phi Z_c)(r_ij + s_ij a_c) (Eq. 29) with a calibration.\n"
+      "Moduli are over E* unless --estar is given. Output: a table on stdout (or --json), and\n"
+      "--out FILE.csv with the columns of docs/formats.md.");
+  auto a = std::make_shared<InvertArgs>();
+  cmd->add_option("--calibration", a->calibration, "Calibration JSON (docs/formats.md), e.g. "
+                  "data/calibrations/paper-table1-dodecahedra.json")
+      ->required()->check(CLI::ExistingFile);
+  auto* meas = cmd->add_option("--measurements", a->measurements,
+                               "Measured moduli CSV: id, any of C11 C22 C12 C23 C44 C55 K, optional "
+                               "sigma_<modulus>, phi, sigma_phi (docs/formats.md)");
+  std::vector<CLI::Option*> single;
+  for (std::size_t i = 0; i < kNumModuli; ++i) {
+    const std::string nm = kModulusNames[i];
+    single.push_back(cmd->add_option("--" + nm, a->value[i],
+                                     "One measurement: " + nm + " (over E*, or in the unit of --estar)"));
+    single.push_back(cmd->add_option("--sigma-" + nm, a->sigma[i],
+                                     "Standard error of --" + nm + " (same unit; default: --sigma-rel)"));
+  }
+  single.push_back(cmd->add_option("--phi", a->phi, "One measurement: packing fraction Phi (gives Z_c)"));
+  single.push_back(cmd->add_option("--sigma-phi", a->sigma_phi, "Standard error of --phi (default 0)"));
+  single.push_back(cmd->add_option("--id", a->id, "One measurement: its id in the output")->capture_default_str());
+  for (auto* o : single) meas->excludes(o);
+  cmd->add_option("--estar", a->estar,
+                  "E* in the unit of the moduli: moduli, their sigmas and --sigma-abs are divided by it "
+                  "(default 1: moduli already over E*)");
+  auto* rel = cmd->add_option("--sigma-rel", a->sigma_rel,
+                              "Relative standard error of a modulus without its own sigma")
+                  ->capture_default_str()->check(CLI::PositiveNumber);
+  auto* abs = cmd->add_option("--sigma-abs", a->sigma_abs,
+                              "Absolute standard error (unit of the moduli) of a modulus without its own "
+                              "sigma, instead of --sigma-rel")
+                  ->check(CLI::PositiveNumber);
+  rel->excludes(abs);
+  cmd->add_option("--alpha-t", a->alpha_t,
+                  "Require the calibration to hold for this stiffness ratio k_t/k_n (error otherwise)");
+  auto* smp = cmd->add_option("--samples", a->samples,
+                              "Monte-Carlo resamples per measurement (GSL mt19937) instead of linearized "
+                              "uncertainty; 0 = linearized (default), else >= 20")
+                  ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", a->seed, "Seed of the Monte-Carlo generator")->capture_default_str()->needs(smp);
+  cmd->add_flag("--no-calibration-covariance", a->no_cal_cov,
+                "Do not propagate the calibration's parameter covariance (default: propagated when the "
+                "calibration has one; published calibrations have none)");
+  cmd->add_option("--out", a->out, "Write the results CSV here (atomically, only if every row succeeded)");
+  cmd->add_flag("--json", a->json, "Print one JSON document on stdout instead of the table");
+
+  cmd->callback([a]() {
+    InvertRequest req;
+    req.calibration_path = a->calibration;
+    req.measurements_path = a->measurements;
+    if (a->measurements.empty()) {
+      Measurement m;
+      m.id = a->id;
+      m.value = a->value;
+      m.sigma = a->sigma;
+      m.phi = a->phi;
+      m.sigma_phi = a->sigma_phi;
+      req.single = m;
+    }
+    if (a->alpha_t == a->alpha_t) req.alpha_t = a->alpha_t;
+    req.options.sigma_rel = a->sigma_rel;
+    req.options.sigma_abs = a->sigma_abs;
+    req.options.estar = a->estar;
+    req.options.monte_carlo_samples = a->samples;
+    req.options.seed = a->seed;
+    req.options.propagate_calibration = !a->no_cal_cov;
+
+    const InvertRun run = run_invert(req);
+    if (!a->out.empty()) write_file_atomic(a->out, results_to_csv(run.results));
+    std::cout << (a->json ? results_to_json(run.inverter, run.context, run.results)
+                          : results_to_table(run.inverter, run.context, run.results));
+    if (!a->out.empty() && !a->json) std::cout << "wrote " << a->out << "\n";
+  });
+}
+
+}  // namespace polyelastic::app

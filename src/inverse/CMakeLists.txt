@@ -1,0 +1,3 @@
+polyelastic_module(inverse
+  SOURCES inverse.cpp measurements.cpp output.cpp run.cpp
+  DEPS polyelastic::model GSL::gsl nlohmann_json::nlohmann_json)

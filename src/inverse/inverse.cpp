@@ -1,0 +1,594 @@
+#include "polyelastic/inverse/inverse.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <gsl/gsl_cdf.h>
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <gsl/gsl_statistics_double.h>
+#include <gsl/gsl_sort.h>
+
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic {
+
+int Measurement::count() const {
+  int c = 0;
+  for (double v : value) c += (v == v) ? 1 : 0;
+  return c;
+}
+
+void validate_measurement(const Measurement& m, const std::string& source) {
+  auto fail = [&](const std::string& what) {
+    throw InputError(source, m.line, (m.id.empty() ? std::string() : "'" + m.id + "': ") + what);
+  };
+  if (m.id.empty()) fail("empty id");
+  if (m.count() == 0) fail("no modulus given (any of C11 C22 C12 C23 C44 C55 K is needed)");
+  for (std::size_t i = 0; i < kNumModuli; ++i) {
+    const std::string nm = kModulusNames[i];
+    const double v = m.value[i], s = m.sigma[i];
+    if (v == v) {
+      if (!std::isfinite(v)) fail(nm + " is not a finite number");
+      if (v <= 0) fail(nm + " = " + std::to_string(v) + ": moduli must be positive");
+    }
+    if (s == s) {
+      if (v != v) fail("sigma_" + nm + " given without " + nm);
+      if (!std::isfinite(s) || s <= 0) fail("sigma_" + nm + " must be a positive finite number");
+    }
+  }
+  if (m.phi == m.phi && (!std::isfinite(m.phi) || m.phi <= 0 || m.phi > 1))
+    fail("phi = " + std::to_string(m.phi) + " is not a packing fraction in (0, 1]");
+  if (m.sigma_phi == m.sigma_phi) {
+    if (m.phi != m.phi) fail("sigma_phi given without phi");
+    if (!std::isfinite(m.sigma_phi) || m.sigma_phi < 0) fail("sigma_phi must be a non-negative finite number");
+  }
+}
+
+void InverseOptions::validate() const {
+  if (!(std::isfinite(sigma_rel) && sigma_rel > 0)) throw ConfigError("sigma_rel must be positive");
+  if (!(std::isfinite(sigma_abs) && sigma_abs >= 0)) throw ConfigError("sigma_abs must be >= 0");
+  if (!(std::isfinite(estar) && estar > 0)) throw ConfigError("estar must be positive");
+  if (monte_carlo_samples < 0) throw ConfigError("monte_carlo_samples must be >= 0");
+  if (monte_carlo_samples > 0 && monte_carlo_samples < 20)
+    throw ConfigError("monte_carlo_samples must be 0 (linearized) or at least 20");
+  if (!(confidence > 0 && confidence < 1)) throw ConfigError("confidence must lie in (0, 1)");
+  if (!(ac_lower >= -0.5 && ac_upper <= 1.0 && ac_lower < ac_upper))
+    throw ConfigError("a_c bounds must satisfy -1/2 <= ac_lower < ac_upper <= 1 (Eq. 10)");
+  if (max_iterations < 1) throw ConfigError("max_iterations must be >= 1");
+  if (!(tolerance > 0 && tolerance < 1e-2)) throw ConfigError("tolerance must lie in (0, 1e-2)");
+}
+
+const char* flag_name(InverseFlag f) {
+  switch (f) {
+    case kFlagPhiZcOutsideCalibration: return "phi_zc_outside_calibration";
+    case kFlagAcOutsideCalibration: return "ac_outside_calibration";
+    case kFlagAcOnBound: return "ac_on_bound";
+    case kFlagPhiZcOnBound: return "phi_zc_on_bound";
+    case kFlagAcNotIdentifiable: return "ac_not_identifiable";
+    case kFlagPhiZcNotIdentifiable: return "phi_zc_not_identifiable";
+    case kFlagNoDof: return "no_dof";
+    case kFlagNotConverged: return "not_converged";
+    case kFlagMonteCarloFailures: return "monte_carlo_failures";
+  }
+  return "unknown";
+}
+
+const char* status_name(InverseStatus s) {
+  switch (s) {
+    case InverseStatus::kConverged: return "converged";
+    case InverseStatus::kNotIdentifiable: return "not_identifiable";
+    case InverseStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+std::string InverseResult::flags_string() const {
+  std::string out;
+  for (int b = 0; b < kNumInverseFlags; ++b) {
+    const auto f = static_cast<InverseFlag>(1u << b);
+    if (has(f)) out += (out.empty() ? "" : ";") + std::string(flag_name(f));
+  }
+  return out;
+}
+
+void check_alpha_t(const Calibration& c, const std::string& path, double alpha_t) {
+  if (std::abs(c.alpha_t - alpha_t) > 1e-9)
+    throw InputError(path, 0,
+                     "calibration is for alpha_t = " + std::to_string(c.alpha_t) +
+                         ", but alpha_t = " + std::to_string(alpha_t) + " was asked");
+}
+
+namespace {
+
+constexpr int kMaxK = static_cast<int>(kNumModuli);
+using VecK = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxK, 1>;
+using MatK = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxK, kMaxK>;
+using MatK2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxK, 2>;
+using MatKP = Eigen::Matrix<double, Eigen::Dynamic, kNumModelParameters, 0, kMaxK, kNumModelParameters>;
+
+// One fit's data over E*: modulus i has value y_i and standard error sigma_i,
+// and the model B g_i(a) with B = n + m x (Eq. 27) and g_i = r_i + s_i a
+// (Eq. 29; K has r = 1, s = 0).
+struct Problem {
+  int k = 0;
+  std::array<Modulus, kMaxK> id{};
+  std::array<double, kMaxK> y{}, sigma{}, r{}, s{};
+  double n = 0, m = 0;
+  bool fit_ac = true;  // false when no given modulus depends on a_c
+  double x_lo = 0, a_lo = -0.5, a_hi = 1.0;
+};
+
+void set_model(Problem& P, const ModelParameters& mp) {
+  P.n = mp.n;
+  P.m = mp.m;
+  for (int i = 0; i < P.k; ++i) {
+    if (P.id[i] == Modulus::K) {
+      P.r[i] = 1.0;
+      P.s[i] = 0.0;
+    } else {
+      P.r[i] = mp.r.get(P.id[i]);
+      P.s[i] = mp.s.get(P.id[i]);
+    }
+  }
+  bool any_s = false;
+  for (int i = 0; i < P.k; ++i) any_s = any_s || (P.s[i] != 0.0);
+  P.fit_ac = any_s;
+  // K > 0 (Eq. 27) bounds x from below at the unjamming value -n/m; Phi Z_c is
+  // non-negative in any case. The bound is kept a hair inside so that the
+  // a_c column of the Jacobian (proportional to K) does not vanish there.
+  const double xu = std::max(-mp.n / mp.m, 0.0);
+  P.x_lo = xu + 1e-9 * std::max(1.0, xu);
+}
+
+double clamp(double v, double lo, double hi) { return std::min(std::max(v, lo), hi); }
+
+// Start for diagonal weights by variable projection. For fixed a the model is
+// linear in B, so the best B(a) = N(a)/D(a) with N = sum w y g, D = sum w g^2,
+// and chi2(a) = sum w y^2 - N^2/D. N is linear and D quadratic in a, so the
+// stationary point of N^2/D other than N = 0 solves a linear equation:
+//   a* = (p v - q u) / (q v - p t),
+//   p = sum w y r, q = sum w y s, u = sum w r^2, v = sum w r s, t = sum w s^2.
+// This is the exact unbounded weighted least-squares solution; the bounds are
+// handled by comparing it with the box edges of a, and by the LM refinement.
+void closed_form_start(const Problem& P, double& x, double& a) {
+  double p = 0, q = 0, u = 0, v = 0, t = 0;
+  for (int i = 0; i < P.k; ++i) {
+    const double w = 1.0 / (P.sigma[i] * P.sigma[i]);
+    p += w * P.y[i] * P.r[i];
+    q += w * P.y[i] * P.s[i];
+    u += w * P.r[i] * P.r[i];
+    v += w * P.r[i] * P.s[i];
+    t += w * P.s[i] * P.s[i];
+  }
+  double best_a = 0, best_B = u > 0 ? p / u : 0, best_R = -1;
+  if (P.fit_ac) {
+    double cand[3] = {P.a_lo, P.a_hi, 0.5 * (P.a_lo + P.a_hi)};
+    const double den = q * v - p * t;
+    if (std::abs(den) > 1e-300) cand[2] = clamp((p * v - q * u) / den, P.a_lo, P.a_hi);
+    for (double c : cand) {
+      const double N = p + q * c, D = u + 2 * v * c + t * c * c;
+      if (!(D > 0) || !(N > 0)) continue;
+      const double R = N * N / D;
+      if (R > best_R) {
+        best_R = R;
+        best_a = c;
+        best_B = N / D;
+      }
+    }
+    if (best_R < 0) {  // no candidate with K > 0: fall back to the middle of the box
+      best_a = 0.5 * (P.a_lo + P.a_hi);
+      best_B = 1.0;
+    }
+  }
+  a = best_a;
+  x = std::max((best_B - P.n) / P.m, P.x_lo);
+}
+
+// Whitening of residuals: by the standard errors (diagonal) or by the Cholesky
+// factor of a full data covariance V = L L^T.
+struct Whitener {
+  bool full = false;
+  Eigen::LLT<MatK> llt;
+  std::array<double, kMaxK> inv_sigma{};
+
+  void set_diagonal(const Problem& P) {
+    full = false;
+    for (int i = 0; i < P.k; ++i) inv_sigma[i] = 1.0 / P.sigma[i];
+  }
+  bool set_full(const MatK& V) {
+    full = true;
+    llt.compute(V);
+    return llt.info() == Eigen::Success;
+  }
+  void apply(VecK& e) const {
+    if (full) {
+      llt.matrixL().solveInPlace(e);
+    } else {
+      for (int i = 0; i < e.size(); ++i) e[i] *= inv_sigma[i];
+    }
+  }
+  void apply(MatK2& J) const {
+    if (full) {
+      llt.matrixL().solveInPlace(J);
+    } else {
+      for (int i = 0; i < J.rows(); ++i) J.row(i) *= inv_sigma[i];
+    }
+  }
+};
+
+// Whitened residual e = W (f - y) and Jacobian W df/d(x, a) at (x, a).
+void evaluate(const Problem& P, const Whitener& W, double x, double a, VecK& e, MatK2* J) {
+  const double B = P.n + P.m * x;
+  e.resize(P.k);
+  if (J) J->resize(P.k, 2);
+  for (int i = 0; i < P.k; ++i) {
+    const double g = P.r[i] + P.s[i] * a;
+    e[i] = B * g - P.y[i];
+    if (J) {
+      (*J)(i, 0) = P.m * g;
+      (*J)(i, 1) = B * P.s[i];
+    }
+  }
+  W.apply(e);
+  if (J) W.apply(*J);
+}
+
+double cost(const Problem& P, const Whitener& W, double x, double a) {
+  VecK e;
+  evaluate(P, W, x, a, e, nullptr);
+  return e.squaredNorm();
+}
+
+// Projected Levenberg-Marquardt for the two unknowns with box bounds: a
+// variable at a bound whose gradient points out of the box is held there
+// (active set) and the step is taken in the others. Returns the iterations
+// used; `converged` is false when max_iterations was reached.
+int levenberg_marquardt(const Problem& P, const Whitener& W, double& x, double& a, int max_it,
+                        double tol, bool& converged) {
+  converged = false;
+  double c = cost(P, W, x, a);
+  double lambda = 1e-4;
+  VecK e;
+  MatK2 J;
+  int it = 0;
+  for (; it < max_it; ++it) {
+    evaluate(P, W, x, a, e, &J);
+    const Eigen::Matrix2d H = J.transpose() * J;
+    const Eigen::Vector2d g = J.transpose() * e;  // half the gradient of the cost
+    bool free_x = !(x <= P.x_lo && g[0] > 0);
+    bool free_a = P.fit_ac && !((a <= P.a_lo && g[1] > 0) || (a >= P.a_hi && g[1] < 0));
+    if (!free_x && !free_a) {
+      converged = true;
+      break;
+    }
+    bool accepted = false;
+    double dx = 0, da = 0;
+    for (int tries = 0; tries < 30 && !accepted; ++tries) {
+      dx = da = 0;
+      if (free_x && free_a) {
+        Eigen::Matrix2d A = H;
+        A(0, 0) *= 1 + lambda;
+        A(1, 1) *= 1 + lambda;
+        const double det = A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
+        if (!(std::abs(det) > 0)) {
+          lambda *= 10;
+          continue;
+        }
+        dx = -(A(1, 1) * g[0] - A(0, 1) * g[1]) / det;
+        da = -(A(0, 0) * g[1] - A(1, 0) * g[0]) / det;
+      } else if (free_x) {
+        if (!(H(0, 0) > 0)) break;
+        dx = -g[0] / (H(0, 0) * (1 + lambda));
+      } else {
+        if (!(H(1, 1) > 0)) break;
+        da = -g[1] / (H(1, 1) * (1 + lambda));
+      }
+      const double xn = std::max(x + dx, P.x_lo);
+      const double an = P.fit_ac ? clamp(a + da, P.a_lo, P.a_hi) : a;
+      const double step = std::max(std::abs(xn - x) / (std::abs(x) + 1.0), std::abs(an - a));
+      if (step <= tol) {  // the (projected) step is negligible: at the optimum
+        converged = true;
+        return it + 1;
+      }
+      const double cn = cost(P, W, xn, an);
+      if (cn <= c) {
+        accepted = true;
+        x = xn;
+        a = an;
+        const double rel = (c - cn) / std::max(c, 1e-300);
+        c = cn;
+        lambda = std::max(lambda * 0.1, 1e-12);
+        if (rel < 1e-15 || step < 10 * tol) {
+          converged = true;
+          return it + 1;
+        }
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!accepted) {  // no decrease along any damped step: a stationary point
+      converged = true;
+      ++it;
+      break;
+    }
+  }
+  return it;
+}
+
+// Data covariance with the calibration part, V = D + J_p Sigma_p J_p^T
+// (linearized at (x, a)).
+MatK data_covariance(const Problem& P, const ModelParameters& mp,
+                     const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>& cov,
+                     double x, double a) {
+  MatKP Jp(P.k, kNumModelParameters);
+  for (int i = 0; i < P.k; ++i) Jp.row(i) = mp.gradient_parameters(P.id[i], x, a).transpose();
+  MatK V = Jp * cov * Jp.transpose();
+  for (int i = 0; i < P.k; ++i) V(i, i) += P.sigma[i] * P.sigma[i];
+  return V;
+}
+
+struct FitOutcome {
+  double x = 0, a = 0, chi2 = 0;
+  Eigen::Matrix2d H = Eigen::Matrix2d::Zero();  // whitened J^T J at the estimate
+  int iterations = 0;
+  bool converged = false;
+  bool ok = false;
+};
+
+// The whole fit: closed-form start, LM with diagonal weights, then (with a
+// calibration covariance) the effective-variance iteration: V is evaluated at
+// the current estimate, LM is rerun with V fixed, until the estimate settles.
+FitOutcome fit(const Problem& P, const ModelParameters& mp,
+               const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>* cov, int max_it,
+               double tol) {
+  FitOutcome out;
+  double x = 0, a = 0;
+  closed_form_start(P, x, a);
+  Whitener W;
+  W.set_diagonal(P);
+  bool conv = false;
+  out.iterations = levenberg_marquardt(P, W, x, a, max_it, tol, conv);
+  if (cov) {
+    for (int outer = 0; outer < 20; ++outer) {
+      if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+      const double x0 = x, a0 = a;
+      out.iterations += levenberg_marquardt(P, W, x, a, max_it, tol, conv);
+      if (std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10) break;
+    }
+    if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+  }
+  VecK e;
+  MatK2 J;
+  evaluate(P, W, x, a, e, &J);
+  out.x = x;
+  out.a = a;
+  out.chi2 = e.squaredNorm();
+  out.H = J.transpose() * J;
+  out.converged = conv;
+  out.ok = std::isfinite(out.chi2) && std::isfinite(x) && std::isfinite(a);
+  return out;
+}
+
+Estimate make_estimate(double value, double sigma, double z, double lo_bound, double hi_bound) {
+  Estimate e;
+  e.available = true;
+  e.value = value;
+  e.sigma = sigma;
+  // Linearized interval, cut to the physical box (K > 0, Eq. 10 for a_c).
+  e.lower = std::max(value - z * sigma, lo_bound);
+  e.upper = std::min(value + z * sigma, hi_bound);
+  return e;
+}
+
+}  // namespace
+
+Inverter::Inverter(const Calibration& calibration, const InverseOptions& options)
+    : cal_(calibration), opt_(options) {
+  opt_.validate();
+  if (!(cal_.params.m > 0)) throw ConfigError("calibration has m <= 0: Eq. 27 cannot be inverted");
+  z_ = gsl_cdf_ugaussian_Pinv(0.5 + 0.5 * opt_.confidence);
+  x_lo_ = std::max(-cal_.params.n / cal_.params.m, 0.0);
+  cov_.setZero();
+  cov_sqrt_.setZero();
+  use_cov_ = opt_.propagate_calibration && cal_.covariance.has_value();
+  if (use_cov_) {
+    cov_ = *cal_.covariance;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> es(cov_);
+    const auto lam = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    cov_sqrt_ = es.eigenvectors() * lam.asDiagonal();
+  }
+}
+
+InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) const {
+  InverseResult res;
+  res.id = meas.id;
+  Problem P;
+  for (std::size_t i = 0; i < kNumModuli; ++i) {
+    const double v = meas.value[i];
+    if (!(v == v)) continue;
+    const int k = P.k++;
+    P.id[k] = static_cast<Modulus>(i);
+    P.y[k] = v / opt_.estar;
+    const double s = meas.sigma[i];
+    P.sigma[k] = (s == s) ? s / opt_.estar
+                          : (opt_.sigma_abs > 0 ? opt_.sigma_abs / opt_.estar : opt_.sigma_rel * P.y[k]);
+  }
+  res.n_moduli = P.k;
+  P.a_lo = opt_.ac_lower;
+  P.a_hi = opt_.ac_upper;
+  set_model(P, cal_.params);
+  if (P.k == 0) {
+    res.status = InverseStatus::kFailed;
+    res.message = "no modulus given";
+    return res;
+  }
+  for (int i = 0; i < P.k; ++i) {
+    if (!(P.y[i] > 0 && std::isfinite(P.y[i]) && P.sigma[i] > 0 && std::isfinite(P.sigma[i]))) {
+      res.status = InverseStatus::kFailed;
+      res.message = std::string("invalid value or sigma of ") + name(P.id[i]);
+      return res;
+    }
+  }
+  if (!P.fit_ac) res.flags |= kFlagAcNotIdentifiable;
+  const int n_unknowns = P.fit_ac ? 2 : 1;
+  if (P.fit_ac && P.k == 1) {
+    // One modulus fixes only the product (n + m x)(r + s a): neither factor.
+    res.flags |= kFlagAcNotIdentifiable | kFlagPhiZcNotIdentifiable;
+    res.status = InverseStatus::kNotIdentifiable;
+    res.message = std::string("only ") + name(P.id[0]) +
+                  " given: one modulus determines (n + m Phi Z_c)(r + s a_c), not Phi Z_c and a_c "
+                  "separately; give K or a second modulus";
+    return res;
+  }
+
+  const FitOutcome F = fit(P, cal_.params, use_cov_ ? &cov_ : nullptr, opt_.max_iterations, opt_.tolerance);
+  res.iterations = F.iterations;
+  if (!F.ok) {
+    res.status = InverseStatus::kFailed;
+    res.message = "the fit did not produce finite values (data covariance not positive definite?)";
+    return res;
+  }
+  if (!F.converged) res.flags |= kFlagNotConverged;
+
+  // Linearized covariance of (x, a): (J^T V^-1 J)^-1 at the estimate.
+  Eigen::Matrix2d C = Eigen::Matrix2d::Constant(kNotGiven);
+  if (P.fit_ac) {
+    const double h00 = F.H(0, 0), h11 = F.H(1, 1), h01 = F.H(0, 1);
+    const double det = h00 * h11 - h01 * h01;
+    // Columns of the whitened Jacobian nearly parallel: the data fix one
+    // combination of x and a_c only (e.g. moduli whose r_ij/s_ij coincide).
+    if (!(h00 > 0 && h11 > 0) || det <= 1e-12 * h00 * h11) {
+      res.flags |= kFlagAcNotIdentifiable | kFlagPhiZcNotIdentifiable;
+      res.status = InverseStatus::kNotIdentifiable;
+      res.message = "the given moduli determine only one combination of Phi Z_c and a_c "
+                    "(Jacobian of rank 1)";
+      return res;
+    }
+    C << h11 / det, -h01 / det, -h01 / det, h00 / det;
+  } else {
+    if (!(F.H(0, 0) > 0)) {
+      res.flags |= kFlagPhiZcNotIdentifiable;
+      res.status = InverseStatus::kNotIdentifiable;
+      res.message = "Phi Z_c not identifiable";
+      return res;
+    }
+    C(0, 0) = 1.0 / F.H(0, 0);
+  }
+
+  const double inf = std::numeric_limits<double>::infinity();
+  res.status = InverseStatus::kConverged;
+  res.phi_zc = make_estimate(F.x, std::sqrt(C(0, 0)), z_, x_lo_, inf);
+  if (P.fit_ac) {
+    res.ac = make_estimate(F.a, std::sqrt(C(1, 1)), z_, opt_.ac_lower, opt_.ac_upper);
+    res.corr_phi_zc_ac = C(0, 1) / std::sqrt(C(0, 0) * C(1, 1));
+  }
+  const bool have_phi = meas.phi == meas.phi;
+  const double sphi = (meas.sigma_phi == meas.sigma_phi) ? meas.sigma_phi : 0.0;
+  if (have_phi) {
+    // Z_c = x / Phi with Phi measured independently of the moduli.
+    const double zc = F.x / meas.phi;
+    const double sz = std::sqrt(C(0, 0) / (meas.phi * meas.phi) +
+                                zc * zc * sphi * sphi / (meas.phi * meas.phi));
+    res.zc = make_estimate(zc, sz, z_, x_lo_ / meas.phi, inf);
+  }
+  res.chi2 = F.chi2;
+  res.dof = P.k - n_unknowns;
+  if (res.dof > 0) {
+    res.p_value = gsl_cdf_chisq_Q(F.chi2, res.dof);
+  } else {
+    res.flags |= kFlagNoDof;
+    res.p_value = kNotGiven;
+  }
+
+  if (F.x <= P.x_lo + 1e-7 * std::max(1.0, P.x_lo)) res.flags |= kFlagPhiZcOnBound;
+  if (P.fit_ac && (F.a <= opt_.ac_lower + 1e-9 || F.a >= opt_.ac_upper - 1e-9)) res.flags |= kFlagAcOnBound;
+  const FitDiagnostics& fd = cal_.fit;
+  if (fd.phi_zc_max > fd.phi_zc_min && (F.x < fd.phi_zc_min || F.x > fd.phi_zc_max))
+    res.flags |= kFlagPhiZcOutsideCalibration;
+  if (P.fit_ac && fd.ac_max > fd.ac_min && (F.a < fd.ac_min || F.a > fd.ac_max))
+    res.flags |= kFlagAcOutsideCalibration;
+
+  if (opt_.monte_carlo_samples > 0) {
+    // Parametric bootstrap: data drawn around the fitted moduli with their
+    // sigmas, calibration parameters from N(p, Sigma_p) when propagated, Phi
+    // from N(Phi, sigma_Phi); each draw refitted with diagonal weights (its
+    // parameter uncertainty is in the draw, not in the weights).
+    const int N = opt_.monte_carlo_samples;
+    std::unique_ptr<gsl_rng, void (*)(gsl_rng*)> rng(gsl_rng_alloc(gsl_rng_mt19937), gsl_rng_free);
+    gsl_rng_set(rng.get(), static_cast<unsigned long>(opt_.seed + index));
+    std::array<double, kMaxK> fhat{};
+    for (int i = 0; i < P.k; ++i) fhat[i] = cal_.params.modulus(P.id[i], F.x, P.fit_ac ? F.a : 0.0);
+    std::vector<double> xs, as, zs;
+    xs.reserve(N);
+    as.reserve(N);
+    zs.reserve(N);
+    const ParameterVector p0 = cal_.params.to_vector();
+    int failures = 0;
+    for (int smp = 0; smp < N; ++smp) {
+      Problem Q = P;
+      ModelParameters mp = cal_.params;
+      if (use_cov_) {
+        ParameterVector xi;
+        for (int j = 0; j < kNumModelParameters; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
+        mp = ModelParameters::from_vector(p0 + cov_sqrt_ * xi);
+      }
+      for (int i = 0; i < P.k; ++i) Q.y[i] = fhat[i] + P.sigma[i] * gsl_ran_gaussian(rng.get(), 1.0);
+      double phi_s = 0;
+      if (have_phi) {
+        do {
+          phi_s = meas.phi + sphi * gsl_ran_gaussian(rng.get(), 1.0);
+        } while (!(phi_s > 0));
+      }
+      if (!(mp.m > 0)) {
+        ++failures;
+        continue;
+      }
+      set_model(Q, mp);
+      Q.fit_ac = P.fit_ac;
+      const FitOutcome G = fit(Q, mp, nullptr, opt_.max_iterations, opt_.tolerance);
+      if (!G.ok) {
+        ++failures;
+        continue;
+      }
+      xs.push_back(G.x);
+      as.push_back(G.a);
+      if (have_phi) zs.push_back(G.x / phi_s);
+    }
+    res.mc_samples_used = static_cast<int>(xs.size());
+    if (failures > 0) res.flags |= kFlagMonteCarloFailures;
+    if (xs.size() < 20) {
+      res.status = InverseStatus::kFailed;
+      res.message = "Monte-Carlo: fewer than 20 resamples gave a solution";
+      return res;
+    }
+    const double alpha = 0.5 * (1.0 - opt_.confidence);
+    auto summarize = [&](std::vector<double>& v, Estimate& est) {
+      est.sigma = gsl_stats_sd(v.data(), 1, v.size());
+      std::sort(v.begin(), v.end());
+      est.lower = gsl_stats_quantile_from_sorted_data(v.data(), 1, v.size(), alpha);
+      est.upper = gsl_stats_quantile_from_sorted_data(v.data(), 1, v.size(), 1.0 - alpha);
+    };
+    if (P.fit_ac) {
+      const double c = gsl_stats_correlation(xs.data(), 1, as.data(), 1, xs.size());
+      res.corr_phi_zc_ac = c;
+      summarize(as, res.ac);
+    }
+    summarize(xs, res.phi_zc);
+    if (have_phi) summarize(zs, res.zc);
+  }
+  return res;
+}
+
+std::vector<InverseResult> Inverter::invert(const std::vector<Measurement>& ms) const {
+  std::vector<InverseResult> out;
+  out.reserve(ms.size());
+  for (std::size_t j = 0; j < ms.size(); ++j) out.push_back(invert(ms[j], j));
+  return out;
+}
+
+}  // namespace polyelastic

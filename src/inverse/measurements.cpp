@@ -1,0 +1,109 @@
+#include "polyelastic/inverse/measurements.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic {
+
+namespace {
+
+std::string trim(const std::string& s) {
+  const char* ws = " \t\r\n";
+  const auto b = s.find_first_not_of(ws);
+  if (b == std::string::npos) return {};
+  return s.substr(b, s.find_last_not_of(ws) - b + 1);
+}
+
+// read_csv does not keep the header's line number; it is the first line that
+// is neither blank nor a '#' comment.
+std::size_t header_line(const std::string& text) {
+  std::istringstream in(text);
+  std::string raw;
+  std::size_t n = 0;
+  while (std::getline(in, raw)) {
+    ++n;
+    const std::string t = trim(raw);
+    if (!t.empty() && t[0] != '#') return n;
+  }
+  return 0;
+}
+
+}  // namespace
+
+const std::vector<std::string>& measurement_columns() {
+  static const std::vector<std::string> cols = [] {
+    std::vector<std::string> c{"id"};
+    for (const char* m : kModulusNames) c.emplace_back(m);
+    for (const char* m : kModulusNames) c.push_back(std::string("sigma_") + m);
+    c.emplace_back("phi");
+    c.emplace_back("sigma_phi");
+    return c;
+  }();
+  return cols;
+}
+
+std::vector<Measurement> parse_measurements(const std::string& text, const std::string& path) {
+  const CsvTable t = parse_csv(text, path);  // empty file, ragged rows, duplicate columns
+  const std::size_t hline = header_line(text);
+  const auto& known = measurement_columns();
+  for (const auto& h : t.header) {
+    bool ok = false;
+    for (const auto& k : known) ok = ok || (h == k);
+    if (!ok) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : " ") + k;
+      throw InputError(path, hline, "unknown column '" + h + "' (expected: " + list + ")");
+    }
+  }
+  if (!t.has_column("id")) throw InputError(path, hline, "missing column 'id'");
+  bool any_modulus = false;
+  for (const char* m : kModulusNames) {
+    const std::string sname = std::string("sigma_") + m;
+    if (t.has_column(m)) any_modulus = true;
+    if (t.has_column(sname) && !t.has_column(m))
+      throw InputError(path, hline, "column '" + sname + "' without column '" + m + "'");
+  }
+  if (!any_modulus)
+    throw InputError(path, hline, "no modulus column (expected any of C11 C22 C12 C23 C44 C55 K)");
+  if (t.has_column("sigma_phi") && !t.has_column("phi"))
+    throw InputError(path, hline, "column 'sigma_phi' without column 'phi'");
+  if (t.rows.empty()) throw InputError(path, hline, "no measurements: the file has a header but no data rows");
+
+  std::vector<Measurement> out;
+  out.reserve(t.rows.size());
+  std::map<std::string, std::size_t> seen;
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    Measurement m;
+    m.line = t.row_line[r];
+    m.id = t.cell(r, "id");
+    if (m.id.empty()) throw InputError(path, m.line, "empty id");
+    const auto [it, fresh] = seen.emplace(m.id, m.line);
+    if (!fresh)
+      throw InputError(path, m.line, "id '" + m.id + "' already used on line " + std::to_string(it->second));
+    for (std::size_t i = 0; i < kNumModuli; ++i) {
+      const std::string name = kModulusNames[i];
+      if (const auto v = t.optional_number(r, name)) m.value[i] = *v;
+      if (const auto s = t.optional_number(r, "sigma_" + name)) m.sigma[i] = *s;
+    }
+    if (const auto v = t.optional_number(r, "phi")) m.phi = *v;
+    if (const auto v = t.optional_number(r, "sigma_phi")) m.sigma_phi = *v;
+    validate_measurement(m, path);
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+std::vector<Measurement> read_measurements(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, 0, "cannot open measurements file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return parse_measurements(ss.str(), path);
+}
+
+}  // namespace polyelastic

@@ -1,0 +1,197 @@
+#include "polyelastic/inverse/output.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+namespace polyelastic {
+
+namespace {
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return {};
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string fixed(double v, int prec, int width) {
+  char buf[64];
+  if (!std::isfinite(v)) {
+    std::snprintf(buf, sizeof buf, "%*s", width, "-");
+  } else {
+    std::snprintf(buf, sizeof buf, "%*.*f", width, prec, v);
+  }
+  return buf;
+}
+
+nlohmann::json jnum(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json jest(const Estimate& e) {
+  if (!e.available) return nullptr;
+  return {{"value", jnum(e.value)}, {"sigma", jnum(e.sigma)}, {"lower", jnum(e.lower)}, {"upper", jnum(e.upper)}};
+}
+
+std::string uncertainty_note(const Inverter& inv) {
+  const auto& o = inv.options();
+  std::string s = o.monte_carlo_samples > 0
+                      ? "Monte-Carlo (" + std::to_string(o.monte_carlo_samples) +
+                            " resamples, gsl_rng_mt19937, seed " + std::to_string(o.seed) + ")"
+                      : std::string("linearized");
+  if (inv.propagates_calibration())
+    s += "; calibration covariance propagated";
+  else if (!inv.calibration().covariance)
+    s += "; the calibration has no covariance (" +
+         std::string(inv.calibration().published ? "published values" : "none stored") +
+         "): intervals reflect measurement errors only";
+  else
+    s += "; calibration covariance NOT propagated (asked)";
+  return s;
+}
+
+std::string default_sigma_note(const InverseOptions& o) {
+  char buf[120];
+  if (o.sigma_abs > 0)
+    std::snprintf(buf, sizeof buf, "%g (input unit) absolute", o.sigma_abs);
+  else
+    std::snprintf(buf, sizeof buf, "%g %% of the measured value", 100.0 * o.sigma_rel);
+  return buf;
+}
+
+}  // namespace
+
+const std::vector<std::string>& result_columns() {
+  static const std::vector<std::string> c = {
+      "id",          "phi_zc",      "phi_zc_sigma", "zc",      "zc_sigma", "ac",
+      "ac_sigma",    "corr_phi_zc_ac", "phi_zc_lo95", "phi_zc_hi95", "zc_lo95", "zc_hi95",
+      "ac_lo95",     "ac_hi95",     "chi2",         "dof",     "p_value",  "flags"};
+  return c;
+}
+
+std::string results_to_csv(const std::vector<InverseResult>& results) {
+  std::string out;
+  for (std::size_t i = 0; i < result_columns().size(); ++i) out += (i ? "," : "") + result_columns()[i];
+  out += "\n";
+  for (const auto& r : results) {
+    const bool fitted = r.status == InverseStatus::kConverged;
+    auto val = [&](const Estimate& e, double Estimate::*field) {
+      return (fitted && e.available) ? num(e.*field) : std::string();
+    };
+    const std::vector<std::string> cells = {
+        r.id,
+        val(r.phi_zc, &Estimate::value),
+        val(r.phi_zc, &Estimate::sigma),
+        val(r.zc, &Estimate::value),
+        val(r.zc, &Estimate::sigma),
+        val(r.ac, &Estimate::value),
+        val(r.ac, &Estimate::sigma),
+        fitted ? num(r.corr_phi_zc_ac) : "",
+        val(r.phi_zc, &Estimate::lower),
+        val(r.phi_zc, &Estimate::upper),
+        val(r.zc, &Estimate::lower),
+        val(r.zc, &Estimate::upper),
+        val(r.ac, &Estimate::lower),
+        val(r.ac, &Estimate::upper),
+        fitted ? num(r.chi2) : "",
+        fitted ? std::to_string(r.dof) : "",
+        fitted ? num(r.p_value) : "",
+        r.flags_string()};
+    for (std::size_t i = 0; i < cells.size(); ++i) out += (i ? "," : "") + cells[i];
+    out += "\n";
+  }
+  return out;
+}
+
+std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
+                            const std::vector<InverseResult>& results) {
+  using nlohmann::json;
+  const auto& c = inv.calibration();
+  const auto& o = inv.options();
+  json j;
+  j["schema"] = "polyelastic.inversion/1";
+  j["calibration"] = {{"path", ctx.calibration_path},   {"shape", c.shape},
+                      {"alpha_t", c.alpha_t},           {"published", c.published},
+                      {"has_covariance", c.covariance.has_value()}};
+  j["measurements"] = ctx.measurements_source;
+  j["options"] = {{"sigma_rel", o.sigma_rel},
+                  {"sigma_abs", o.sigma_abs},
+                  {"estar", o.estar},
+                  {"calibration_covariance_propagated", inv.propagates_calibration()},
+                  {"monte_carlo_samples", o.monte_carlo_samples},
+                  {"seed", o.seed},
+                  {"confidence", o.confidence},
+                  {"ac_bounds", {o.ac_lower, o.ac_upper}},
+                  {"phi_zc_lower_bound", inv.phi_zc_lower_bound()}};
+  j["uncertainty"] = uncertainty_note(inv);
+  json arr = json::array();
+  for (const auto& r : results) {
+    json f = json::array();
+    for (int b = 0; b < kNumInverseFlags; ++b)
+      if (r.has(static_cast<InverseFlag>(1u << b))) f.push_back(flag_name(static_cast<InverseFlag>(1u << b)));
+    const bool fitted = r.status == InverseStatus::kConverged;
+    arr.push_back({{"id", r.id},
+                   {"status", status_name(r.status)},
+                   {"message", r.message},
+                   {"n_moduli", r.n_moduli},
+                   {"phi_zc", fitted ? jest(r.phi_zc) : json(nullptr)},
+                   {"zc", fitted ? jest(r.zc) : json(nullptr)},
+                   {"ac", fitted ? jest(r.ac) : json(nullptr)},
+                   {"corr_phi_zc_ac", fitted ? jnum(r.corr_phi_zc_ac) : json(nullptr)},
+                   {"chi2", fitted ? jnum(r.chi2) : json(nullptr)},
+                   {"dof", r.dof},
+                   {"p_value", fitted ? jnum(r.p_value) : json(nullptr)},
+                   {"iterations", r.iterations},
+                   {"monte_carlo_samples_used", r.mc_samples_used},
+                   {"flags", f}});
+  }
+  j["results"] = arr;
+  return j.dump(2) + "\n";
+}
+
+std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
+                             const std::vector<InverseResult>& results) {
+  const auto& c = inv.calibration();
+  const auto& o = inv.options();
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "calibration  %s (shape %s, alpha_t %g%s)\n", ctx.calibration_path.c_str(),
+                c.shape.c_str(), c.alpha_t, c.published ? ", published values" : "");
+  out += line;
+  out += "measurements " + ctx.measurements_source + "\n";
+  out += "uncertainty  " + uncertainty_note(inv) + "\n";
+  out += "sigma        " + default_sigma_note(o) + " for moduli without their own sigma";
+  if (o.estar != 1.0) out += "; moduli divided by E* = " + num(o.estar);
+  out += "\n";
+  const int pct = static_cast<int>(std::lround(100 * o.confidence));
+  std::snprintf(line, sizeof line, "%-12s %17s %17s %17s %17s %17s %17s %6s %8s %3s %7s  %s\n", "id",
+                "PhiZc +- sigma", ("PhiZc " + std::to_string(pct) + "%").c_str(), "Zc +- sigma",
+                ("Zc " + std::to_string(pct) + "%").c_str(), "ac +- sigma",
+                ("ac " + std::to_string(pct) + "%").c_str(), "corr", "chi2", "dof", "p", "flags");
+  out += line;
+  for (const auto& r : results) {
+    auto pm = [](const Estimate& e, int prec) {
+      if (!e.available) return std::string("                -");
+      return fixed(e.value, prec, 8) + " " + fixed(e.sigma, prec, 8);
+    };
+    auto ci = [](const Estimate& e, int prec) {
+      if (!e.available) return std::string("                -");
+      return fixed(e.lower, prec, 8) + " " + fixed(e.upper, prec, 8);
+    };
+    std::string flags = r.flags_string();
+    if (r.status != InverseStatus::kConverged) {
+      std::snprintf(line, sizeof line, "%-12s %s: %s%s%s\n", r.id.c_str(), status_name(r.status), r.message.c_str(),
+                    flags.empty() ? "" : "  flags: ", flags.c_str());
+      out += line;
+      continue;
+    }
+    std::snprintf(line, sizeof line, "%-12s %s %s %s %s %s %s %6s %8s %3d %7s  %s\n", r.id.c_str(),
+                  pm(r.phi_zc, 3).c_str(), ci(r.phi_zc, 3).c_str(), pm(r.zc, 3).c_str(), ci(r.zc, 3).c_str(),
+                  pm(r.ac, 4).c_str(), ci(r.ac, 4).c_str(), fixed(r.corr_phi_zc_ac, 2, 6).c_str(),
+                  fixed(r.chi2, 2, 8).c_str(), r.dof, fixed(r.p_value, 3, 7).c_str(), flags.c_str());
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace polyelastic
