@@ -1,1 +1,3 @@
 # Google Benchmark programs (Release builds); figures go to bench/RESULTS.md.
+add_executable(bench_invert bench_invert.cpp)
+target_link_libraries(bench_invert PRIVATE polyelastic::inverse benchmark::benchmark GSL::gsl polyelastic_warnings)

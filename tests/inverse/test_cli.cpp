@@ -1,0 +1,165 @@
+// Output formats and the `polyelastic invert` command end to end (the real
+// executable): exact CSV columns, JSON, exit codes, no partial output.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "polyelastic/inverse/output.hpp"
+#include "test_support.hpp"
+
+using namespace polyelastic;
+
+namespace {
+
+const std::string kSrc = POLYELASTIC_SOURCE_DIR;
+const std::string kExe = POLYELASTIC_EXE;
+const std::string kCal = kSrc + "/data/calibrations/paper-table1-dodecahedra.json";
+const std::string kExample = kSrc + "/data/examples/measured-dodecahedra.csv";
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::string tmp(const std::string& name) { return ::testing::TempDir() + "polyelastic_inverse_" + name; }
+
+struct CmdResult {
+  int rc;
+  std::string out, err;
+};
+
+CmdResult run(const std::string& args) {
+  const std::string o = tmp("stdout.txt"), e = tmp("stderr.txt");
+  const int status = std::system((kExe + " invert " + args + " > " + o + " 2> " + e).c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
+}
+
+std::vector<std::string> split(const std::string& line, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::istringstream in(line);
+  while (std::getline(in, cur, sep)) out.push_back(cur);
+  if (!line.empty() && line.back() == sep) out.emplace_back();
+  return out;
+}
+
+const char* kColumns =
+    "id,phi_zc,phi_zc_sigma,zc,zc_sigma,ac,ac_sigma,corr_phi_zc_ac,phi_zc_lo95,phi_zc_hi95,zc_lo95,"
+    "zc_hi95,ac_lo95,ac_hi95,chi2,dof,p_value,flags";
+
+}  // namespace
+
+TEST(Output, CsvHasExactlyTheDocumentedColumns) {
+  const Inverter inv(test::dodecahedra_calibration(), InverseOptions{});
+  Measurement a = test::exact_measurement(inv.calibration().params, 6, 0.2);
+  a.id = "a";
+  Measurement b;
+  b.id = "b";
+  b.set(Modulus::K, 0.4);
+  b.phi = 0.6;
+  const std::string csv = results_to_csv(inv.invert(std::vector<Measurement>{a, b}));
+  std::istringstream in(csv);
+  std::string header, ra, rb;
+  std::getline(in, header);
+  std::getline(in, ra);
+  std::getline(in, rb);
+  EXPECT_EQ(header, kColumns);
+  const auto ca = split(ra, ','), cb = split(rb, ',');
+  ASSERT_EQ(ca.size(), 18u);
+  ASSERT_EQ(cb.size(), 18u);
+  EXPECT_EQ(ca[0], "a");
+  EXPECT_TRUE(ca[3].empty() && ca[4].empty() && ca[10].empty() && ca[11].empty());  // no Phi: no Z_c
+  EXPECT_FALSE(ca[5].empty());
+  EXPECT_EQ(ca[15], "4");
+  EXPECT_TRUE(ca[17].empty());                               // no flags
+  EXPECT_FALSE(cb[3].empty());                               // Z_c with Phi
+  EXPECT_TRUE(cb[5].empty() && cb[6].empty() && cb[7].empty() && cb[12].empty() && cb[13].empty());
+  EXPECT_TRUE(cb[16].empty());                               // no p-value without dof
+  EXPECT_EQ(cb[17], "ac_not_identifiable;no_dof");
+}
+
+TEST(Cli, InvertsShippedExampleToCsvAndJson) {
+  const std::string out = tmp("example.csv");
+  std::remove(out.c_str());
+  const CmdResult r = run("--calibration " + kCal + " --measurements " + kExample + " --out " + out);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("D01"), std::string::npos);
+  const std::string csv = slurp(out);
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, kColumns);
+  int rows = 0;
+  while (std::getline(in, line)) {
+    EXPECT_EQ(split(line, ',').size(), 18u) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 8);
+
+  const CmdResult j = run("--calibration " + kCal + " --measurements " + kExample + " --json");
+  ASSERT_EQ(j.rc, 0) << j.err;
+  const auto doc = nlohmann::json::parse(j.out);
+  EXPECT_EQ(doc["schema"], "polyelastic.inversion/1");
+  ASSERT_EQ(doc["results"].size(), 8u);
+  EXPECT_TRUE(doc["results"][7]["ac"].is_null());  // D08 has only K
+  EXPECT_TRUE(doc["results"][0]["ac"]["value"].is_number());
+}
+
+TEST(Cli, SingleMeasurementFromFlags) {
+  const CmdResult r = run("--calibration " + kCal + " --C11 1.9 --C22 1.8 --C55 0.9 --phi 0.62 --id s1 --json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const auto doc = nlohmann::json::parse(r.out);
+  EXPECT_EQ(doc["results"][0]["id"], "s1");
+  EXPECT_EQ(doc["results"][0]["dof"], 1);
+  EXPECT_TRUE(doc["results"][0]["zc"]["value"].is_number());
+}
+
+TEST(Cli, BadInputFailsWithoutTouchingTheOutput) {
+  const std::string out = tmp("kept.csv");
+  {
+    std::ofstream f(out);
+    f << "previous\n";
+  }
+  const std::string bad = tmp("bad.csv");
+  {
+    std::ofstream f(bad);
+    f << "# comment\nid,C11,C22\na,1.9,1.8\nb,1.9,-1\n";
+  }
+  CmdResult r = run("--calibration " + kCal + " --measurements " + bad + " --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(bad + ":4:"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(out), "previous\n");
+
+  r = run("--calibration " + kCal + " --measurements " + kExample + " --alpha-t 0.5 --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("alpha_t"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(out), "previous\n");
+
+  r = run("--calibration " + kCal + " --measurements " + kExample + " --alpha-t 0.8 --out " + out);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(slurp(out), "previous\n");
+
+  {
+    std::ofstream f(bad);
+    f << "id,C11,C77\na,1.9,1.8\n";
+  }
+  r = run("--calibration " + kCal + " --measurements " + bad);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(bad + ":1: unknown column 'C77'"), std::string::npos) << r.err;
+
+  r = run("--calibration " + kCal + " --measurements " + kExample + " --C11 1");  // both inputs
+  EXPECT_NE(r.rc, 0);
+  r = run("--calibration " + kCal + " --C11 -1 --C22 1");
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("command line"), std::string::npos) << r.err;
+  r = run("--calibration " + kCal + " --measurements " + kExample + " --sigma-rel 0.01 --sigma-abs 0.01");
+  EXPECT_NE(r.rc, 0);
+}
