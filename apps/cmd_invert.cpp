@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
 #include "polyelastic/inverse/run.hpp"
 
 namespace polyelastic::app {
@@ -35,7 +36,7 @@ void add_invert(CLI::App& app) {
   cmd->add_option("--calibration", a->calibration, "Calibration JSON (docs/formats.md), e.g. "
                   "data/calibrations/paper-table1-dodecahedra.json")
       ->required()->check(CLI::ExistingFile);
-  auto* meas = cmd->add_option("--measurements", a->measurements,
+  cmd->add_option("--measurements", a->measurements,
                                "Measured moduli CSV: id, any of C11 C22 C12 C23 C44 C55 K, optional "
                                "sigma_<modulus>, phi, sigma_phi (docs/formats.md)");
   std::vector<CLI::Option*> single;
@@ -49,12 +50,11 @@ void add_invert(CLI::App& app) {
   single.push_back(cmd->add_option("--phi", a->phi, "One measurement: packing fraction Phi (gives Z_c)"));
   single.push_back(cmd->add_option("--sigma-phi", a->sigma_phi, "Standard error of --phi (default 0)"));
   single.push_back(cmd->add_option("--id", a->id, "One measurement: its id in the output")->capture_default_str());
-  for (auto* o : single) meas->excludes(o);
   cmd->add_option("--estar", a->estar,
                   "E* in the unit of the moduli: moduli, their sigmas and --sigma-abs are divided by it "
                   "(default 1: moduli already over E*)");
   auto* rel = cmd->add_option("--sigma-rel", a->sigma_rel,
-                              "Relative standard error of a modulus without its own sigma")
+                              "Relative standard error (fraction: 0.01 = 1 %) of a modulus without its own sigma")
                   ->capture_default_str()->check(CLI::PositiveNumber);
   auto* abs = cmd->add_option("--sigma-abs", a->sigma_abs,
                               "Absolute standard error (unit of the moduli) of a modulus without its own "
@@ -74,7 +74,12 @@ void add_invert(CLI::App& app) {
   cmd->add_option("--out", a->out, "Write the results CSV here (atomically, only if every row succeeded)");
   cmd->add_flag("--json", a->json, "Print one JSON document on stdout instead of the table");
 
-  cmd->callback([a]() {
+  cmd->callback([a, single]() {
+    bool any_single = false;
+    for (const auto* o : single) any_single = any_single || o->count() > 0;
+    if (!a->measurements.empty() && any_single)
+      throw ConfigError("--measurements and the one-measurement options (--C11 ... --K, --phi, --id) "
+                        "exclude each other");
     InvertRequest req;
     req.calibration_path = a->calibration;
     req.measurements_path = a->measurements;
