@@ -16,3 +16,5 @@ add_subdirectory(model)
 add_subdirectory(geometry)
 add_subdirectory(micro)
 add_subdirectory(apps)
+add_subdirectory(inverse)
+
