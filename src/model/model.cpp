@@ -1,5 +1,7 @@
 #include "polyelastic/model/model.hpp"
 
+#include "polyelastic/common/error.hpp"
+
 namespace polyelastic {
 
 const std::array<std::string, kNumModelParameters>& parameter_names() {
@@ -9,8 +11,16 @@ const std::array<std::string, kNumModelParameters>& parameter_names() {
   return names;
 }
 
-int r_index(Modulus m) { return 2 + static_cast<int>(m); }
-int s_index(Modulus m) { return 2 + static_cast<int>(kNumTIModuli) + static_cast<int>(m); }
+// K has no r, s of its own (r_K = 1, s_K = 0 fix the gauge, Eq. 27): asking
+// for them is a programming error, refused rather than aliased to s_C11.
+int r_index(Modulus m) {
+  if (m == Modulus::K) throw ConfigError("r_index: K has r = 1 by definition, no parameter");
+  return 2 + static_cast<int>(m);
+}
+int s_index(Modulus m) {
+  if (m == Modulus::K) throw ConfigError("s_index: K has s = 0 by definition, no parameter");
+  return 2 + static_cast<int>(kNumTIModuli) + static_cast<int>(m);
+}
 
 ParameterVector ModelParameters::to_vector() const {
   ParameterVector p;

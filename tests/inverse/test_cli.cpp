@@ -8,6 +8,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
+
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include "polyelastic/inverse/output.hpp"
@@ -29,7 +31,11 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-std::string tmp(const std::string& name) { return ::testing::TempDir() + "polyelastic_inverse_" + name; }
+// ctest runs the discovered tests as parallel processes: file names carry the
+// pid so that two tests never share an output file.
+std::string tmp(const std::string& name) {
+  return ::testing::TempDir() + "polyelastic_inverse_" + std::to_string(::getpid()) + "_" + name;
+}
 
 struct CmdResult {
   int rc;

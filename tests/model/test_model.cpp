@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "polyelastic/common/error.hpp"
 #include "polyelastic/model/model.hpp"
 
 using namespace polyelastic;
@@ -52,4 +53,6 @@ TEST(Model, VectorRoundTrip) {
   EXPECT_EQ(q.to_vector(), p.to_vector());
   EXPECT_EQ(parameter_names()[r_index(Modulus::C23)], "r_C23");
   EXPECT_EQ(parameter_names()[s_index(Modulus::C55)], "s_C55");
+  EXPECT_THROW(r_index(Modulus::K), ConfigError);
+  EXPECT_THROW(s_index(Modulus::K), ConfigError);
 }
