@@ -6,3 +6,6 @@ target_link_libraries(polyelastic PRIVATE
   polyelastic::model
   CLI11::CLI11
   polyelastic_warnings)
+# fit: trajectories -> calibration (polyelastic::fit)
+target_sources(polyelastic PRIVATE cmd_fit.cpp)
+target_link_libraries(polyelastic PRIVATE polyelastic::fit)

@@ -7,5 +7,6 @@
 namespace polyelastic::app {
 
 void add_emt(CLI::App& app);
+void add_fit(CLI::App& app);
 
 }  // namespace polyelastic::app

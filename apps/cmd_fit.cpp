@@ -1,0 +1,236 @@
+// `polyelastic fit`: trajectories -> calibration JSON (Eq. 29 parameters with
+// their covariance). Parses options, calls fit_calibration(), prints.
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/fit/fit.hpp"
+#include "polyelastic/model/calibration.hpp"
+#include "polyelastic/model/trajectory.hpp"
+
+namespace polyelastic::app {
+
+namespace {
+
+struct FitArgs {
+  std::vector<std::string> trajectories;
+  std::string out;
+  std::string method = "joint";
+  bool constraints = false;
+  std::string loss = "none";
+  double loss_scale = 0;
+  double max_strain = 0;
+  bool all_rows = false;
+  double alpha_t = -1;
+  double sigma_rel = 0;
+  std::string moduli = "C11,C22,C12,C23,C44,C55";
+};
+
+// Paper Table 1, the "Simulation" rows, AS PRINTED - for display next to a fit
+// only (reference, never used in any computation of the fit). Order:
+// n m r11 r22 r12 r23 r44 r55 s11 s22 s12 s23 s44 s55 (parameter_names()).
+struct Table1Row {
+  const char* label;
+  double v[kNumModelParameters];
+};
+constexpr Table1Row kTable1[] = {
+    {"dodecahedra", {-0.378, 0.145, 2.617, 2.542, 0.225, 0.213, 1.132, 1.234, 4.151, -3.258, 0.387, 0.100, -1.694, 0.500}},
+    {"icosahedra", {-0.400, 0.150, 2.547, 2.563, 0.223, 0.215, 1.154, 1.172, 4.565, -3.482, 0.500, 0.200, -2.176, 0.932}},
+    {"spheres", {-0.265, 0.160, 2.490, 2.490, 0.240, 0.250, 1.065, 1.087, 3.105, -2.812, 0.255, 0.080, -2.000, 0.120}},
+};
+
+const Table1Row* table1_for(std::string shape) {
+  std::transform(shape.begin(), shape.end(), shape.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (shape.rfind("dodecahed", 0) == 0) return &kTable1[0];
+  if (shape.rfind("icosahed", 0) == 0) return &kTable1[1];
+  if (shape.rfind("sphere", 0) == 0) return &kTable1[2];
+  return nullptr;
+}
+
+std::string command_line(const FitArgs& a) {
+  std::ostringstream s;
+  s << "polyelastic fit --trajectory";
+  for (const auto& t : a.trajectories) s << ' ' << t;
+  s << " --out " << a.out << " --method " << a.method;
+  if (a.constraints) s << " --constraints";
+  if (a.loss != "none") s << " --loss " << a.loss;
+  if (a.loss_scale > 0) s << " --loss-scale " << a.loss_scale;
+  if (a.max_strain > 0) s << " --max-strain " << a.max_strain;
+  if (a.all_rows) s << " --all-rows";
+  if (a.alpha_t >= 0) s << " --alpha-t " << a.alpha_t;
+  if (a.sigma_rel > 0) s << " --sigma-rel " << a.sigma_rel;
+  if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
+  return s.str();
+}
+
+void run_fit(const FitArgs& a) {
+  FitOptions o;
+  o.method = fit_method_from_string(a.method);
+  o.constraints = a.constraints;
+  o.loss = fit_loss_from_string(a.loss);
+  o.loss_scale = a.loss_scale;
+  if (a.all_rows && a.max_strain > 0) throw ConfigError("--all-rows and --max-strain exclude each other");
+  if (a.all_rows) o.selection = RowSelection::All;
+  if (a.max_strain > 0) {
+    o.selection = RowSelection::MaxStrain;
+    o.max_strain = a.max_strain;
+  }
+  if (a.alpha_t >= 0) o.alpha_t = a.alpha_t;
+  if (a.sigma_rel > 0) {
+    std::array<double, 6> s;
+    s.fill(a.sigma_rel);
+    o.sigma_rel = s;
+  }
+  o.use_modulus.fill(false);
+  {
+    std::stringstream ss(a.moduli);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      const Modulus m = modulus_from_name(item);
+      if (m == Modulus::K)
+        throw ConfigError("K is not fitted: it is Eq. 23 of C11..C23 (see 'polyelastic fit --help')");
+      o.use_modulus[static_cast<std::size_t>(m)] = true;
+    }
+  }
+  o.command_line = command_line(a);
+  o.validate();
+
+  std::vector<Trajectory> trajs;
+  for (const auto& p : a.trajectories) trajs.push_back(read_trajectory(p));
+
+  FitSummary sum;
+  const Calibration cal = fit_calibration(trajs, o, &sum);
+  if (sum.status != FitStatus::Converged)
+    throw NumericalError(sum.message + "; no calibration written");
+
+  std::printf("polyelastic fit: %zu trajectories, shape %s, alpha_t %g\n", trajs.size(), cal.shape.c_str(),
+              cal.alpha_t);
+  std::printf("method %s, constraints %s, loss %s\n",
+              o.method == FitMethod::Joint ? "joint (Ceres)" : "two-stage (paper Sect. 6.2, linear)",
+              o.constraints ? "on (sum_w s = 0, Eq. 6)" : "off", to_string(o.loss));
+  const char* rule = o.selection == RowSelection::PrePeak
+                         ? "pre-peak: rows up to and including the maximum of q/p in each file"
+                         : o.selection == RowSelection::MaxStrain ? "rows with eps_q <= --max-strain"
+                                                                   : "all rows";
+  std::printf("\nRow selection (%s):\n", rule);
+  std::size_t width = 4;
+  for (const auto& f : sum.files) width = std::max(width, f.path.size());
+  std::printf("  %-*s %5s %5s  %s\n", static_cast<int>(width), "file", "rows", "used", "detail");
+  for (const auto& f : sum.files)
+    std::printf("  %-*s %5zu %5zu  %s\n", static_cast<int>(width), f.path.c_str(), f.n_rows, f.n_used,
+                f.reason.c_str());
+
+  std::printf("\nFit: %s\n", sum.message.c_str());
+  std::printf("  %d rows, %d moduli, %d free parameters, chi2 = %.1f, dof = %d, RMS relative residual %.3f %%\n",
+              sum.n_instances, sum.n_points, sum.n_free, sum.chi2, sum.dof, 100 * sum.rms);
+  std::printf("  Phi Z_c in [%.3f, %.3f], a_c in [%.3f, %.3f]\n", cal.fit.phi_zc_min, cal.fit.phi_zc_max,
+              cal.fit.ac_min, cal.fit.ac_max);
+  std::printf("  relative noise per modulus (%s):", sum.sigma_estimated ? "estimated" : "given");
+  for (std::size_t j = 0; j < 6; ++j)
+    if (o.use_modulus[j]) std::printf("  %s %.3f %%", kModulusNames[j], 100 * sum.sigma_rel[j]);
+  std::printf("\n");
+  if (sum.sigma_estimated && o.loss == FitLoss::None)
+    std::printf("  (sigma estimated from the residuals: chi2 = dof by construction)\n");
+
+  const Table1Row* t1 = table1_for(cal.shape);
+  // Table 1 in this fit's gauge (sum_w r = 1), so that the difference in
+  // sigma units compares like with like.
+  ParameterVector t1g = ParameterVector::Zero();
+  double c = 1;
+  if (t1) {
+    ParameterVector v;
+    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
+    const ModelParameters g = canonical_gauge(ModelParameters::from_vector(v));
+    t1g = g.to_vector();
+    c = g.n / v[kIndexN];
+  }
+  std::printf("\nParameters (gauge sum_w r = 1, Eq. 23 weights: K = E*(n + m Phi Z_c) at a_c = 0):\n");
+  if (t1) {
+    std::printf("  reference column: paper Table 1, 'Simulation (%s)', published values as printed,\n"
+                "  shown for comparison only\n",
+                t1->label);
+    std::printf("  %-6s %10s %10s  | %8s %10s\n", "", "value", "sigma", "Table 1", "diff/sigma");
+  } else
+    std::printf("  %-6s %10s %10s   (no paper Table 1 row for shape '%s')\n", "", "value", "sigma",
+                cal.shape.c_str());
+  const ParameterVector p = cal.params.to_vector();
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    const double s = std::sqrt(std::max(0.0, (*cal.covariance)(k, k)));
+    std::printf("  %-6s %10.4f %10.4f", parameter_names()[k].c_str(), p[k], s);
+    if (t1)
+      std::printf("  | %8.3f %10.1f", t1->v[k], s > 0 ? (p[k] - t1g[k]) / s : 0.0);
+    std::printf("\n");
+  }
+  if (t1)
+    std::printf("  diff/sigma compares with the Table 1 row brought to this gauge (its sum_w r = %.4f:\n"
+                "  (n, m) x %.4f, (r, s) / %.4f).\n",
+                c, c, c);
+  std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
+  std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
+              o.constraints ? "  (imposed)" : "");
+  std::printf("  r22 - r23 - 2 r44       = %+.4f +- %.4f%s\n", sum.ti_r, sum.ti_r_sigma,
+              o.constraints ? "  (imposed)" : "");
+  std::printf("  s22 - s23 - 2 s44       = %+.4f +- %.4f%s\n", sum.ti_s, sum.ti_s_sigma,
+              o.constraints ? "  (imposed)" : "");
+  std::printf("  file K vs Eq. 23 of the file's C: max relative deviation %.2e (K is never fitted)\n",
+              sum.k_column_max_rel_dev);
+
+  write_calibration(a.out, cal);
+  std::printf("\nwrote %s\n", a.out.c_str());
+}
+
+}  // namespace
+
+void add_fit(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "fit",
+      "Fit Eq. 29, C_ij/E* = (n + m Phi Z_c)(r_ij + s_ij a_c), to trajectory CSVs and write a calibration JSON.\n"
+      "Data: C11 C22 C12 C23 C44 C55 of the selected rows (the K column is Eq. 23 of them and is not fitted).\n"
+      "Gauge: sum_w r = 1 with the Eq. 23 weights, i.e. K = E*(n + m Phi Z_c) at a_c = 0.\n"
+      "Noise: relative error per modulus, estimated from the residuals unless --sigma-rel is given.");
+  auto a = std::make_shared<FitArgs>();
+  cmd->add_option("--trajectory", a->trajectories,
+                  "Trajectory CSV file(s) of one shape and alpha_t (docs/formats.md, 'Trajectory CSV')")
+      ->required()
+      ->expected(1, -1);
+  cmd->add_option("--out", a->out, "Calibration JSON to write (atomically; nothing is written on error)")
+      ->required();
+  cmd->add_option("--method", a->method,
+                  "joint: all moduli of all rows in one Ceres fit; two-stage: the paper's linear fits "
+                  "(K = n + m Phi Z_c, then C_ij/K = r_ij + s_ij a_c)")
+      ->check(CLI::IsMember({"joint", "two-stage"}))
+      ->capture_default_str();
+  cmd->add_flag("--constraints", a->constraints,
+                "Impose sum_w s = 0 (K independent of a_c, Eq. 27) and Eq. 6 (r22 - r23 = 2 r44, "
+                "s22 - s23 = 2 s44) exactly (joint only)");
+  cmd->add_option("--loss", a->loss, "Robust loss on the normalized residuals (joint only)")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}))
+      ->capture_default_str();
+  cmd->add_option("--loss-scale", a->loss_scale,
+                  "Loss scale in units of the residual sigma (default: huber 1.345, cauchy 2.385)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-strain", a->max_strain,
+                  "Use rows with eps_q <= this strain (dimensionless) instead of the pre-peak rows")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--all-rows", a->all_rows,
+                "Use every row (default: rows up to and including the peak of q/p, per file)");
+  cmd->add_option("--alpha-t", a->alpha_t,
+                  "Stiffness ratio k_t/k_n of the calibration; must match the files' 'alpha_t' metadata "
+                  "(default: taken from it)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--sigma-rel", a->sigma_rel,
+                  "Known relative error of every modulus (e.g. 0.01 = 1 %); then chi2 tests the fit "
+                  "(default: sigma per modulus estimated from the residuals)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--moduli", a->moduli,
+                  "Comma-separated moduli to fit; only C44 may be left out, with --constraints")
+      ->capture_default_str();
+  cmd->callback([a]() { run_fit(*a); });
+}
+
+}  // namespace polyelastic::app

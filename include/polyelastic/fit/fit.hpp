@@ -1,0 +1,152 @@
+#pragma once
+// Calibration of the macro-elasticity model, paper Eq. 29,
+//   C_ij / E* = (n + m Phi Z_c)(r_ij + s_ij a_c),
+// from trajectories (one row per probe instance, model/trajectory.hpp).
+//
+// Gauge. Eq. 29 is invariant under (n, m) -> c (n, m), (r, s) -> (r, s) / c, so
+// one condition must fix c. DESIGN.md fixes it by K = E*(n + m Phi Z_c) with K
+// of Eq. 23, K = sum_w C = (C11 + 2 C22 + 4 C12 + 2 C23) / 9. The K column of a
+// trajectory is itself computed from C11..C23 by Eq. 23, so it is not data: a
+// residual on K would count the noise of those four moduli twice and make the
+// covariance wrong. Its exact counterpart is a condition on the parameters:
+//   sum_w r = 1  (gauge: K at a_c = 0 is n + m Phi Z_c; always imposed),
+//   sum_w s = 0  (K does not depend on a_c, as Eq. 27 states; with constraints).
+// So the data are C11..C55 only, the gauge sum_w r = 1 is always exact, and
+// FitOptions::constraints adds sum_w s = 0 and the Eq. 6 relations
+// r22 - r23 = 2 r44, s22 - s23 = 2 s44. Without constraints, s_K = sum_w s and
+// the Eq. 6 residuals are estimated with their errors and reported (a test of
+// the model: FitSummary::s_K, ti_r, ti_s).
+//
+// Noise model. Each modulus has a relative error, C_obs = C (1 + sigma_ij e),
+// e ~ N(0, 1), independent between moduli and rows, with one sigma_ij per
+// modulus (C12 and C23 are small differences and much noisier than C11).
+// Weights are 1 / (sigma_ij C_model) with C_model from the previous iterate
+// (iteratively reweighted least squares, so the weights do not correlate with
+// the noise and the estimate is unbiased to first order). sigma_ij is either
+// given (FitOptions::sigma_rel) or estimated from the residuals of its modulus,
+//   sigma_ij^2 = RSS_ij / (N_ij - sum_rows h),
+// h the leverages (diagonal of the hat matrix), i.e. with the degrees of
+// freedom the parameters take from that modulus; then chi2 = dof by
+// construction and the covariance is the Gauss-Newton inverse with the
+// estimated sigmas, which is what "scaled by the residual variance" means for
+// a fit with several variance components.
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "polyelastic/model/calibration.hpp"
+#include "polyelastic/model/model.hpp"
+#include "polyelastic/model/trajectory.hpp"
+
+namespace polyelastic {
+
+enum class FitMethod { Joint, TwoStage };
+enum class FitLoss { None, Huber, Cauchy };
+enum class RowSelection {
+  PrePeak,    ///< rows up to and including the maximum of q_over_p, per file (default)
+  MaxStrain,  ///< rows with eps_q <= max_strain
+  All         ///< every row
+};
+
+const char* to_string(FitMethod m);
+const char* to_string(FitLoss l);
+const char* to_string(RowSelection s);
+/// "joint" | "two-stage", "none" | "huber" | "cauchy"; ConfigError otherwise.
+FitMethod fit_method_from_string(const std::string& s);
+FitLoss fit_loss_from_string(const std::string& s);
+
+struct FitOptions {
+  FitMethod method = FitMethod::Joint;
+  /// Impose sum_w s = 0 and Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44)
+  /// exactly; the gauge sum_w r = 1 is always imposed.
+  bool constraints = false;
+  /// Robust loss on the normalized residuals (C_model - C_obs) / (sigma C_model).
+  FitLoss loss = FitLoss::None;
+  /// Loss scale in units of sigma; 0 = the usual 95 %-efficiency value
+  /// (Huber 1.345, Cauchy 2.385).
+  double loss_scale = 0;
+  RowSelection selection = RowSelection::PrePeak;
+  double max_strain = 0;  ///< bound on eps_q for RowSelection::MaxStrain (> 0)
+  /// Moduli that enter the fit (order C11 C22 C12 C23 C44 C55). C11, C22, C12,
+  /// C23 fix the gauge (Eq. 23) and C55 has no other source, so only C44 may
+  /// be left out, and only with constraints (then r44, s44 follow from Eq. 6).
+  std::array<bool, 6> use_modulus = {true, true, true, true, true, true};
+  /// Given relative errors per modulus; nullopt = estimated from the residuals.
+  std::optional<std::array<double, 6>> sigma_rel;
+  /// alpha_t the calibration is for; nullopt = taken from the files' metadata.
+  /// When both are present they must agree (1e-9).
+  std::optional<double> alpha_t;
+  int max_iterations = 200;   ///< Ceres iterations per solve
+  int max_reweightings = 50;  ///< outer IRLS / variance-estimation iterations
+  /// Recorded in the calibration's provenance (the command that ran the fit).
+  std::string command_line;
+
+  /// Throws ConfigError for an invalid combination or value.
+  void validate() const;
+};
+
+/// How the rows of one file were selected.
+struct FileSelection {
+  std::string path;
+  std::size_t n_rows = 0;      ///< rows in the file
+  std::size_t n_used = 0;      ///< rows that entered the fit
+  std::vector<bool> used;      ///< per row: entered the fit
+  std::size_t peak_row = 0;    ///< 0-based row of the q_over_p maximum (PrePeak)
+  std::size_t peak_line = 0;   ///< its line in the file
+  double peak_q_over_p = 0;
+  double peak_eps_q = 0;
+  std::string reason;          ///< why rows were excluded, in words
+};
+
+enum class FitStatus { Converged, NotConverged };
+
+struct FitSummary {
+  FitStatus status = FitStatus::NotConverged;
+  std::string message;
+  FitMethod method = FitMethod::Joint;
+  std::vector<FileSelection> files;
+  int n_instances = 0;    ///< rows used
+  int n_points = 0;       ///< moduli values used
+  int n_free = 0;         ///< free parameters (14 minus imposed relations)
+  double chi2 = 0;        ///< sum of squared normalized residuals
+  int dof = 0;            ///< n_points - n_free
+  double rms = 0;         ///< RMS relative residual (C_obs - C_model) / C_model
+  int iterations = 0;     ///< Ceres iterations, all solves
+  int reweightings = 0;   ///< outer iterations (weights and sigma updates)
+  std::array<double, 6> sigma_rel{};  ///< relative error per modulus (given or estimated)
+  bool sigma_estimated = true;
+  std::array<double, 6> rms_rel{};    ///< RMS relative residual per modulus
+  /// sum_w s (K's dependence on a_c) and the Eq. 6 residuals
+  /// r22 - r23 - 2 r44, s22 - s23 - 2 s44, each with its standard error
+  /// (exactly 0 with constraints).
+  double s_K = 0, s_K_sigma = 0;
+  double ti_r = 0, ti_r_sigma = 0;
+  double ti_s = 0, ti_s_sigma = 0;
+  /// Largest |K_file - K_Eq23(C)| / K_Eq23 over the used rows: K is never
+  /// fitted (see above), this only tells whether the file's K is Eq. 23's.
+  double k_column_max_rel_dev = 0;
+};
+
+/// Fits Eq. 29 to the selected rows of all trajectories jointly (Ceres, or the
+/// paper's two-stage linear fit). The calibration carries the parameters in the
+/// gauge sum_w r = 1, their covariance in parameter_names() order, the fit
+/// diagnostics and the provenance. Throws ConfigError (invalid options),
+/// InputError (no trajectories, files for different shapes or alpha_t, missing
+/// alpha_t, a used modulus <= 0, too few rows), NumericalError (parameters not
+/// identifiable, e.g. all rows at one a_c).
+Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const FitOptions& options,
+                            FitSummary* summary = nullptr);
+
+/// Row selection of one file (exposed for reporting and tests).
+FileSelection select_rows(const Trajectory& t, const FitOptions& options);
+
+/// The same model in the gauge sum_w r = 1 (Eq. 23 weights): (n, m) * c,
+/// (r, s) / c with c = sum_w r. Predictions are unchanged.
+ModelParameters canonical_gauge(const ModelParameters& p);
+
+/// Eq. 23 weights of C11 C22 C12 C23 C44 C55 in K: (1, 2, 4, 2, 0, 0) / 9.
+const std::array<double, 6>& bulk_weights();
+
+}  // namespace polyelastic

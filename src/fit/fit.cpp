@@ -1,0 +1,415 @@
+#include "polyelastic/fit/fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "internal.hpp"
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic {
+
+using fit_detail::FitData;
+using fit_detail::FitResult;
+
+const char* to_string(FitMethod m) { return m == FitMethod::Joint ? "joint" : "two-stage"; }
+const char* to_string(FitLoss l) {
+  switch (l) {
+    case FitLoss::None: return "none";
+    case FitLoss::Huber: return "huber";
+    case FitLoss::Cauchy: return "cauchy";
+  }
+  return "none";
+}
+const char* to_string(RowSelection s) {
+  switch (s) {
+    case RowSelection::PrePeak: return "pre-peak";
+    case RowSelection::MaxStrain: return "max-strain";
+    case RowSelection::All: return "all";
+  }
+  return "pre-peak";
+}
+
+FitMethod fit_method_from_string(const std::string& s) {
+  if (s == "joint") return FitMethod::Joint;
+  if (s == "two-stage") return FitMethod::TwoStage;
+  throw ConfigError("unknown fit method '" + s + "' (expected joint or two-stage)");
+}
+
+FitLoss fit_loss_from_string(const std::string& s) {
+  if (s == "none") return FitLoss::None;
+  if (s == "huber") return FitLoss::Huber;
+  if (s == "cauchy") return FitLoss::Cauchy;
+  throw ConfigError("unknown loss '" + s + "' (expected none, huber or cauchy)");
+}
+
+const std::array<double, 6>& bulk_weights() {
+  // Eq. 23: K = (C11 + 4 C12 + 2 C22 + 2 C23) / 9, in the order C11 C22 C12 C23 C44 C55.
+  static const std::array<double, 6> w = {1.0 / 9, 2.0 / 9, 4.0 / 9, 2.0 / 9, 0.0, 0.0};
+  return w;
+}
+
+ModelParameters canonical_gauge(const ModelParameters& p) {
+  const auto& w = bulk_weights();
+  const auto r = p.r.as_array();
+  double c = 0;
+  for (int j = 0; j < 6; ++j) c += w[j] * r[j];
+  if (!(std::abs(c) > 0)) throw NumericalError("canonical_gauge: sum_w r = 0, the gauge cannot be fixed");
+  ParameterVector v = p.to_vector();
+  v[kIndexN] *= c;
+  v[kIndexM] *= c;
+  for (int q = 2; q < kNumModelParameters; ++q) v[q] /= c;
+  return ModelParameters::from_vector(v);
+}
+
+void FitOptions::validate() const {
+  if (selection == RowSelection::MaxStrain && !(std::isfinite(max_strain) && max_strain > 0))
+    throw ConfigError("max_strain must be a positive finite eps_q bound");
+  if (!(std::isfinite(loss_scale) && loss_scale >= 0))
+    throw ConfigError("loss_scale must be >= 0 (0 = the default of the loss)");
+  if (loss == FitLoss::None && loss_scale > 0)
+    throw ConfigError("a loss scale is given but no robust loss (choose huber or cauchy)");
+  if (method == FitMethod::TwoStage) {
+    if (constraints)
+      throw ConfigError("constraints apply to the joint fit only (the two-stage fit satisfies sum_w r = 1 "
+                        "and sum_w s = 0 by construction, and cannot impose Eq. 6)");
+    if (loss != FitLoss::None) throw ConfigError("a robust loss applies to the joint fit only");
+    for (bool u : use_modulus)
+      if (!u) throw ConfigError("the two-stage fit uses all six moduli");
+  }
+  const Modulus required[] = {Modulus::C11, Modulus::C22, Modulus::C12, Modulus::C23, Modulus::C55};
+  for (Modulus m : required)
+    if (!use_modulus[static_cast<std::size_t>(m)])
+      throw ConfigError(std::string("modulus ") + name(m) +
+                        (m == Modulus::C55 ? " cannot be left out: nothing else determines r_C55, s_C55"
+                                           : " cannot be left out: the gauge is fixed by K of Eq. 23, "
+                                             "which needs C11, C22, C12 and C23"));
+  if (!use_modulus[static_cast<std::size_t>(Modulus::C44)] && !constraints)
+    throw ConfigError("C44 can be left out only with constraints (r_C44, s_C44 then follow from Eq. 6)");
+  if (sigma_rel)
+    for (std::size_t j = 0; j < 6; ++j)
+      if (use_modulus[j] && !(std::isfinite((*sigma_rel)[j]) && (*sigma_rel)[j] > 0))
+        throw ConfigError(std::string("sigma_rel of ") + kModulusNames[j] + " must be positive and finite");
+  if (alpha_t && !(*alpha_t >= 0 && *alpha_t <= 1)) throw ConfigError("alpha_t must lie in [0, 1]");
+  if (max_iterations < 1 || max_reweightings < 1)
+    throw ConfigError("max_iterations and max_reweightings must be >= 1");
+}
+
+FileSelection select_rows(const Trajectory& t, const FitOptions& o) {
+  FileSelection s;
+  s.path = t.path;
+  s.n_rows = t.rows.size();
+  s.used.assign(s.n_rows, false);
+  if (s.n_rows == 0) {
+    s.reason = "no rows";
+    return s;
+  }
+  char buf[256];
+  switch (o.selection) {
+    case RowSelection::All:
+      s.used.assign(s.n_rows, true);
+      s.reason = "all rows used (--all-rows)";
+      break;
+    case RowSelection::MaxStrain: {
+      for (std::size_t i = 0; i < s.n_rows; ++i) s.used[i] = t.rows[i].eps_q <= o.max_strain;
+      const auto n = static_cast<std::size_t>(std::count(s.used.begin(), s.used.end(), true));
+      std::snprintf(buf, sizeof buf, "%zu rows with eps_q > %g excluded", s.n_rows - n, o.max_strain);
+      s.reason = buf;
+      break;
+    }
+    case RowSelection::PrePeak: {
+      // First maximum of q/p in file order (the order of the run): the stress
+      // peak. Post-peak softening departs from Eq. 29 (paper Sect. 6.2, Fig. 9).
+      std::size_t k = 0;
+      for (std::size_t i = 1; i < s.n_rows; ++i)
+        if (t.rows[i].q_over_p > t.rows[k].q_over_p) k = i;
+      for (std::size_t i = 0; i <= k; ++i) s.used[i] = true;
+      s.peak_row = k;
+      s.peak_line = k < t.row_line.size() ? t.row_line[k] : 0;
+      s.peak_q_over_p = t.rows[k].q_over_p;
+      s.peak_eps_q = t.rows[k].eps_q;
+      if (k + 1 == s.n_rows)
+        std::snprintf(buf, sizeof buf,
+                      "peak of q/p (%.4g) at the last row, eps_q = %.4g: no post-peak rows to exclude",
+                      s.peak_q_over_p, s.peak_eps_q);
+      else
+        std::snprintf(buf, sizeof buf,
+                      "%zu post-peak rows excluded (after the peak of q/p = %.4g at eps_q = %.4g, line %zu)",
+                      s.n_rows - k - 1, s.peak_q_over_p, s.peak_eps_q, s.peak_line);
+      s.reason = buf;
+      break;
+    }
+  }
+  s.n_used = static_cast<std::size_t>(std::count(s.used.begin(), s.used.end(), true));
+  return s;
+}
+
+namespace fit_detail {
+
+int FitData::points() const {
+  int per_row = 0;
+  for (bool u : use) per_row += u ? 1 : 0;
+  return per_row * static_cast<int>(rows());
+}
+
+void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
+  const auto& w = bulk_weights();
+  const int k = o.constraints ? 4 : 1;
+  C->setZero(k, kNumModelParameters);
+  d->setZero(k);
+  // Gauge: sum_w r = 1, i.e. K at a_c = 0 is n + m Phi Z_c (Eqs. 23, 27).
+  for (int j = 0; j < 6; ++j) (*C)(0, r_index(static_cast<Modulus>(j))) = w[j];
+  (*d)(0) = 1.0;
+  if (o.constraints) {
+    // sum_w s = 0: K independent of a_c (Eq. 27).
+    for (int j = 0; j < 6; ++j) (*C)(1, s_index(static_cast<Modulus>(j))) = w[j];
+    // Eq. 6 for every a_c: r22 - r23 - 2 r44 = 0 and s22 - s23 - 2 s44 = 0.
+    (*C)(2, r_index(Modulus::C22)) = 1;
+    (*C)(2, r_index(Modulus::C23)) = -1;
+    (*C)(2, r_index(Modulus::C44)) = -2;
+    (*C)(3, s_index(Modulus::C22)) = 1;
+    (*C)(3, s_index(Modulus::C23)) = -1;
+    (*C)(3, s_index(Modulus::C44)) = -2;
+  }
+}
+
+std::array<double, 6> estimate_sigma(const FitData& data, const ParameterVector& p,
+                                     const std::array<double, 6>& leverage, bool robust) {
+  const ModelParameters mp = ModelParameters::from_vector(p);
+  std::array<double, 6> sigma{};
+  const std::size_t N = data.rows();
+  std::vector<double> e(N);
+  for (int j = 0; j < 6; ++j) {
+    if (!data.use[j]) continue;
+    double rss = 0;
+    for (std::size_t i = 0; i < N; ++i) {
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      e[i] = (data.y[i][j] - mu) / mu;
+      rss += e[i] * e[i];
+    }
+    const double dof = static_cast<double>(N) - leverage[j];
+    if (!(dof > 0))
+      throw NumericalError(std::string("too few rows to estimate the noise of ") + kModulusNames[j]);
+    double s;
+    if (robust) {
+      // 1.4826 median|e| is sigma for Gaussian noise and ignores outliers;
+      // the factor sqrt(N / dof) carries the leverage correction over.
+      for (auto& v : e) v = std::abs(v);
+      std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(N / 2), e.end());
+      s = 1.4826 * e[N / 2] * std::sqrt(static_cast<double>(N) / dof);
+    } else {
+      s = std::sqrt(rss / dof);
+    }
+    sigma[static_cast<std::size_t>(j)] = std::max(s, kSigmaFloor);
+  }
+  return sigma;
+}
+
+}  // namespace fit_detail
+
+namespace {
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
+  return std::sqrt(std::max(0.0, c.dot(cov * c)));
+}
+
+}  // namespace
+
+Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const FitOptions& o,
+                            FitSummary* summary_out) {
+  o.validate();
+  if (trajectories.empty()) throw InputError("", 0, "no trajectory to fit");
+
+  FitSummary sum;
+  sum.method = o.method;
+  FitData data;
+  data.use = o.use_modulus;
+  std::set<std::string> shapes;
+  std::set<double> alphas, frictions;
+  const auto& w = bulk_weights();
+  for (const auto& t : trajectories) {
+    if (const auto s = t.meta("shape"); s && !s->empty()) shapes.insert(*s);
+    if (const auto a = t.meta_number("alpha_t")) {
+      if (o.alpha_t && std::abs(*a - *o.alpha_t) > 1e-9)
+        throw InputError(t.path, 0, "metadata alpha_t = " + *t.meta("alpha_t") +
+                                        " differs from the requested alpha_t = " + std::to_string(*o.alpha_t));
+      alphas.insert(*a);
+    }
+    if (const auto mu = t.meta_number("mu")) frictions.insert(*mu);
+
+    FileSelection sel = select_rows(t, o);
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      if (!sel.used[i]) continue;
+      const TrajectoryRow& r = t.rows[i];
+      const auto y = r.moduli();
+      for (std::size_t j = 0; j < 6; ++j)
+        if (data.use[j] && !(y[j] > 0))
+          throw InputError(t.path, i < t.row_line.size() ? t.row_line[i] : 0,
+                           std::string(kModulusNames[j]) + " = " + std::to_string(y[j]) +
+                               " is not positive: the relative-error noise model needs positive moduli "
+                               "(exclude the row with --max-strain, or leave the modulus out)");
+      double keq = 0;
+      for (std::size_t j = 0; j < 6; ++j) keq += w[j] * y[j];
+      sum.k_column_max_rel_dev = std::max(sum.k_column_max_rel_dev, std::abs(r.K - keq) / std::abs(keq));
+      data.x.push_back(r.phi_zc());
+      data.a.push_back(r.ac);
+      data.y.push_back(y);
+      data.where.push_back(t.where(i));
+    }
+    sum.files.push_back(std::move(sel));
+  }
+  if (shapes.size() > 1)
+    throw InputError(trajectories.front().path, 0,
+                     "trajectories of different shapes ('" + *shapes.begin() + "', '" + *shapes.rbegin() +
+                         "') cannot be fitted together: Eq. 29's parameters depend on the shape");
+  if (alphas.size() > 1)
+    throw InputError(trajectories.front().path, 0,
+                     "trajectories with different alpha_t cannot be fitted together");
+  double alpha_t;
+  if (o.alpha_t) alpha_t = *o.alpha_t;
+  else if (!alphas.empty()) alpha_t = *alphas.begin();
+  else
+    throw InputError(trajectories.front().path, 0,
+                     "alpha_t is unknown: no 'alpha_t' metadata in the files and none given (--alpha-t)");
+
+  Eigen::MatrixXd Crel;
+  Eigen::VectorXd drel;
+  fit_detail::relations(o, &Crel, &drel);
+  const int n_free = kNumModelParameters - static_cast<int>(Crel.rows()) -
+                     (o.method == FitMethod::TwoStage ? 1 : 0);
+  if (data.rows() < 3 || data.points() <= n_free)
+    throw InputError(trajectories.front().path, 0,
+                     "too few rows selected (" + std::to_string(data.rows()) + " rows, " +
+                         std::to_string(data.points()) + " moduli) for " + std::to_string(n_free) +
+                         " free parameters");
+
+  FitResult res;
+  if (o.method == FitMethod::TwoStage) {
+    res = fit_detail::fit_two_stage(data, o);
+  } else {
+    // The two-stage result is linear, needs no start, and lies in the gauge:
+    // a start close to the joint optimum.
+    FitOptions lin;
+    lin.sigma_rel = o.sigma_rel;
+    const ParameterVector start = fit_detail::fit_two_stage(data, lin).p;
+    res = fit_detail::fit_joint(data, o, start);
+  }
+
+  // Diagnostics.
+  const ModelParameters mp = ModelParameters::from_vector(res.p);
+  double ss = 0;
+  std::array<double, 6> ssj{};
+  for (std::size_t i = 0; i < data.rows(); ++i)
+    for (std::size_t j = 0; j < 6; ++j) {
+      if (!data.use[j]) continue;
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      const double e = (data.y[i][j] - mu) / mu;
+      ss += e * e;
+      ssj[j] += e * e;
+    }
+  sum.status = res.converged ? FitStatus::Converged : FitStatus::NotConverged;
+  sum.message = res.message;
+  sum.n_instances = static_cast<int>(data.rows());
+  sum.n_points = data.points();
+  sum.n_free = res.n_free;
+  sum.chi2 = res.chi2;
+  sum.dof = sum.n_points - sum.n_free;
+  sum.rms = std::sqrt(ss / sum.n_points);
+  for (std::size_t j = 0; j < 6; ++j)
+    sum.rms_rel[j] = data.use[j] ? std::sqrt(ssj[j] / static_cast<double>(data.rows())) : 0.0;
+  sum.iterations = res.iterations;
+  sum.reweightings = res.reweightings;
+  sum.sigma_rel = res.sigma_rel;
+  sum.sigma_estimated = !o.sigma_rel.has_value();
+  ParameterVector c = ParameterVector::Zero();
+  for (std::size_t j = 0; j < 6; ++j) c[s_index(static_cast<Modulus>(j))] = w[j];
+  sum.s_K = c.dot(res.p);
+  sum.s_K_sigma = linear_sigma(res.cov, c);
+  c.setZero();
+  c[r_index(Modulus::C22)] = 1;
+  c[r_index(Modulus::C23)] = -1;
+  c[r_index(Modulus::C44)] = -2;
+  sum.ti_r = c.dot(res.p);
+  sum.ti_r_sigma = linear_sigma(res.cov, c);
+  c.setZero();
+  c[s_index(Modulus::C22)] = 1;
+  c[s_index(Modulus::C23)] = -1;
+  c[s_index(Modulus::C44)] = -2;
+  sum.ti_s = c.dot(res.p);
+  sum.ti_s_sigma = linear_sigma(res.cov, c);
+
+  Calibration cal;
+  cal.shape = shapes.empty() ? "unknown" : *shapes.begin();
+  cal.alpha_t = alpha_t;
+  cal.params = mp;
+  cal.covariance = res.cov;
+  cal.published = false;
+  cal.fit.method = o.method == FitMethod::Joint ? "ceres-joint" : "two-stage";
+  cal.fit.chi2 = sum.chi2;
+  cal.fit.dof = sum.dof;
+  cal.fit.rms = sum.rms;
+  cal.fit.n_points = sum.n_points;
+  cal.fit.n_instances = sum.n_instances;
+  cal.fit.phi_zc_min = *std::min_element(data.x.begin(), data.x.end());
+  cal.fit.phi_zc_max = *std::max_element(data.x.begin(), data.x.end());
+  cal.fit.ac_min = *std::min_element(data.a.begin(), data.a.end());
+  cal.fit.ac_max = *std::max_element(data.a.begin(), data.a.end());
+  cal.fit.frictions.assign(frictions.begin(), frictions.end());
+  cal.fit.constraints = o.constraints;
+  cal.fit.loss = to_string(o.loss);
+
+  nlohmann::json prov;
+  prov["generator"] = "polyelastic fit";
+  prov["date"] = utc_now();
+  if (!o.command_line.empty()) prov["command"] = o.command_line;
+  nlohmann::json inputs = nlohmann::json::array();
+  for (std::size_t f = 0; f < sum.files.size(); ++f) {
+    const auto& s = sum.files[f];
+    nlohmann::json in;
+    in["path"] = s.path;
+    in["rows"] = s.n_rows;
+    in["rows_used"] = s.n_used;
+    in["selection"] = to_string(o.selection);
+    in["selection_detail"] = s.reason;
+    for (const char* key : {"seed", "mu", "version", "p_over_estar"})
+      if (const auto v = trajectories[f].meta(key)) in[key] = *v;
+    inputs.push_back(in);
+  }
+  prov["inputs"] = inputs;
+  prov["gauge"] = "sum_w r = 1 with the Eq. 23 weights (1, 2, 4, 2, 0, 0)/9 of C11 C22 C12 C23 C44 C55";
+  prov["relations_imposed"] = o.constraints ? "gauge, sum_w s = 0, r22 - r23 = 2 r44, s22 - s23 = 2 s44"
+                                            : "gauge only";
+  prov["noise_model"] = std::string("relative error per modulus, ") +
+                        (sum.sigma_estimated ? (o.loss == FitLoss::None ? "estimated from the residuals"
+                                                                        : "estimated robustly (MAD)")
+                                             : "given");
+  nlohmann::json sig;
+  for (std::size_t j = 0; j < 6; ++j)
+    if (data.use[j]) sig[kModulusNames[j]] = sum.sigma_rel[j];
+  prov["sigma_rel"] = sig;
+  if (o.loss != FitLoss::None)
+    prov["loss_scale"] = o.loss_scale > 0 ? o.loss_scale : (o.loss == FitLoss::Huber ? 1.345 : 2.385);
+  prov["s_K"] = {{"value", sum.s_K}, {"sigma", sum.s_K_sigma}};
+  prov["eq6_residual_r"] = {{"value", sum.ti_r}, {"sigma", sum.ti_r_sigma}};
+  prov["eq6_residual_s"] = {{"value", sum.ti_s}, {"sigma", sum.ti_s_sigma}};
+  prov["status"] = res.converged ? "converged" : "not converged";
+  prov["message"] = res.message;
+  cal.provenance_json = prov.dump();
+
+  if (summary_out) *summary_out = std::move(sum);
+  return cal;
+}
+
+}  // namespace polyelastic

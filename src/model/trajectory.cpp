@@ -1,0 +1,257 @@
+#include "polyelastic/model/trajectory.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Line of the header row (first line that is neither blank nor '#'), so that a
+// missing column can be reported where the reader looked for it.
+std::size_t header_line(const std::string& text) {
+  std::istringstream in(text);
+  std::string raw;
+  std::size_t n = 0;
+  while (std::getline(in, raw)) {
+    ++n;
+    const auto b = raw.find_first_not_of(" \t\r");
+    if (b == std::string::npos || raw[b] == '#') continue;
+    return n;
+  }
+  return 0;
+}
+
+// The shortest of %.15g, %.16g, %.17g that reads back to the same double:
+// write -> read is lossless (17 digits always are) and files stay readable.
+std::string fmt(double v) {
+  if (std::isnan(v)) return "";
+  char buf[32];
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  return buf;
+}
+
+long count_cell(const CsvTable& t, std::size_t r, const char* col) {
+  const double v = t.number(r, col);
+  if (v < 0 || v != std::floor(v) || v > 1e15)
+    throw InputError(t.path, t.row_line[r],
+                     std::string("column '") + col + "': '" + t.cell(r, col) +
+                         "' is not a non-negative integer");
+  return static_cast<long>(v);
+}
+
+// xi and the inertial number may be left empty: they are only computed when
+// asked (DESIGN.md, "a scene carries only what it needs").
+double optional_cell(const CsvTable& t, std::size_t r, const char* col) {
+  const auto v = t.optional_number(r, col);
+  return v ? *v : kNaN;
+}
+
+void check_text(const std::string& s, const std::string& what, bool allow_comma) {
+  for (char c : s)
+    if (c == '\n' || c == '\r' || (!allow_comma && c == ','))
+      throw ConfigError(what + " '" + s + "' contains a newline" +
+                        (allow_comma ? std::string() : std::string(" or a comma")));
+}
+
+// A row is checked before it is written, so that no file ever holds a row the
+// reader would reject.
+void check_row(const TrajectoryRow& row) {
+  const double required[] = {row.eps_q, row.eps_z, row.q_over_p, row.p_over_estar, row.phi,
+                             row.z,     row.zc,    row.ac,       row.C11,          row.C22,
+                             row.C12,   row.C23,   row.C44,      row.C55,          row.K,
+                             row.sym_residual};
+  for (double v : required)
+    if (!std::isfinite(v)) throw NumericalError("trajectory row has a non-finite value; not written");
+  if (std::isinf(row.xi) || std::isinf(row.inertial_number))
+    throw NumericalError("trajectory row has an infinite xi or inertial number; not written");
+  if (row.n_simple < 0 || row.n_double < 0 || row.n_triple < 0 || row.n_particles <= 0 ||
+      row.n_rattlers < 0)
+    throw NumericalError("trajectory row has a negative count or no particles; not written");
+  check_text(row.method, "method", false);
+}
+
+std::string header_text() {
+  std::string h;
+  for (const auto& c : trajectory_columns()) h += (h.empty() ? "" : ",") + c;
+  return h + "\n";
+}
+
+std::string metadata_text(std::map<std::string, std::string> metadata) {
+  metadata.emplace("format", kTrajectoryFormat);
+  std::string s;
+  // 'format' first, so that a reader sees the tag before anything else.
+  s += "# format: " + metadata.at("format") + "\n";
+  for (const auto& [k, v] : metadata) {
+    if (k == "format") continue;
+    check_text(k, "metadata key", false);
+    check_text(v, "metadata value", true);
+    if (k.empty() || k.find(':') != std::string::npos || k.find('=') != std::string::npos)
+      throw ConfigError("metadata key '" + k + "' is empty or contains ':' or '='");
+    s += "# " + k + ": " + v + "\n";
+  }
+  return s;
+}
+
+std::string row_text(const TrajectoryRow& r) {
+  const std::string cells[] = {
+      fmt(r.eps_q), fmt(r.eps_z), fmt(r.q_over_p), fmt(r.p_over_estar), fmt(r.phi), fmt(r.z),
+      fmt(r.zc), std::to_string(r.n_simple), std::to_string(r.n_double),
+      std::to_string(r.n_triple), std::to_string(r.n_particles), std::to_string(r.n_rattlers),
+      fmt(r.ac), fmt(r.C11), fmt(r.C22), fmt(r.C12), fmt(r.C23), fmt(r.C44), fmt(r.C55),
+      fmt(r.K), fmt(r.sym_residual), fmt(r.xi), fmt(r.inertial_number), r.method};
+  std::string s;
+  for (const auto& c : cells) s += (s.empty() ? "" : ",") + c;
+  return s + "\n";
+}
+
+}  // namespace
+
+const std::vector<std::string>& trajectory_columns() {
+  static const std::vector<std::string> cols = {
+      "eps_q", "eps_z", "q_over_p", "p_over_estar", "phi", "z", "zc", "n_simple",
+      "n_double", "n_triple", "n_particles", "n_rattlers", "ac", "C11", "C22", "C12",
+      "C23", "C44", "C55", "K", "sym_residual", "xi", "inertial_number", "method"};
+  return cols;
+}
+
+std::optional<std::string> Trajectory::meta(const std::string& key) const {
+  auto it = metadata.find(key);
+  if (it == metadata.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<double> Trajectory::meta_number(const std::string& key) const {
+  const auto v = meta(key);
+  if (!v) return std::nullopt;
+  return parse_number(*v, path, 0, "metadata '" + key + "'");
+}
+
+std::string Trajectory::where(std::size_t i) const {
+  if (i < row_line.size()) return path + ":" + std::to_string(row_line[i]);
+  return path + " (row " + std::to_string(i + 1) + ")";
+}
+
+Trajectory parse_trajectory(const std::string& text, const std::string& path) {
+  const CsvTable t = parse_csv(text, path);
+  const std::size_t hline = header_line(text);
+  for (const auto& c : trajectory_columns())
+    if (!t.has_column(c)) throw InputError(path, hline, "missing column '" + c + "'");
+  if (t.rows.empty()) throw InputError(path, hline, "no data rows after the header");
+
+  Trajectory tr;
+  tr.path = path;
+  tr.metadata = t.metadata;
+  if (const auto f = tr.meta("format"); f && *f != kTrajectoryFormat)
+    throw InputError(path, 0, "metadata 'format' is '" + *f + "', expected " + kTrajectoryFormat);
+  for (const char* key : {"alpha_t", "k_n", "p_over_estar", "mu"}) tr.meta_number(key);
+
+  tr.rows.reserve(t.rows.size());
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    const std::size_t line = t.row_line[r];
+    TrajectoryRow row;
+    row.eps_q = t.number(r, "eps_q");
+    row.eps_z = t.number(r, "eps_z");
+    row.q_over_p = t.number(r, "q_over_p");
+    row.p_over_estar = t.number(r, "p_over_estar");
+    row.phi = t.number(r, "phi");
+    row.z = t.number(r, "z");
+    row.zc = t.number(r, "zc");
+    row.n_simple = count_cell(t, r, "n_simple");
+    row.n_double = count_cell(t, r, "n_double");
+    row.n_triple = count_cell(t, r, "n_triple");
+    row.n_particles = count_cell(t, r, "n_particles");
+    row.n_rattlers = count_cell(t, r, "n_rattlers");
+    row.ac = t.number(r, "ac");
+    row.C11 = t.number(r, "C11");
+    row.C22 = t.number(r, "C22");
+    row.C12 = t.number(r, "C12");
+    row.C23 = t.number(r, "C23");
+    row.C44 = t.number(r, "C44");
+    row.C55 = t.number(r, "C55");
+    row.K = t.number(r, "K");
+    row.sym_residual = t.number(r, "sym_residual");
+    row.xi = optional_cell(t, r, "xi");
+    row.inertial_number = optional_cell(t, r, "inertial_number");
+    row.method = t.cell(r, "method");
+    if (row.n_particles == 0) throw InputError(path, line, "column 'n_particles': must be > 0");
+    if (!(row.phi > 0 && row.phi < 1))
+      throw InputError(path, line, "column 'phi': " + t.cell(r, "phi") + " is not in (0, 1)");
+    if (row.zc < 0 || row.z < 0)
+      throw InputError(path, line, "columns 'z', 'zc': must be non-negative");
+    tr.rows.push_back(std::move(row));
+    tr.row_line.push_back(line);
+  }
+  return tr;
+}
+
+Trajectory read_trajectory(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, 0, "cannot open trajectory file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return parse_trajectory(ss.str(), path);
+}
+
+std::string trajectory_to_csv(const Trajectory& t) {
+  std::string s = metadata_text(t.metadata) + header_text();
+  for (const auto& r : t.rows) {
+    check_row(r);
+    s += row_text(r);
+  }
+  return s;
+}
+
+void write_trajectory(const std::string& path, const Trajectory& t) {
+  write_file_atomic(path, trajectory_to_csv(t));
+}
+
+void append_trajectory_row(const std::string& path,
+                           const std::map<std::string, std::string>& metadata,
+                           const TrajectoryRow& row) {
+  check_row(row);
+  const std::string line = row_text(row);
+  bool fresh = true;
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (in) {
+      // Only the lines up to the header are read: appending stays O(1) in
+      // the length of the file.
+      std::string raw;
+      std::size_t n = 0;
+      while (std::getline(in, raw)) {
+        ++n;
+        if (!raw.empty() && raw.back() == '\r') raw.pop_back();
+        const auto b = raw.find_first_not_of(" \t");
+        if (b == std::string::npos || raw[b] == '#') continue;
+        fresh = false;
+        if (raw + "\n" != header_text())
+          throw InputError(path, n, "existing file's header is not the trajectory header; not appending");
+        break;
+      }
+      if (fresh && n > 0)
+        throw InputError(path, n, "existing file has metadata but no header; not appending");
+    }
+  }
+  // Fail before touching the file if the metadata cannot be written.
+  const std::string head = fresh ? metadata_text(metadata) + header_text() : std::string();
+  std::ofstream out(path, std::ios::binary | std::ios::app);
+  if (!out) throw InputError(path, 0, "cannot open trajectory file for appending");
+  out << head << line;
+  out.flush();
+  if (!out) throw InputError(path, 0, "write failed while appending a trajectory row");
+}
+
+}  // namespace polyelastic
