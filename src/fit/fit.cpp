@@ -303,7 +303,13 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     // a start close to the joint optimum.
     FitOptions lin;
     lin.sigma_rel = o.sigma_rel;
-    const ParameterVector start = fit_detail::fit_two_stage(data, lin).p;
+    ParameterVector start = fit_detail::fit_two_stage(data, lin).p;
+    // A modulus left out has no data: its two-stage (r, s) are meaningless.
+    // validate() allows that for C44 with constraints only, where Eq. 6 gives them.
+    if (!data.use[static_cast<std::size_t>(Modulus::C44)]) {
+      start[r_index(Modulus::C44)] = (start[r_index(Modulus::C22)] - start[r_index(Modulus::C23)]) / 2;
+      start[s_index(Modulus::C44)] = (start[s_index(Modulus::C22)] - start[s_index(Modulus::C23)]) / 2;
+    }
     res = fit_detail::fit_joint(data, o, start);
   }
 

@@ -216,6 +216,20 @@ TEST(FitNoiseless, JointRecoversThePaperRowInItsGauge) {
   EXPECT_GT(max_abs_diff(two.params, truth), 1e-3);
 }
 
+TEST(FitConstraints, C44CanBeLeftOutWhenEq6DeterminesIt) {
+  const ModelParameters truth = synthetic::consistent_dodecahedra();
+  auto trajs = campaign(truth, 6, 0.0);
+  for (auto& t : trajs)
+    for (auto& r : t.rows) r.C44 = -1.0;  // unusable, and unused
+  FitOptions o;
+  o.constraints = true;
+  o.use_modulus[static_cast<int>(Modulus::C44)] = false;
+  FitSummary sum;
+  const Calibration c = fit_calibration(trajs, o, &sum);
+  EXPECT_EQ(sum.n_points, 5 * sum.n_instances);
+  EXPECT_LT(max_abs_diff(c.params, truth), 1e-9);
+}
+
 TEST(FitConstraints, HoldExactlyWhenImposedAndCovarianceRespectsThem) {
   const auto trajs = campaign(synthetic::paper_dodecahedra(), 21);
   FitOptions o;
@@ -324,12 +338,13 @@ TEST(FitRobust, HuberAndCauchyResistOutliers) {
     FitSummary sum;
     const Calibration c = fit_calibration(dirty, o, &sum);
     EXPECT_EQ(c.fit.loss, to_string(loss));
+    EXPECT_EQ(sum.status, FitStatus::Converged) << sum.message;
     EXPECT_LT(max_dev(c), 1.0) << to_string(loss) << " (least squares: " << plain << ")";
     // The MAD-based sigma is not inflated by the outliers (160 rows: ~10 % error).
     EXPECT_NEAR(sum.sigma_rel[0] / 0.01, 1.0, 0.25) << to_string(loss);
     EXPECT_NEAR(sum.sigma_rel[4] / 0.01, 1.0, 0.25) << to_string(loss);
-    std::printf("[robust] %s: max |p - p_clean| / sigma = %.3f (least squares %.3f), sigma_C11 %.4f\n",
-                to_string(loss), max_dev(c), plain, sum.sigma_rel[0]);
+    std::printf("[robust] %s: max |p - p_clean| / sigma = %.3f (least squares %.3f), sigma_C11 %.4f, %s\n",
+                to_string(loss), max_dev(c), plain, sum.sigma_rel[0], sum.message.c_str());
   }
 }
 
