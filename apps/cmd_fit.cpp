@@ -172,7 +172,8 @@ void run_fit(const FitArgs& a) {
                 c, c, c);
   std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
   std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
-              o.constraints ? "  (imposed)" : "");
+              o.constraints ? "  (imposed)"
+                            : o.method == FitMethod::TwoStage ? "  (by construction of the two-stage fit)" : "");
   std::printf("  r22 - r23 - 2 r44       = %+.4f +- %.4f%s\n", sum.ti_r, sum.ti_r_sigma,
               o.constraints ? "  (imposed)" : "");
   std::printf("  s22 - s23 - 2 s44       = %+.4f +- %.4f%s\n", sum.ti_s, sum.ti_s_sigma,
@@ -180,6 +181,9 @@ void run_fit(const FitArgs& a) {
   std::printf("  file K vs Eq. 23 of the file's C: max relative deviation %.2e (K is never fitted)\n",
               sum.k_column_max_rel_dev);
 
+  // What invert will read must pass its validation (m > 0, PSD covariance):
+  // check before anything is written.
+  parse_calibration(calibration_to_json(cal), a.out);
   write_calibration(a.out, cal);
   std::printf("\nwrote %s\n", a.out.c_str());
 }
