@@ -8,3 +8,6 @@ target_link_libraries(polyelastic PRIVATE
   polyelastic_warnings)
 target_sources(polyelastic PRIVATE cmd_invert.cpp)
 target_link_libraries(polyelastic PRIVATE polyelastic::inverse)
+# fit: trajectories -> calibration (polyelastic::fit)
+target_sources(polyelastic PRIVATE cmd_fit.cpp)
+target_link_libraries(polyelastic PRIVATE polyelastic::fit)

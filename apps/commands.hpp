@@ -7,6 +7,7 @@
 namespace polyelastic::app {
 
 void add_emt(CLI::App& app);
+void add_fit(CLI::App& app);
 
 }  // namespace polyelastic::app
 namespace polyelastic::app { void add_invert(CLI::App& app); }

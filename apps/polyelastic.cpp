@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "polyelastic 0.1.0");
   polyelastic::app::add_emt(app);
   polyelastic::app::add_invert(app);
+  polyelastic::app::add_fit(app);
 
   try {
     app.parse(argc, argv);

@@ -18,3 +18,4 @@ add_subdirectory(micro)
 add_subdirectory(apps)
 add_subdirectory(inverse)
 
+add_subdirectory(fit)
