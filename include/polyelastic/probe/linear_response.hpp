@@ -1,0 +1,158 @@
+#pragma once
+// Elastic moduli of a frozen contact network by static linear response
+// (DESIGN.md "Elastic moduli of a packing", method 1, and "Linear response,
+// written out"; the moduli are those of paper Eq. 3, the Eq. 6 residual is
+// reported, and the non-affinity xi is paper Eq. 30).
+//
+// For contact point c between particles i and j (branch l from the centre of i
+// to the centre of j's image, normal n, lever arms r_i, r_j from each centre to
+// the contact point) the relative displacement of the contact point (j minus i)
+// under particle translations u, small rotations theta and a homogeneous strain
+// eps is
+//     Delta_c = u_j - u_i + theta_j x r_j - theta_i x r_i + eps l = G_c q + B_c e,
+// q all particle degrees of freedom, e the Voigt strain (xx yy zz yz zx xy,
+// engineering shears, tension positive here: C does not depend on the sign
+// convention). With K_c = k_n n n^T + k_t (I - n n^T) the elastic energy is
+// W = 1/2 sum_c Delta_c^T K_c Delta_c = 1/2 q^T H q + q^T Xi e + 1/2 e^T A e;
+// minimising over q at fixed e gives q = -H^+ Xi e and
+//     C = (A - Xi^T H^+ Xi) / V .
+//
+// Approximation, stated: the prestress (geometric) stiffness of the contact
+// forces -- the terms in f_c / l from the rotation of the contact normals and
+// the stress terms of the elastic constants -- is NEGLECTED. Its relative order
+// is p / E* (1e-4 for the packings of DESIGN.md, 4e-6 in the paper).
+//
+// Null space of H, handled explicitly (see Options):
+//  - three global translations: the translations of one reference particle are
+//    fixed (Xi is orthogonal to rigid translations, so C is unchanged; the
+//    returned field has zero mean translation over the kept particles);
+//  - rotations that carry no stiffness: frictionless spheres (k_t = 0 at every
+//    point and lever arms along the normals) have decoupled rotations, which
+//    are then left out altogether;
+//  - rattlers: particles with fewer than rattler_min_contacts stiff
+//    neighbours, removed iteratively with their contacts (the rule of
+//    micro::analyze; they bear no force at mechanical equilibrium);
+//  - local mechanisms of a kept particle (e.g. the rotation of a frictional
+//    particle with two contact points about the line through them): the null
+//    vectors of its own diagonal block of H are exact null vectors of H; they
+//    are deflated by adding a stiffness along them, which leaves H^+ Xi exact
+//    because Xi is orthogonal to them (checked);
+//  - anything else singular (a floppy cluster of several particles, a network
+//    that is not rigid) is detected by the factorisation (pivot below
+//    pivot_tol x the largest) or by the solve residual and throws
+//    NumericalError: no garbage is returned.
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "polyelastic/elasticity/voigt.hpp"
+#include "polyelastic/micro/contact_network.hpp"
+
+namespace polyelastic::probe {
+
+enum class LinearSolver {
+  SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks; default
+  ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
+};
+const char* name(LinearSolver s);
+/// "ldlt" | "cg"; throws ConfigError otherwise.
+LinearSolver linear_solver_from_name(const std::string& name);
+
+struct LinearResponseOptions {
+  LinearSolver solver = LinearSolver::SimplicialLDLT;
+  /// Points flagged sliding (at the Coulomb limit) lose their tangential
+  /// stiffness when true; by default every contact sticks.
+  bool sliding_drops_tangential = false;
+  /// Rattler rule: particles with fewer than this many stiff neighbours
+  /// (pairs with k_n > 0) are removed iteratively with their contacts.
+  /// -1 picks the micro::analyze default: 4 = d + 1 when no contact has
+  /// tangential stiffness, 2 otherwise. 0 removes nothing.
+  int rattler_min_contacts = -1;
+  /// A factorisation pivot below pivot_tol x the largest pivot means a zero
+  /// mode left in the network: NumericalError.
+  double pivot_tol = 1e-10;
+  /// Eigenvalues of a particle's own block of H below local_mode_tol x its
+  /// largest are local mechanisms (deflated, see above).
+  double local_mode_tol = 1e-9;
+  /// Largest accepted relative residual |H X - Xi| / |Xi| of the solve.
+  double residual_tol = 1e-8;
+  /// CG: relative tolerance and iteration cap (0: 10 x number of unknowns).
+  double cg_tolerance = 1e-12;
+  int cg_max_iterations = 0;
+  /// Keep the non-affine fields of all six unit strains (else only e_zz).
+  bool keep_all_fields = true;
+
+  void validate() const;  ///< throws ConfigError
+};
+
+enum class LinearResponseStatus { Ok, Failed };
+
+struct LinearResponseSummary {
+  LinearResponseStatus status = LinearResponseStatus::Failed;
+  std::string message;
+  std::string solver;
+  int iterations = 0;         ///< CG iterations (max over the 6 right-hand sides); 1 for LDLT
+  double residual = 0;        ///< relative residual of the solve |H X - Xi|_F / |Xi|_F
+  double min_pivot_ratio = 0; ///< LDLT: smallest / largest pivot
+  int n_particles = 0;
+  int n_rattlers = 0;         ///< particles removed (no dof in the solve)
+  int n_contacts_used = 0;    ///< contact points in H and A
+  int n_contacts_dropped = 0; ///< points touching a rattler, or without stiffness
+  int n_dof = 0;              ///< unknowns of the solve (after pinning and removal)
+  int n_local_modes = 0;      ///< local mechanisms deflated
+  bool rotations = false;     ///< rotational dof included
+  double asymmetry = 0;       ///< of A - Xi^T X before symmetrisation (asymmetry())
+  double seconds_assemble = 0, seconds_solve = 0;
+
+  std::string brief() const;
+};
+
+/// Non-affinity of paper Eq. 30 for the unit compressive strain eps_z = 1
+/// (DESIGN.md: compressive strain positive): for every particle pair alpha in
+/// contact, delta eps_z = (delta r_z^i - delta r_z^j) / l, delta r the total
+/// (affine + non-affine) displacement of the centres, l the branch length;
+/// xi = sqrt(<de^2> - <de>^2) / <de> over the pairs. Eq. 30 does not fix which
+/// particle of a pair is i: each pair is ordered so that the centre of j lies
+/// above that of i (l_z >= 0), the only choice for which <de> is the mean
+/// affine value rather than zero. Then the affine field alone gives
+/// de = |n_z| and a non-zero xi (0.577 for isotropic contacts), reported as
+/// xi_affine; xi_nonaffine uses only the non-affine part of delta r in the
+/// numerator (same denominator) and vanishes for an affine response.
+struct Nonaffinity {
+  double xi = 0;
+  double xi_affine = 0;
+  double xi_nonaffine = 0;
+  double mean = 0;   ///< <delta eps_z>
+  int n_pairs = 0;
+};
+
+struct LinearResponse {
+  /// C over the volume, raw units (stiffness / length; k_n / d for k_n = d = 1).
+  /// Divide by E* = k_n / mean_diameter for the normalized moduli.
+  Voigt6 voigt = Voigt6::Zero();
+  TIModuli ti;            ///< ti_entries(voigt)
+  Voigt6 ti_average;      ///< ti_rotational_average(voigt)
+  double sym_residual = 0;///< Eq. 6: (C22 - C23 - 2 C44) / C44 of ti
+  /// Non-affine particle motion for each unit Voigt strain e_k (tension
+  /// positive), index k = 0..5 in Voigt order: the centre of particle p moves by
+  /// eps x_p + translations[k].row(p), and rotates by rotations[k].row(p).
+  /// Rows of removed particles are zero. With keep_all_fields false only
+  /// k = 2 (zz) is filled; rotations are 0 x 3 when rotations are not included.
+  std::array<Eigen::MatrixXd, 6> translations;
+  std::array<Eigen::MatrixXd, 6> rotations;
+  std::vector<char> removed;  ///< per particle: rattler, not in the solve
+  Nonaffinity nonaffinity;    ///< Eq. 30 for eps_z
+  LinearResponseSummary summary;
+};
+
+/// Static linear response of a frozen network. Throws ConfigError for invalid
+/// options or an invalid network (indices, non-finite data, no contact) and
+/// NumericalError for a singular (floppy) network or a failed solve.
+LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOptions& opt = {});
+
+/// B_c of the affine term: eps l = B(l) e for Voigt e with engineering shears.
+Eigen::Matrix<double, 3, 6> affine_operator(const Eigen::Vector3d& l);
+
+}  // namespace polyelastic::probe

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# make-lammps-packing.sh N SEED P OUT: a frictionless jammed packing of N
+# monodisperse unit spheres (linear springs k_n = 1) at pressure P (units
+# k_n/d), made with LAMMPS (/usr/bin/lmp) and data/examples/jammed-spheres.in,
+# written as a LAMMPS text dump (id type x y z radius) to OUT.
+# Prints the final pressure and solid fraction. Example:
+#   scripts/make-lammps-packing.sh 250 1 1e-4 data/examples/jammed-spheres-N250.dump
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+if [ $# -ne 4 ]; then
+  echo "usage: $0 N SEED P OUT" >&2
+  exit 2
+fi
+n=$1; seed=$2; p=$3; out=$4
+command -v lmp >/dev/null || { echo "$0: lmp (Debian package lammps) not found" >&2; exit 2; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+# Force table of the linear spring f = 1 - r below contact (r < 1, d = 1).
+awk 'BEGIN {
+  n = 1001; printf "# linear spring k_n = 1, contact at r = 1\nSPRING\nN %d R 0.01 1.0\n\n", n;
+  for (k = 0; k < n; ++k) { r = 0.01 + 0.99 * k / (n - 1);
+    printf "%d %.12f %.15e %.15e\n", k + 1, r, 0.5 * (1 - r) * (1 - r), 1 - r } }' > "$work/spring.table"
+mkdir -p "$(dirname "$out")"
+(cd "$work" && lmp -in "$root/data/examples/jammed-spheres.in" -var N "$n" -var seed "$seed" \
+   -var P "$p" -var out "$work/packing.dump" -var table "$work/spring.table" -log "$work/log" \
+   > "$work/screen" 2>&1) || { tail -20 "$work/screen" >&2; exit 1; }
+# The release loop stops when |p/P - 1| < 1e-3; refuse a run that ran out of iterations.
+awk '/^RELEASE/ {e = $NF} END {exit !(e + 0 < 1e-3)}' "$work/screen" ||
+  { echo "$0: pressure did not converge to $p" >&2; grep '^RELEASE' "$work/screen" | tail -3 >&2; exit 1; }
+grep '^FINAL' "$work/screen" | tail -1
+mv "$work/packing.dump" "$out"

@@ -1,0 +1,427 @@
+#include "polyelastic/probe/linear_response.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <set>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic::probe {
+
+const char* name(LinearSolver s) {
+  switch (s) {
+    case LinearSolver::SimplicialLDLT: return "ldlt";
+    case LinearSolver::ConjugateGradient: return "cg";
+  }
+  return "?";
+}
+
+LinearSolver linear_solver_from_name(const std::string& n) {
+  if (n == "ldlt") return LinearSolver::SimplicialLDLT;
+  if (n == "cg") return LinearSolver::ConjugateGradient;
+  throw ConfigError("unknown linear solver '" + n + "' (expected ldlt or cg)");
+}
+
+void LinearResponseOptions::validate() const {
+  if (rattler_min_contacts < -1) throw ConfigError("rattler_min_contacts must be >= -1");
+  if (!(pivot_tol > 0 && pivot_tol < 1)) throw ConfigError("pivot_tol must be in (0, 1)");
+  if (!(local_mode_tol > 0 && local_mode_tol < 1))
+    throw ConfigError("local_mode_tol must be in (0, 1)");
+  if (!(residual_tol > 0)) throw ConfigError("residual_tol must be positive");
+  if (!(cg_tolerance > 0 && cg_tolerance < 1)) throw ConfigError("cg_tolerance must be in (0, 1)");
+  if (cg_max_iterations < 0) throw ConfigError("cg_max_iterations must be >= 0");
+}
+
+std::string LinearResponseSummary::brief() const {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%s: solver %s, %d dof (%s), %d contact points used (%d dropped), %d rattlers "
+                "removed, %d local modes deflated, residual %.2e, min pivot ratio %.2e, "
+                "iterations %d, asymmetry %.2e",
+                status == LinearResponseStatus::Ok ? "ok" : "failed", solver.c_str(), n_dof,
+                rotations ? "translations and rotations" : "translations", n_contacts_used,
+                n_contacts_dropped, n_rattlers, n_local_modes, residual, min_pivot_ratio,
+                iterations, asymmetry);
+  return buf;
+}
+
+Eigen::Matrix<double, 3, 6> affine_operator(const Eigen::Vector3d& l) {
+  // (eps l)_a = eps_ab l_b with eps_yz = gamma_yz / 2 etc. (engineering shears).
+  Eigen::Matrix<double, 3, 6> B = Eigen::Matrix<double, 3, 6>::Zero();
+  B(0, kXX) = l.x();
+  B(1, kYY) = l.y();
+  B(2, kZZ) = l.z();
+  B(1, kYZ) = 0.5 * l.z();
+  B(2, kYZ) = 0.5 * l.y();
+  B(0, kZX) = 0.5 * l.z();
+  B(2, kZX) = 0.5 * l.x();
+  B(0, kXY) = 0.5 * l.y();
+  B(1, kXY) = 0.5 * l.x();
+  return B;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& r) {
+  Eigen::Matrix3d m;
+  m << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
+  return m;
+}
+
+void check_network(const ContactNetwork& net) {
+  const int np = net.n_particles();
+  if (np == 0) throw ConfigError("contact network has no particle");
+  for (const auto& x : net.positions)
+    if (!x.allFinite()) throw ConfigError("contact network: non-finite particle position");
+  for (const auto& c : net.points) {
+    if (c.i < 0 || c.j < 0 || c.i >= np || c.j >= np || c.i == c.j)
+      throw ConfigError("contact network: contact point with invalid particle indices");
+    if (!c.branch.allFinite() || !c.normal.allFinite() || !c.ri.allFinite() || !c.rj.allFinite())
+      throw ConfigError("contact network: non-finite contact geometry");
+    if (std::abs(c.normal.norm() - 1.0) > 1e-6)
+      throw ConfigError("contact network: contact normal is not a unit vector");
+    if (!(c.kn >= 0) || !(c.kt >= 0) || !std::isfinite(c.kn) || !std::isfinite(c.kt))
+      throw ConfigError("contact network: contact stiffness must be finite and >= 0");
+  }
+}
+
+}  // namespace
+
+LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOptions& opt) {
+  opt.validate();
+  check_network(net);
+  const auto t_start = Clock::now();
+  const int np = net.n_particles();
+  LinearResponse out;
+  LinearResponseSummary& sum = out.summary;
+  sum.solver = name(opt.solver);
+  sum.n_particles = np;
+
+  // Effective tangential stiffness per point (sliding points may lose it).
+  const std::size_t npts = net.points.size();
+  std::vector<double> kt(npts);
+  bool tangential = false;
+  double length_scale = 0;
+  for (std::size_t c = 0; c < npts; ++c) {
+    const ContactPoint& p = net.points[c];
+    kt[c] = (opt.sliding_drops_tangential && p.sliding) ? 0.0 : p.kt;
+    tangential = tangential || kt[c] > 0;
+    length_scale = std::max(length_scale, p.branch.norm());
+  }
+  if (length_scale == 0) length_scale = net.mean_diameter;
+
+  // Rotations carry stiffness only through tangential springs or lever arms
+  // off the normal (polyhedra); frictionless spheres have neither, and their
+  // rotations are left out (they are decoupled from everything).
+  bool off_normal = false;
+  for (const auto& p : net.points) {
+    const double tol = 1e-9 * length_scale;
+    off_normal = off_normal || p.ri.cross(p.normal).norm() > tol || p.rj.cross(p.normal).norm() > tol;
+  }
+  const bool rot = net.rotations && (tangential || off_normal);
+  sum.rotations = rot;
+  const int ndp = rot ? 6 : 3;
+
+  // Rattlers: iterative removal by the number of stiff neighbours (pairs).
+  const int min_contacts =
+      opt.rattler_min_contacts >= 0 ? opt.rattler_min_contacts : (tangential ? 2 : 4);
+  std::vector<std::set<int>> nbr(np);
+  for (std::size_t c = 0; c < npts; ++c) {
+    const ContactPoint& p = net.points[c];
+    if (p.kn > 0 || kt[c] > 0) {
+      nbr[p.i].insert(p.j);
+      nbr[p.j].insert(p.i);
+    }
+  }
+  out.removed.assign(np, 0);
+  {
+    std::vector<int> degree(np), stack;
+    for (int k = 0; k < np; ++k) {
+      degree[k] = static_cast<int>(nbr[k].size());
+      if (degree[k] < min_contacts) {
+        out.removed[k] = 1;
+        stack.push_back(k);
+      }
+    }
+    while (!stack.empty()) {
+      const int k = stack.back();
+      stack.pop_back();
+      for (int b : nbr[k])
+        if (!out.removed[b] && --degree[b] < min_contacts) {
+          out.removed[b] = 1;
+          stack.push_back(b);
+        }
+    }
+  }
+  sum.n_rattlers = static_cast<int>(std::count(out.removed.begin(), out.removed.end(), 1));
+
+  std::vector<std::size_t> used;
+  used.reserve(npts);
+  for (std::size_t c = 0; c < npts; ++c) {
+    const ContactPoint& p = net.points[c];
+    if (!out.removed[p.i] && !out.removed[p.j] && (p.kn > 0 || kt[c] > 0)) used.push_back(c);
+  }
+  sum.n_contacts_used = static_cast<int>(used.size());
+  sum.n_contacts_dropped = static_cast<int>(npts - used.size());
+  if (used.empty()) {
+    if (npts == 0) throw ConfigError("contact network has no contact point: no elastic response");
+    throw NumericalError("every contact touches a rattler (" + std::to_string(sum.n_rattlers) +
+                         " of " + std::to_string(np) +
+                         " particles removed): the network is not rigid");
+  }
+
+  // Degrees of freedom: ndp per kept particle; the translations of one
+  // reference particle (the best connected) are fixed to remove the three
+  // global translations. -1 marks a dof that is not solved for.
+  int ref = -1;
+  for (int k = 0; k < np; ++k)
+    if (!out.removed[k] && (ref < 0 || nbr[k].size() > nbr[ref].size())) ref = k;
+  std::vector<int> dof(static_cast<std::size_t>(np) * ndp, -1);
+  int n = 0;
+  for (int k = 0; k < np; ++k) {
+    if (out.removed[k]) continue;
+    for (int a = 0; a < ndp; ++a)
+      if (!(k == ref && a < 3)) dof[static_cast<std::size_t>(k) * ndp + a] = n++;
+  }
+  sum.n_dof = n;
+
+  // Assembly of H (triplets), Xi (dense, n x 6), A (6 x 6), and each kept
+  // particle's own block of H (for the local mechanisms).
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(used.size() * static_cast<std::size_t>(4 * ndp * ndp));
+  Eigen::MatrixXd Xi = Eigen::MatrixXd::Zero(n, 6);
+  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+  std::vector<Eigen::Matrix<double, 6, 6>> block(np, Eigen::Matrix<double, 6, 6>::Zero());
+  std::vector<Eigen::Matrix<double, 6, 6>> xi_block(np, Eigen::Matrix<double, 6, 6>::Zero());
+  double kscale = 0;
+  for (std::size_t c : used) {
+    const ContactPoint& p = net.points[c];
+    const Eigen::Matrix3d nn = p.normal * p.normal.transpose();
+    const Eigen::Matrix3d K = p.kn * nn + kt[c] * (Eigen::Matrix3d::Identity() - nn);
+    kscale = std::max(kscale, std::max(p.kn, kt[c]));
+    // G = [G_i | G_j], each 3 x ndp: Delta = G_i q_i + G_j q_j + B e.
+    Eigen::Matrix<double, 3, 6> Gi = Eigen::Matrix<double, 3, 6>::Zero(), Gj = Gi;
+    Gi.leftCols<3>() = -Eigen::Matrix3d::Identity();
+    Gj.leftCols<3>() = Eigen::Matrix3d::Identity();
+    if (rot) {
+      Gi.rightCols<3>() = cross_matrix(p.ri);   // -theta_i x r_i = r_i x theta_i
+      Gj.rightCols<3>() = -cross_matrix(p.rj);  //  theta_j x r_j
+    }
+    const Eigen::Matrix<double, 3, 6> B = affine_operator(p.branch);
+    const Eigen::Matrix<double, 3, 6> KB = K * B;
+    A += B.transpose() * KB;
+    const int parts[2] = {p.i, p.j};
+    const Eigen::Matrix<double, 3, 6>* G[2] = {&Gi, &Gj};
+    for (int s = 0; s < 2; ++s) {
+      const int ps = parts[s];
+      const Eigen::Matrix<double, 6, 6> gx = G[s]->transpose() * KB;
+      xi_block[ps] += gx;
+      for (int t = 0; t < 2; ++t) {
+        const int pt = parts[t];
+        const Eigen::Matrix<double, 6, 6> h = G[s]->transpose() * K * (*G[t]);
+        if (ps == pt) block[ps] += h;
+        for (int a = 0; a < ndp; ++a) {
+          const int ra = dof[static_cast<std::size_t>(ps) * ndp + a];
+          if (ra < 0) continue;
+          for (int b = 0; b < ndp; ++b) {
+            const int cb = dof[static_cast<std::size_t>(pt) * ndp + b];
+            if (cb >= 0 && h(a, b) != 0.0) trip.emplace_back(ra, cb, h(a, b));
+          }
+        }
+      }
+      for (int a = 0; a < ndp; ++a) {
+        const int ra = dof[static_cast<std::size_t>(ps) * ndp + a];
+        if (ra >= 0) Xi.row(ra) += gx.row(a);
+      }
+    }
+  }
+
+  // Local mechanisms: null vectors of each particle's block over its free dofs
+  // are null vectors of H; add a stiffness along them (exact, as Xi is
+  // orthogonal to them, which is checked).
+  for (int k = 0; k < np; ++k) {
+    if (out.removed[k]) continue;
+    std::vector<int> local;
+    for (int a = 0; a < ndp; ++a)
+      if (dof[static_cast<std::size_t>(k) * ndp + a] >= 0) local.push_back(a);
+    const int m = static_cast<int>(local.size());
+    if (m == 0) continue;  // the reference particle without rotations
+    Eigen::MatrixXd Hk(m, m);
+    Eigen::MatrixXd Xk(m, 6);
+    for (int a = 0; a < m; ++a) {
+      for (int b = 0; b < m; ++b) Hk(a, b) = block[k](local[a], local[b]);
+      Xk.row(a) = xi_block[k].row(local[a]);
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hk);
+    const double lmax = std::max(es.eigenvalues().maxCoeff(), kscale);
+    for (int e = 0; e < m; ++e) {
+      if (es.eigenvalues()[e] > opt.local_mode_tol * lmax) continue;
+      const Eigen::VectorXd v = es.eigenvectors().col(e);
+      // |v^T Xi_k| <= |K^1/2 G v| |K^1/2 B| ~ sqrt(lambda lmax) l: allow a margin.
+      const double bound =
+          10.0 * std::sqrt(std::max(es.eigenvalues()[e], 0.0) * lmax) * length_scale +
+          1e-12 * lmax * length_scale;
+      if ((v.transpose() * Xk).cwiseAbs().maxCoeff() > bound)
+        throw NumericalError("local zero mode of particle " + std::to_string(k) +
+                             " couples to the strain: inconsistent contact geometry");
+      for (int a = 0; a < m; ++a)
+        for (int b = 0; b < m; ++b)
+          trip.emplace_back(dof[static_cast<std::size_t>(k) * ndp + local[a]],
+                            dof[static_cast<std::size_t>(k) * ndp + local[b]],
+                            lmax * v[a] * v[b]);
+      ++sum.n_local_modes;
+    }
+  }
+
+  Eigen::SparseMatrix<double> H(n, n);
+  H.setFromTriplets(trip.begin(), trip.end());
+  trip.clear();
+  trip.shrink_to_fit();
+  sum.seconds_assemble = seconds_since(t_start);
+
+  // Solve H X = Xi for the six unit strains.
+  const auto t_solve = Clock::now();
+  Eigen::MatrixXd X(n, 6);
+  const double xi_norm = Xi.norm();
+  if (n == 0 || xi_norm == 0) {
+    X.setZero();
+    sum.iterations = 0;
+  } else if (opt.solver == LinearSolver::SimplicialLDLT) {
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(H);
+    const Eigen::VectorXd D = ldlt.info() == Eigen::Success ? Eigen::VectorXd(ldlt.vectorD())
+                                                             : Eigen::VectorXd();
+    const double dmax = D.size() ? D.cwiseAbs().maxCoeff() : 0.0;
+    const double dmin = D.size() ? D.minCoeff() : 0.0;
+    sum.min_pivot_ratio = dmax > 0 ? dmin / dmax : 0.0;
+    if (ldlt.info() != Eigen::Success || !(dmin > opt.pivot_tol * dmax)) {
+      int small = 0;
+      for (int k = 0; k < D.size(); ++k) small += !(D[k] > opt.pivot_tol * dmax);
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "the contact network is singular (floppy): %d pivot(s) of the stiffness "
+                    "matrix below %.1e of the largest (smallest ratio %.2e) after removing "
+                    "%d rattlers and %d local modes",
+                    ldlt.info() != Eigen::Success ? -1 : small, opt.pivot_tol,
+                    sum.min_pivot_ratio, sum.n_rattlers, sum.n_local_modes);
+      throw NumericalError(buf);
+    }
+    X = ldlt.solve(Xi);
+    sum.iterations = 1;
+  } else {
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
+                             Eigen::DiagonalPreconditioner<double>>
+        cg;
+    cg.setTolerance(opt.cg_tolerance);
+    cg.setMaxIterations(opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n);
+    cg.compute(H);
+    for (int k = 0; k < 6; ++k) {
+      if (Xi.col(k).norm() == 0) {
+        X.col(k).setZero();
+        continue;
+      }
+      X.col(k) = cg.solve(Xi.col(k));
+      sum.iterations = std::max(sum.iterations, static_cast<int>(cg.iterations()));
+      if (cg.info() != Eigen::Success)
+        throw NumericalError("conjugate gradient did not converge for strain " +
+                             std::to_string(k) + " (" + std::to_string(cg.iterations()) +
+                             " iterations, error " + std::to_string(cg.error()) + ")");
+    }
+  }
+  sum.residual = xi_norm > 0 ? (H * X - Xi).norm() / xi_norm : 0.0;
+  sum.seconds_solve = seconds_since(t_solve);
+  if (!X.allFinite() || !(sum.residual <= opt.residual_tol)) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "linear response solve failed: relative residual %.2e above %.1e (singular or "
+                  "ill-conditioned network)",
+                  sum.residual, opt.residual_tol);
+    throw NumericalError(buf);
+  }
+
+  // C = (A - Xi^T H^+ Xi) / V (DESIGN.md "Linear response, written out").
+  const Voigt6 raw = (A - Xi.transpose() * X) / net.cell.volume();
+  sum.asymmetry = asymmetry(raw);
+  out.voigt = 0.5 * (raw + raw.transpose());
+  out.ti = ti_entries(out.voigt);
+  out.ti_average = ti_rotational_average(out.voigt);
+  out.sym_residual = out.ti.sym_residual();
+
+  // Non-affine fields q = -X e_k, zero mean translation over kept particles.
+  const int nkept = np - sum.n_rattlers;
+  for (int k = 0; k < 6; ++k) {
+    if (!opt.keep_all_fields && k != kZZ) continue;
+    Eigen::MatrixXd T = Eigen::MatrixXd::Zero(np, 3);
+    Eigen::MatrixXd R = Eigen::MatrixXd::Zero(rot ? np : 0, 3);
+    for (int p = 0; p < np; ++p)
+      for (int a = 0; a < ndp; ++a) {
+        const int d = dof[static_cast<std::size_t>(p) * ndp + a];
+        if (d < 0) continue;
+        if (a < 3) T(p, a) = -X(d, k);
+        else R(p, a - 3) = -X(d, k);
+      }
+    Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+    for (int p = 0; p < np; ++p)
+      if (!out.removed[p]) mean += T.row(p);
+    mean /= nkept;
+    for (int p = 0; p < np; ++p)
+      if (!out.removed[p]) T.row(p) -= mean;
+    out.translations[k] = std::move(T);
+    out.rotations[k] = std::move(R);
+  }
+
+  // Eq. 30 for eps_z = 1 compressive: the paper's delta r^i - delta r^j under
+  // compression equals the j - i relative displacement under the tensile unit
+  // strain solved here, l_z + (u_j - u_i)_z; pairs are oriented so l_z >= 0.
+  {
+    const Eigen::MatrixXd& T = out.translations[kZZ];
+    std::set<std::pair<int, int>> seen;
+    double s1 = 0, s2 = 0, a1 = 0, a2 = 0, n1 = 0, n2 = 0;
+    int cnt = 0;
+    for (std::size_t c : used) {
+      const ContactPoint& p = net.points[c];
+      if (!seen.insert({std::min(p.i, p.j), std::max(p.i, p.j)}).second) continue;
+      const double len = p.branch.norm();
+      const double sgn = p.branch.z() >= 0 ? 1.0 : -1.0;
+      const double aff = sgn * p.branch.z() / len;
+      const double na = sgn * (T(p.j, 2) - T(p.i, 2)) / len;
+      const double de = aff + na;
+      s1 += de;
+      s2 += de * de;
+      a1 += aff;
+      a2 += aff * aff;
+      n1 += na;
+      n2 += na * na;
+      ++cnt;
+    }
+    Nonaffinity& xi = out.nonaffinity;
+    xi.n_pairs = cnt;
+    const double mean = s1 / cnt, amean = a1 / cnt, nmean = n1 / cnt;
+    xi.mean = mean;
+    auto sd = [](double m2, double m) { return std::sqrt(std::max(m2 - m * m, 0.0)); };
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    xi.xi = mean > 0 ? sd(s2 / cnt, mean) / mean : nan;
+    xi.xi_affine = amean > 0 ? sd(a2 / cnt, amean) / amean : nan;
+    xi.xi_nonaffine = mean > 0 ? sd(n2 / cnt, nmean) / mean : nan;
+  }
+
+  sum.status = LinearResponseStatus::Ok;
+  sum.message = sum.brief();
+  return out;
+}
+
+}  // namespace polyelastic::probe

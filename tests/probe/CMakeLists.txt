@@ -1,0 +1,1 @@
+polyelastic_test(probe SOURCES test_linear_response.cpp DEPS polyelastic::probe)
