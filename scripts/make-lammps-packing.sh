@@ -15,14 +15,19 @@ n=$1; seed=$2; p=$3; out=$4
 command -v lmp >/dev/null || { echo "$0: lmp (Debian package lammps) not found" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-# Force table of the linear spring f = 1 - r below contact (r < 1, d = 1).
-awk 'BEGIN {
-  n = 1001; printf "# linear spring k_n = 1, contact at r = 1\nSPRING\nN %d R 0.01 1.0\n\n", n;
-  for (k = 0; k < n; ++k) { r = 0.01 + 0.99 * k / (n - 1);
-    printf "%d %.12f %.15e %.15e\n", k + 1, r, 0.5 * (1 - r) * (1 - r), 1 - r } }' > "$work/spring.table"
+# Force table of the linear spring f = max(0, 1 - r) (d = 1, k_n = 1): nodes
+# uniform in r^2 from r = 0.8, with node 16000 at r = 1 exactly.
+tablen=20001
+tablecut=1.044030650891055   # sqrt(0.64 + 20000 * 2.25e-5)
+awk -v n=$tablen -v cut=$tablecut 'BEGIN {
+  printf "# linear spring k_n = 1, contact at r = 1\nSPRING\nN %d RSQ 0.8 %s\n\n", n, cut;
+  for (k = 0; k < n; ++k) { r = sqrt(0.64 + k * 2.25e-5); if (k == 16000) r = 1.0;
+    f = r < 1 ? 1 - r : 0;
+    printf "%d %.17g %.17g %.17g\n", k + 1, r, 0.5 * f * f, f } }' > "$work/spring.table"
 mkdir -p "$(dirname "$out")"
 (cd "$work" && lmp -in "$root/data/examples/jammed-spheres.in" -var N "$n" -var seed "$seed" \
-   -var P "$p" -var out "$work/packing.dump" -var table "$work/spring.table" -log "$work/log" \
+   -var P "$p" -var out "$work/packing.dump" -var table "$work/spring.table" \
+   -var tablen $tablen -var tablecut $tablecut -log "$work/log" \
    > "$work/screen" 2>&1) || { tail -20 "$work/screen" >&2; exit 1; }
 # The release loop stops when |p/P - 1| < 1e-3; refuse a run that ran out of iterations.
 awk '/^RELEASE/ {e = $NF} END {exit !(e + 0 < 1e-3)}' "$work/screen" ||

@@ -1,0 +1,3 @@
+polyelastic_module(io
+  SOURCES lammps_dump.cpp
+  DEPS polyelastic::micro)
