@@ -6,3 +6,5 @@ target_link_libraries(polyelastic PRIVATE
   polyelastic::model
   CLI11::CLI11
   polyelastic_warnings)
+target_sources(polyelastic PRIVATE cmd_moduli.cpp)
+target_link_libraries(polyelastic PRIVATE polyelastic::probe nlohmann_json::nlohmann_json)

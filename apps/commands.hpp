@@ -9,3 +9,4 @@ namespace polyelastic::app {
 void add_emt(CLI::App& app);
 
 }  // namespace polyelastic::app
+namespace polyelastic::app { void add_moduli(CLI::App& app); }

@@ -1,0 +1,157 @@
+// `polyelastic moduli`: elastic moduli of a packing by static linear response.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "polyelastic/probe/packing_moduli.hpp"
+
+namespace polyelastic::app {
+
+namespace {
+
+struct ModuliArgs {
+  std::string packing;
+  std::string method = "linear";
+  std::string solver = "ldlt";
+  double kn = 1.0;
+  double alpha_t = 0.8;
+  bool sliding = false;
+  bool frictional = false;
+  bool json = false;
+};
+
+double json_number(double v) { return std::isfinite(v) ? v : std::nan(""); }
+
+void print_json(const probe::PackingModuli& r) {
+  nlohmann::ordered_json j;
+  nlohmann::ordered_json v = nlohmann::ordered_json::array();
+  for (int a = 0; a < 6; ++a) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (int b = 0; b < 6; ++b) row.push_back(r.voigt(a, b));
+    v.push_back(row);
+  }
+  j["voigt"] = v;
+  j["voigt_order"] = {"xx", "yy", "zz", "yz", "zx", "xy"};
+  j["ti"] = {{"C11", r.ti.C11}, {"C22", r.ti.C22}, {"C12", r.ti.C12}, {"C23", r.ti.C23},
+             {"C44", r.ti.C44}, {"C55", r.ti.C55}, {"K", r.ti.K()}};
+  j["sym_residual"] = r.sym_residual;
+  j["phi"] = r.micro.phi;
+  j["z"] = r.micro.z;
+  j["zc"] = r.micro.zc;
+  j["z_nonrattler"] = r.micro.z_nonrattler;
+  j["zc_nonrattler"] = r.micro.zc_nonrattler;
+  j["ac"] = r.micro.ac;
+  const auto& na = r.response.nonaffinity;
+  j["xi"] = json_number(na.xi);
+  j["xi_affine"] = json_number(na.xi_affine);
+  j["xi_nonaffine"] = json_number(na.xi_nonaffine);
+  j["n_contacts"] = r.micro.pairs.size();
+  j["n_particles"] = r.n_particles;
+  j["n_rattlers"] = r.micro.n_rattlers;
+  j["rattler_min_contacts"] = r.micro.rattler_min_contacts;
+  j["p_over_estar"] = r.p_over_estar;
+  j["estar"] = r.estar;
+  j["mean_diameter"] = r.mean_diameter;
+  j["method"] = r.method;
+  const auto& s = r.response.summary;
+  j["solver"] = {{"name", s.solver},         {"n_dof", s.n_dof},
+                 {"rotations", s.rotations}, {"residual", s.residual},
+                 {"min_pivot_ratio", s.min_pivot_ratio},
+                 {"n_rattlers_removed", s.n_rattlers},
+                 {"n_local_modes", s.n_local_modes},
+                 {"n_contact_points_used", s.n_contacts_used},
+                 {"seconds", s.seconds_assemble + s.seconds_solve}};
+  j["prestress"] = "neglected (relative order p/E*)";
+  j["source"] = r.source;
+  std::cout << j.dump(2) << "\n";
+}
+
+void print_text(const probe::PackingModuli& r, const ModuliArgs& a) {
+  const auto& m = r.micro;
+  std::printf("packing %s: %d spheres, mean diameter d = %.6g, E* = k_n/d = %.6g\n",
+              r.source.c_str(), r.n_particles, r.mean_diameter, r.estar);
+  std::printf("Phi = %.6f   p/E* = %.4e\n", m.phi, r.p_over_estar);
+  std::printf("Z = %.4f (non-rattlers %.4f)   Z_c = %.4f (non-rattlers %.4f)   rattlers %d "
+              "(fewer than %d contacts)\n",
+              m.z, m.z_nonrattler, m.zc, m.zc_nonrattler, m.n_rattlers, m.rattler_min_contacts);
+  std::printf("a_c = %.5f   contacts %zu\n", m.ac, m.pairs.size());
+  std::printf("\nVoigt stiffness C / E* (static linear response, k_n = %g, alpha_t = %g; rows and "
+              "columns xx yy zz yz zx xy, engineering shear):\n",
+              a.kn, a.alpha_t);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) std::printf(" %11.6f", r.voigt(i, j));
+    std::printf("\n");
+  }
+  std::printf("\nTI moduli about z over E* (axis 1 = z):\n");
+  std::printf("  C11 %.6f  C22 %.6f  C12 %.6f  C23 %.6f  C44 %.6f  C55 %.6f  K %.6f\n", r.ti.C11,
+              r.ti.C22, r.ti.C12, r.ti.C23, r.ti.C44, r.ti.C55, r.ti.K());
+  std::printf("  Eq. 6 residual (C22 - C23 - 2 C44)/C44 = %.4f\n", r.sym_residual);
+  const auto& na = r.response.nonaffinity;
+  std::printf("\nnon-affinity xi (Eq. 30, unit eps_z, %d pairs) = %.4f   (affine field alone %.4f, "
+              "non-affine part %.4f)\n",
+              na.n_pairs, na.xi, na.xi_affine, na.xi_nonaffine);
+  std::printf("\n%s\nprestress (geometric) stiffness neglected: relative order p/E* = %.1e\n",
+              r.response.summary.message.c_str(), r.p_over_estar);
+}
+
+}  // namespace
+
+void add_moduli(CLI::App& app) {
+  auto args = std::make_shared<ModuliArgs>();
+  auto* cmd = app.add_subcommand(
+      "moduli",
+      "Elastic moduli of a packing by static linear response of its frozen contact network: the "
+      "full 6x6 Voigt matrix, TI moduli and K over E* = k_n/d, Eq. 6 residual, Phi, Z, Z_c, a_c "
+      "and the non-affinity xi (Eq. 30). The prestress stiffness (order p/E*) is neglected.");
+  cmd->add_option("--packing", args->packing,
+                  "Packing file: LAMMPS text dump of spheres (ITEM: BOX BOUNDS pp pp pp or "
+                  "triclinic; ITEM: ATOMS id type x y z radius|diameter, any order). Contacts "
+                  "are the overlapping pairs")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--method", args->method,
+                  "linear: static linear response. probe|both (dynamic strain probes) need the "
+                  "DEM engine and are refused in this build")
+      ->capture_default_str();
+  cmd->add_option("--kn", args->kn, "Normal contact stiffness k_n (force/length); E* = k_n/d")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--alpha-t", args->alpha_t,
+                  "Stiffness ratio k_t/k_n of the sticking tangential springs (0: frictionless "
+                  "response, rotations dropped)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  cmd->add_flag("--sliding", args->sliding,
+                "Contacts at the Coulomb limit slide (no tangential stiffness). Needs per-contact "
+                "sliding state, which LAMMPS sphere dumps lack: refused for them");
+  cmd->add_flag("--frictional", args->frictional,
+                "The packing was made with friction: rattlers have fewer than 2 contacts instead "
+                "of 4 (d + 1)");
+  cmd->add_option("--solver", args->solver,
+                  "Sparse solver: ldlt (Cholesky LDL^T, detects floppy networks) or cg "
+                  "(Jacobi-preconditioned conjugate gradient)")
+      ->capture_default_str();
+  cmd->add_flag("--json", args->json, "Print one JSON object instead of text");
+  cmd->callback([args]() {
+    probe::PackingModuliOptions opt;
+    opt.method = probe::moduli_method_from_name(args->method);
+    opt.contacts.kn = args->kn;
+    opt.contacts.alpha_t = args->alpha_t;
+    opt.contacts.frictional = args->frictional;
+    opt.linear.solver = probe::linear_solver_from_name(args->solver);
+    opt.linear.keep_all_fields = false;
+    opt.sliding = args->sliding;
+    const auto r = probe::packing_moduli(args->packing, opt);
+    if (args->json)
+      print_json(r);
+    else
+      print_text(r, *args);
+  });
+}
+
+}  // namespace polyelastic::app
