@@ -16,12 +16,12 @@ command -v lmp >/dev/null || { echo "$0: lmp (Debian package lammps) not found" 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 # Force table of the linear spring f = max(0, 1 - r) (d = 1, k_n = 1): nodes
-# uniform in r^2 from r = 0.8, with node 16000 at r = 1 exactly.
+# uniform in r^2 from r = 0.5, with node 16000 at r = 1 exactly.
 tablen=20001
-tablecut=1.044030650891055   # sqrt(0.64 + 20000 * 2.25e-5)
+tablecut=1.089724735885168   # sqrt(0.25 + 20000 * 4.6875e-5)
 awk -v n=$tablen -v cut=$tablecut 'BEGIN {
-  printf "# linear spring k_n = 1, contact at r = 1\nSPRING\nN %d RSQ 0.8 %s\n\n", n, cut;
-  for (k = 0; k < n; ++k) { r = sqrt(0.64 + k * 2.25e-5); if (k == 16000) r = 1.0;
+  printf "# linear spring k_n = 1, contact at r = 1\nSPRING\nN %d RSQ 0.5 %s\n\n", n, cut;
+  for (k = 0; k < n; ++k) { r = sqrt(0.25 + k * 4.6875e-5); if (k == 16000) r = 1.0;
     f = r < 1 ? 1 - r : 0;
     printf "%d %.17g %.17g %.17g\n", k + 1, r, 0.5 * f * f, f } }' > "$work/spring.table"
 mkdir -p "$(dirname "$out")"

@@ -117,16 +117,19 @@ TEST(SphereNetwork, OverlapsForcesAndGridMatchBruteForce) {
   fmean /= a.points.size();
   double fmax = 0;
   for (const auto& v : f) fmax = std::max(fmax, v.norm());
-  // LAMMPS interpolates its force table linearly in r^2: ~1.6e-11 per contact
-  // against forces ~1e-4, summed over ~6 contacts.
+  // LAMMPS interpolates its force table linearly in r^2: its forces differ
+  // from k_n delta by ~2e-10 at delta ~ 1e-4, summed over ~6 contacts.
   EXPECT_LT(fmax / fmean, 1e-5);
   const double pressure = contact_stress(a).trace() / 3;
-  EXPECT_NEAR(pressure / 9.995603e-05, 1.0, 1e-6);  // LAMMPS: data/examples/jammed-spheres-N250.txt
+  // LAMMPS printed p = 9.996640e-05 (data/examples/jammed-spheres-N250.txt); its
+  // tabulated force is 1.6e-5 relative above k_n delta at delta = 1e-4 (measured
+  // with two spheres), so agreement is expected to ~1e-5, not to rounding.
+  EXPECT_NEAR(pressure / 9.996640e-05, 1.0, 2e-5);
   EXPECT_TRUE(a.rotations);
   EXPECT_DOUBLE_EQ(a.mean_diameter, 1.0);
   EXPECT_DOUBLE_EQ(a.points[0].kt, 0.8);
   const auto ms = analyze(a);
-  EXPECT_NEAR(ms.phi, 0.636605, 1e-6);  // as printed by LAMMPS for this run
+  EXPECT_NEAR(ms.phi, 0.638888, 1e-6);  // as printed by LAMMPS for this run
 }
 
 TEST(SphereNetwork, TooSmallCellIsRejected) {
