@@ -50,6 +50,7 @@ void print_json(const probe::PackingModuli& r) {
   j["xi"] = json_number(na.xi);
   j["xi_affine"] = json_number(na.xi_affine);
   j["xi_nonaffine"] = json_number(na.xi_nonaffine);
+  j["xi_mean"] = json_number(na.mean);  // <delta eps_z> for eps_z = 1
   j["n_contacts"] = r.micro.pairs.size();
   j["n_particles"] = r.n_particles;
   j["n_rattlers"] = r.micro.n_rattlers;
@@ -133,8 +134,9 @@ void add_moduli(CLI::App& app) {
                 "The packing was made with friction: rattlers have fewer than 2 contacts instead "
                 "of 4 (d + 1)");
   cmd->add_option("--solver", args->solver,
-                  "Sparse solver: ldlt (Cholesky LDL^T, detects floppy networks) or cg "
-                  "(Jacobi-preconditioned conjugate gradient)")
+                  "Sparse solver: ldlt (Cholesky LDL^T, detects floppy networks), cg "
+                  "(Jacobi-preconditioned conjugate gradient) or cg-ic (incomplete-Cholesky "
+                  "preconditioned CG); see bench/RESULTS.md")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object instead of text");
   cmd->callback([args]() {

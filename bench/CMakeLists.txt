@@ -1,1 +1,3 @@
 # Google Benchmark programs (Release builds); figures go to bench/RESULTS.md.
+add_executable(bench_linear_response bench_linear_response.cpp)
+target_link_libraries(bench_linear_response PRIVATE polyelastic::probe polyelastic::io benchmark::benchmark polyelastic_warnings)

@@ -22,6 +22,7 @@ const char* name(LinearSolver s) {
   switch (s) {
     case LinearSolver::SimplicialLDLT: return "ldlt";
     case LinearSolver::ConjugateGradient: return "cg";
+    case LinearSolver::ConjugateGradientIC: return "cg-ic";
   }
   return "?";
 }
@@ -29,7 +30,8 @@ const char* name(LinearSolver s) {
 LinearSolver linear_solver_from_name(const std::string& n) {
   if (n == "ldlt") return LinearSolver::SimplicialLDLT;
   if (n == "cg") return LinearSolver::ConjugateGradient;
-  throw ConfigError("unknown linear solver '" + n + "' (expected ldlt or cg)");
+  if (n == "cg-ic") return LinearSolver::ConjugateGradientIC;
+  throw ConfigError("unknown linear solver '" + n + "' (expected ldlt, cg or cg-ic)");
 }
 
 void LinearResponseOptions::validate() const {
@@ -97,6 +99,30 @@ void check_network(const ContactNetwork& net) {
       throw ConfigError("contact network: contact normal is not a unit vector");
     if (!(c.kn >= 0) || !(c.kt >= 0) || !std::isfinite(c.kn) || !std::isfinite(c.kt))
       throw ConfigError("contact network: contact stiffness must be finite and >= 0");
+  }
+}
+
+// Six right-hand sides, one CG solve each (the preconditioner is set up once).
+template <class CG>
+void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixXd& Xi,
+              Eigen::MatrixXd& X, const LinearResponseOptions& opt, LinearResponseSummary& sum) {
+  const int n = static_cast<int>(H.rows());
+  cg.setTolerance(opt.cg_tolerance);
+  cg.setMaxIterations(opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n);
+  cg.compute(H);
+  if (cg.info() != Eigen::Success)
+    throw NumericalError("conjugate gradient: the preconditioner could not be built");
+  for (int k = 0; k < 6; ++k) {
+    if (Xi.col(k).norm() == 0) {
+      X.col(k).setZero();
+      continue;
+    }
+    X.col(k) = cg.solve(Xi.col(k));
+    sum.iterations = std::max(sum.iterations, static_cast<int>(cg.iterations()));
+    if (cg.info() != Eigen::Success)
+      throw NumericalError("conjugate gradient did not converge for strain " + std::to_string(k) +
+                           " (" + std::to_string(cg.iterations()) + " iterations, error " +
+                           std::to_string(cg.error()) + ")");
   }
 }
 
@@ -322,25 +348,16 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
     X = ldlt.solve(Xi);
     sum.iterations = 1;
-  } else {
+  } else if (opt.solver == LinearSolver::ConjugateGradient) {
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::DiagonalPreconditioner<double>>
         cg;
-    cg.setTolerance(opt.cg_tolerance);
-    cg.setMaxIterations(opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n);
-    cg.compute(H);
-    for (int k = 0; k < 6; ++k) {
-      if (Xi.col(k).norm() == 0) {
-        X.col(k).setZero();
-        continue;
-      }
-      X.col(k) = cg.solve(Xi.col(k));
-      sum.iterations = std::max(sum.iterations, static_cast<int>(cg.iterations()));
-      if (cg.info() != Eigen::Success)
-        throw NumericalError("conjugate gradient did not converge for strain " +
-                             std::to_string(k) + " (" + std::to_string(cg.iterations()) +
-                             " iterations, error " + std::to_string(cg.error()) + ")");
-    }
+    solve_cg(cg, H, Xi, X, opt, sum);
+  } else {
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower,
+                             Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>>
+        cg;
+    solve_cg(cg, H, Xi, X, opt, sum);
   }
   sum.residual = xi_norm > 0 ? (H * X - Xi).norm() / xi_norm : 0.0;
   sum.seconds_solve = seconds_since(t_solve);

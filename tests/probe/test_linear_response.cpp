@@ -344,6 +344,10 @@ TEST(LinearResponse, CgAgreesWithLdlt) {
   const auto cg = linear_response(net, opt);
   EXPECT_GT(cg.summary.iterations, 1);
   EXPECT_LT(max_rel_diff(cg.voigt, ldlt.voigt), 1e-9);
+  opt.solver = linear_solver_from_name("cg-ic");
+  const auto ic = linear_response(net, opt);
+  EXPECT_LT(max_rel_diff(ic.voigt, ldlt.voigt), 1e-9);
+  std::printf("N=40: CG-IC %d iterations\n", ic.summary.iterations);
   std::printf("N=40: CG %d iterations, |C_cg - C_ldlt|/|C| = %.2e\n", cg.summary.iterations,
               max_rel_diff(cg.voigt, ldlt.voigt));
 }

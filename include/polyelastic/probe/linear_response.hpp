@@ -55,9 +55,10 @@ namespace polyelastic::probe {
 enum class LinearSolver {
   SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks; default
   ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
+  ConjugateGradientIC,  ///< CG with an incomplete Cholesky preconditioner (AMD ordering); same caveat
 };
 const char* name(LinearSolver s);
-/// "ldlt" | "cg"; throws ConfigError otherwise.
+/// "ldlt" | "cg" | "cg-ic"; throws ConfigError otherwise.
 LinearSolver linear_solver_from_name(const std::string& name);
 
 struct LinearResponseOptions {
