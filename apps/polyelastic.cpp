@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   polyelastic::app::add_emt(app);
   polyelastic::app::add_invert(app);
   polyelastic::app::add_fit(app);
+  polyelastic::app::add_moduli(app);
 
   try {
     app.parse(argc, argv);

@@ -19,3 +19,5 @@ add_subdirectory(apps)
 add_subdirectory(inverse)
 
 add_subdirectory(fit)
+add_subdirectory(probe)
+add_subdirectory(io)
