@@ -12,3 +12,4 @@ void add_fit(CLI::App& app);
 }  // namespace polyelastic::app
 namespace polyelastic::app { void add_invert(CLI::App& app); }
 namespace polyelastic::app { void add_moduli(CLI::App& app); }
+namespace polyelastic::app { void add_validate(CLI::App& app); }

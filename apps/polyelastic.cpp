@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   polyelastic::app::add_invert(app);
   polyelastic::app::add_fit(app);
   polyelastic::app::add_moduli(app);
+  polyelastic::app::add_validate(app);
 
   try {
     app.parse(argc, argv);

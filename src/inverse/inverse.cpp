@@ -434,6 +434,18 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
       return res;
     }
   }
+  for (int i = 0; i < P.k; ++i) {
+    // r = s = 0 (C12, C23 of the EMT row at alpha_t = 1, Eqs. 20-21): the
+    // model gives 0 for every state, so the measured value only adds a
+    // constant to chi2 and a zero row to the Jacobian. Say so instead.
+    if (P.id[i] != Modulus::K && P.r[i] == 0.0 && P.s[i] == 0.0) {
+      res.status = InverseStatus::kFailed;
+      res.message = std::string("the calibration predicts ") + name(P.id[i]) +
+                    " = 0 for every state (r = s = 0, e.g. EMT at alpha_t = 1): leave " + name(P.id[i]) +
+                    " out";
+      return res;
+    }
+  }
   if (!P.fit_ac) res.flags |= kFlagAcNotIdentifiable;
   const int n_unknowns = P.fit_ac ? 2 : 1;
   if (P.fit_ac && P.k == 1) {

@@ -1,0 +1,120 @@
+#pragma once
+// Validation of a calibration against trajectories (issue 6, paper Sect. 6,
+// Figs. 4-6): forward, every modulus of every row is predicted by Eq. 29 from
+// the row's Phi, Z_c, a_c and compared with the measured one; backward, the
+// row's measured C11..C55 are inverted (polyelastic::Inverter, Phi given) and
+// the estimates of Z_c and a_c are compared with the row's true values,
+// including the coverage of their confidence intervals. Pre-peak and
+// post-peak rows (fit's select_rows, RowSelection::PrePeak) are reported
+// separately: Eq. 29 is calibrated and expected to hold before the peak only
+// (Sect. 6.2). See docs/validate.md.
+#include <array>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "polyelastic/elasticity/voigt.hpp"
+#include "polyelastic/inverse/inverse.hpp"
+#include "polyelastic/model/calibration.hpp"
+#include "polyelastic/model/trajectory.hpp"
+
+namespace polyelastic {
+
+/// Where the relative standard errors of the moduli used by the inversion came from.
+enum class SigmaSource {
+  kGiven,        ///< ValidateOptions::sigma_rel (--sigma-rel), the same for every modulus
+  kCalibration,  ///< the calibration's provenance "sigma_rel" (recorded by `polyelastic fit`)
+  kResiduals,    ///< estimated from the forward prediction residuals of the pre-peak rows
+};
+const char* to_string(SigmaSource s);
+
+struct ValidateOptions {
+  /// One relative standard error for every modulus; nullopt = the
+  /// calibration's recorded per-modulus sigma_rel, else estimated from the
+  /// pre-peak prediction residuals (see docs/validate.md for why this order).
+  std::optional<double> sigma_rel;
+  /// Add the calibration covariance to the data covariance in the inversion
+  /// (InverseOptions::propagate_calibration).
+  bool propagate_calibration = true;
+  double confidence = 0.95;  ///< two-sided level of the intervals whose coverage is reported
+  /// When set, the calibration must hold for this alpha_t (and so must every
+  /// trajectory that states one); the calibration's alpha_t is checked against
+  /// the trajectories' anyway.
+  std::optional<double> alpha_t;
+
+  /// Throws ConfigError for a value out of range.
+  void validate() const;
+};
+
+/// Relative error (predicted - measured) / measured of one modulus over a set of rows.
+struct ErrorStats {
+  std::size_t n = 0;
+  double mean = 0;     ///< signed mean (bias)
+  double max_abs = 0;  ///< largest |error|
+  double rms = 0;
+};
+
+/// Inversion errors and interval coverage over a set of rows.
+struct InversionStats {
+  std::size_t n_rows = 0;       ///< rows in the set
+  std::size_t n_inverted = 0;   ///< rows with an estimate of Z_c and a_c (status converged)
+  std::size_t n_flagged = 0;    ///< of those, rows with any flag (on bound, outside calibration, ...)
+  ErrorStats zc;                ///< absolute error Z_c estimate - true (mean, max |.|, RMS)
+  ErrorStats ac;                ///< absolute error a_c estimate - true
+  std::size_t zc_covered = 0;   ///< rows whose interval contains the true Z_c
+  std::size_t ac_covered = 0;
+  double zc_coverage = 0;       ///< zc_covered / n_inverted (0 when none)
+  double ac_coverage = 0;
+  double mean_chi2_over_dof = 0;  ///< mean chi2/dof of the inverted rows with dof > 0
+};
+
+/// One row of one trajectory: the truth, the predictions and the inversion.
+struct ValidateRow {
+  std::size_t file = 0;   ///< index into the trajectories
+  std::size_t row = 0;    ///< 0-based row in its file
+  std::size_t line = 0;   ///< line in the file (0 if not read from a file)
+  bool pre_peak = true;
+  double eps_q = 0, q_over_p = 0, phi = 0, zc = 0, ac = 0;
+  /// Predicted moduli over E*, C11 C22 C12 C23 C44 C55 by Eq. 29 and K by Eq. 27.
+  std::array<double, kNumModuli> predicted{};
+  /// (predicted - measured) / measured per modulus.
+  std::array<double, kNumModuli> rel_error{};
+  InverseResult inversion;  ///< of C11..C55 with Phi given
+  bool zc_covered = false, ac_covered = false;
+};
+
+enum class ValidateStatus { kOk, kNoRows };
+
+struct ValidateSummary {
+  ValidateStatus status = ValidateStatus::kNoRows;
+  std::string message;
+  std::vector<std::string> files;               ///< trajectory paths, in order
+  std::vector<std::size_t> peak_rows;           ///< per file: 0-based row of the q/p peak
+  std::array<double, kNumTIModuli> sigma_rel{}; ///< sigma used per modulus (C11..C55)
+  SigmaSource sigma_source = SigmaSource::kResiduals;
+  bool calibration_propagated = false;  ///< calibration covariance entered the intervals
+  double confidence = 0.95;
+  /// Per modulus (kModulusNames order, K last): forward errors.
+  std::array<ErrorStats, kNumModuli> pre_peak_error{}, post_peak_error{};
+  InversionStats pre_peak, post_peak;
+  std::vector<ValidateRow> rows;
+};
+
+/// Validates `calibration` on `trajectories`. Throws ConfigError (options),
+/// InputError (a trajectory with another shape or alpha_t than the
+/// calibration, a modulus <= 0 in a row, no rows at all). Rows that cannot be
+/// inverted are results (status and message in ValidateRow::inversion), not
+/// errors. K is never given to the inversion: the trajectory's K column is
+/// Eq. 23 of C11..C23, not an independent measurement (fit.hpp).
+ValidateSummary validate(const Calibration& calibration, const std::vector<Trajectory>& trajectories,
+                         const ValidateOptions& options);
+
+/// The per-row table as CSV (columns documented in docs/formats.md, "Validation CSV").
+std::string validate_rows_to_csv(const ValidateSummary& s);
+/// Human-readable summary (forward error table, inversion table, the coverage line).
+std::string validate_summary_table(const ValidateSummary& s);
+/// The summary (no per-row data) as a JSON document, schema "polyelastic.validation/1".
+std::string validate_summary_json(const ValidateSummary& s);
+
+}  // namespace polyelastic

@@ -1,0 +1,379 @@
+#include "polyelastic/campaign/validate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/fit/fit.hpp"
+
+namespace polyelastic {
+
+const char* to_string(SigmaSource s) {
+  switch (s) {
+    case SigmaSource::kGiven: return "given";
+    case SigmaSource::kCalibration: return "calibration";
+    case SigmaSource::kResiduals: return "pre-peak residuals";
+  }
+  return "unknown";
+}
+
+void ValidateOptions::validate() const {
+  if (sigma_rel && !(std::isfinite(*sigma_rel) && *sigma_rel > 0 && *sigma_rel < 1))
+    throw ConfigError("sigma_rel must lie in (0, 1) (a relative standard error)");
+  if (!(confidence > 0 && confidence < 1)) throw ConfigError("confidence must lie in (0, 1)");
+  if (alpha_t && !(std::isfinite(*alpha_t) && *alpha_t >= 0 && *alpha_t <= 1))
+    throw ConfigError("alpha_t must lie in [0, 1]");
+}
+
+namespace {
+
+// Accumulates mean, max |.| and RMS.
+struct Acc {
+  std::size_t n = 0;
+  double sum = 0, sum2 = 0, max_abs = 0;
+  void add(double e) {
+    ++n;
+    sum += e;
+    sum2 += e * e;
+    max_abs = std::max(max_abs, std::abs(e));
+  }
+  ErrorStats stats() const {
+    ErrorStats s;
+    s.n = n;
+    if (n > 0) {
+      s.mean = sum / static_cast<double>(n);
+      s.rms = std::sqrt(sum2 / static_cast<double>(n));
+      s.max_abs = max_abs;
+    }
+    return s;
+  }
+};
+
+// Per-modulus relative sigma recorded by `polyelastic fit` in the provenance
+// ("sigma_rel": {"C11": ..., ...}); nullopt unless all six are there.
+std::optional<std::array<double, kNumTIModuli>> recorded_sigma(const Calibration& c) {
+  nlohmann::json prov;
+  try {
+    prov = nlohmann::json::parse(c.provenance_json);
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;
+  }
+  if (!prov.is_object() || !prov.contains("sigma_rel") || !prov["sigma_rel"].is_object()) return std::nullopt;
+  std::array<double, kNumTIModuli> s{};
+  for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+    const auto it = prov["sigma_rel"].find(kModulusNames[j]);
+    if (it == prov["sigma_rel"].end() || !it->is_number()) return std::nullopt;
+    s[j] = it->get<double>();
+    if (!(std::isfinite(s[j]) && s[j] > 0)) return std::nullopt;
+  }
+  return s;
+}
+
+InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre) {
+  InversionStats st;
+  Acc zc, ac;
+  double chi = 0;
+  std::size_t nchi = 0;
+  for (const ValidateRow& r : rows) {
+    if (r.pre_peak != pre) continue;
+    ++st.n_rows;
+    const InverseResult& inv = r.inversion;
+    if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
+    ++st.n_inverted;
+    if (inv.flags != 0) ++st.n_flagged;
+    zc.add(inv.zc.value - r.zc);
+    ac.add(inv.ac.value - r.ac);
+    st.zc_covered += r.zc_covered ? 1 : 0;
+    st.ac_covered += r.ac_covered ? 1 : 0;
+    if (inv.dof > 0) {
+      chi += inv.chi2 / inv.dof;
+      ++nchi;
+    }
+  }
+  st.zc = zc.stats();
+  st.ac = ac.stats();
+  if (st.n_inverted > 0) {
+    st.zc_coverage = static_cast<double>(st.zc_covered) / static_cast<double>(st.n_inverted);
+    st.ac_coverage = static_cast<double>(st.ac_covered) / static_cast<double>(st.n_inverted);
+  }
+  if (nchi > 0) st.mean_chi2_over_dof = chi / static_cast<double>(nchi);
+  return st;
+}
+
+}  // namespace
+
+ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& trajs,
+                         const ValidateOptions& o) {
+  o.validate();
+  if (o.alpha_t && std::abs(*o.alpha_t - cal.alpha_t) > 1e-9)
+    throw InputError("calibration", 0,
+                     "calibration is for alpha_t = " + std::to_string(cal.alpha_t) + ", but alpha_t = " +
+                         std::to_string(*o.alpha_t) + " was asked");
+  if (trajs.empty()) throw InputError("trajectories", 0, "no trajectory given");
+  ValidateSummary S;
+  S.confidence = o.confidence;
+
+  FitOptions sel_opt;  // the fit's own pre-peak rule, so both sides agree on "pre-peak"
+  sel_opt.selection = RowSelection::PrePeak;
+  for (std::size_t f = 0; f < trajs.size(); ++f) {
+    const Trajectory& t = trajs[f];
+    S.files.push_back(t.path);
+    const auto shape = t.meta("shape");
+    if (shape && !cal.shape.empty() && cal.shape != "any" && *shape != cal.shape)
+      throw InputError(t.path, 0,
+                       "trajectory is for shape '" + *shape + "', the calibration for '" + cal.shape + "'");
+    const auto at = t.meta_number("alpha_t");
+    if (at && std::abs(*at - cal.alpha_t) > 1e-9)
+      throw InputError(t.path, 0,
+                       "trajectory has alpha_t = " + std::to_string(*at) + ", the calibration is for " +
+                           std::to_string(cal.alpha_t));
+    const FileSelection sel = select_rows(t, sel_opt);
+    S.peak_rows.push_back(sel.peak_row);
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      const TrajectoryRow& tr = t.rows[i];
+      ValidateRow r;
+      r.file = f;
+      r.row = i;
+      r.line = i < t.row_line.size() ? t.row_line[i] : 0;
+      r.pre_peak = sel.used[i];
+      r.eps_q = tr.eps_q;
+      r.q_over_p = tr.q_over_p;
+      r.phi = tr.phi;
+      r.zc = tr.zc;
+      r.ac = tr.ac;
+      const auto y = tr.moduli();
+      for (std::size_t j = 0; j < kNumTIModuli; ++j)
+        if (!(y[j] > 0))
+          throw InputError(t.path, r.line,
+                           std::string(kModulusNames[j]) + " = " + std::to_string(y[j]) +
+                               " is not positive: relative errors and the inversion need positive moduli");
+      if (!(tr.K > 0)) throw InputError(t.path, r.line, "K = " + std::to_string(tr.K) + " is not positive");
+      for (std::size_t j = 0; j < kNumModuli; ++j) {
+        const auto id = static_cast<Modulus>(j);
+        // Eq. 29 for C11..C55; K by Eq. 27 (the isotropic part, r_K = 1, s_K = 0).
+        r.predicted[j] = cal.params.modulus(id, tr.phi_zc(), tr.ac);
+        const double meas = j < kNumTIModuli ? y[j] : tr.K;
+        r.rel_error[j] = (r.predicted[j] - meas) / meas;
+      }
+      S.rows.push_back(std::move(r));
+    }
+  }
+  if (S.rows.empty()) {
+    S.status = ValidateStatus::kNoRows;
+    S.message = "the trajectories have no rows";
+    return S;
+  }
+
+  // Forward errors.
+  std::array<Acc, kNumModuli> pre{}, post{};
+  for (const ValidateRow& r : S.rows)
+    for (std::size_t j = 0; j < kNumModuli; ++j) (r.pre_peak ? pre : post)[j].add(r.rel_error[j]);
+  for (std::size_t j = 0; j < kNumModuli; ++j) {
+    S.pre_peak_error[j] = pre[j].stats();
+    S.post_peak_error[j] = post[j].stats();
+  }
+
+  // Sigma of each modulus for the inversion (docs/validate.md, "Which sigma").
+  if (o.sigma_rel) {
+    S.sigma_rel.fill(*o.sigma_rel);
+    S.sigma_source = SigmaSource::kGiven;
+  } else if (const auto rec = recorded_sigma(cal)) {
+    S.sigma_rel = *rec;
+    S.sigma_source = SigmaSource::kCalibration;
+  } else {
+    // Noise model C_obs = C (1 + sigma e): sigma^2 = mean ((C_obs - C)/C)^2
+    // over the pre-peak rows, with C predicted from the true state.
+    std::array<double, kNumTIModuli> ss{};
+    std::size_t n = 0;
+    for (const ValidateRow& r : S.rows) {
+      if (!r.pre_peak) continue;
+      ++n;
+      const auto y = trajs[r.file].rows[r.row].moduli();
+      for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+        const double e = (y[j] - r.predicted[j]) / r.predicted[j];
+        ss[j] += e * e;
+      }
+    }
+    if (n < 2)
+      throw InputError(S.files.front(), 0,
+                       "fewer than 2 pre-peak rows: cannot estimate the moduli's sigma from the residuals; "
+                       "give --sigma-rel");
+    for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+      S.sigma_rel[j] = std::sqrt(ss[j] / static_cast<double>(n));
+      if (!(S.sigma_rel[j] > 0 && std::isfinite(S.sigma_rel[j])))
+        throw NumericalError(std::string("the pre-peak residuals of ") + kModulusNames[j] +
+                             " are all zero or not finite: give --sigma-rel");
+    }
+    S.sigma_source = SigmaSource::kResiduals;
+  }
+
+  // Inversion of each row's C11..C55 with Phi given (exact: sigma_Phi = 0).
+  InverseOptions io;
+  io.confidence = o.confidence;
+  io.propagate_calibration = o.propagate_calibration;
+  const Inverter inv(cal, io);
+  S.calibration_propagated = inv.propagates_calibration();
+  for (std::size_t k = 0; k < S.rows.size(); ++k) {
+    ValidateRow& r = S.rows[k];
+    const TrajectoryRow& tr = trajs[r.file].rows[r.row];
+    Measurement m;
+    m.id = trajs[r.file].path + ":" + std::to_string(r.line);
+    m.line = r.line;
+    m.phi = tr.phi;
+    const auto y = tr.moduli();
+    for (std::size_t j = 0; j < kNumTIModuli; ++j)
+      m.set(static_cast<Modulus>(j), y[j], S.sigma_rel[j] * y[j]);
+    r.inversion = inv.invert(m, k);
+    const InverseResult& ir = r.inversion;
+    if (ir.status == InverseStatus::kConverged) {
+      r.zc_covered = ir.zc.available && ir.zc.lower <= r.zc && r.zc <= ir.zc.upper;
+      r.ac_covered = ir.ac.available && ir.ac.lower <= r.ac && r.ac <= ir.ac.upper;
+    }
+  }
+  S.pre_peak = inversion_stats(S.rows, true);
+  S.post_peak = inversion_stats(S.rows, false);
+  S.status = ValidateStatus::kOk;
+  S.message = std::to_string(S.rows.size()) + " rows validated (" + std::to_string(S.pre_peak.n_rows) +
+              " pre-peak, " + std::to_string(S.post_peak.n_rows) + " post-peak)";
+  return S;
+}
+
+namespace {
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+
+std::string csv_cell(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string o = "\"";
+  for (char c : s) o += (c == '"') ? std::string("\"\"") : std::string(1, c);
+  return o + "\"";
+}
+
+}  // namespace
+
+std::string validate_rows_to_csv(const ValidateSummary& S) {
+  std::ostringstream o;
+  o << "file,line,row,pre_peak,eps_q,q_over_p,phi,zc,ac";
+  for (const char* nm : kModulusNames) o << ",pred_" << nm;
+  for (const char* nm : kModulusNames) o << ",relerr_" << nm;
+  o << ",status,zc_est,zc_sigma,zc_lower,zc_upper,zc_covered,ac_est,ac_sigma,ac_lower,ac_upper,ac_covered,"
+       "chi2,dof,flags\n";
+  for (const ValidateRow& r : S.rows) {
+    const InverseResult& v = r.inversion;
+    o << csv_cell(S.files[r.file]) << ',' << r.line << ',' << r.row << ',' << (r.pre_peak ? 1 : 0) << ','
+      << num(r.eps_q) << ',' << num(r.q_over_p) << ',' << num(r.phi) << ',' << num(r.zc) << ',' << num(r.ac);
+    for (double p : r.predicted) o << ',' << num(p);
+    for (double e : r.rel_error) o << ',' << num(e);
+    const bool ok = v.status == InverseStatus::kConverged;
+    auto est = [&](const Estimate& e, bool covered) {
+      if (ok && e.available)
+        o << ',' << num(e.value) << ',' << num(e.sigma) << ',' << num(e.lower) << ',' << num(e.upper) << ','
+          << (covered ? 1 : 0);
+      else
+        o << ",,,,,";
+    };
+    o << ',' << status_name(v.status);
+    est(v.zc, r.zc_covered);
+    est(v.ac, r.ac_covered);
+    o << ',' << (ok ? num(v.chi2) : "") << ',' << (ok ? std::to_string(v.dof) : "") << ','
+      << csv_cell(v.flags_string()) << '\n';
+  }
+  return o.str();
+}
+
+std::string validate_summary_table(const ValidateSummary& S) {
+  std::ostringstream o;
+  char b[256];
+  o << "validation of " << S.rows.size() << " rows from " << S.files.size() << " trajector"
+    << (S.files.size() == 1 ? "y" : "ies") << " (pre-peak: " << S.pre_peak.n_rows
+    << ", post-peak: " << S.post_peak.n_rows << ")\n\n";
+  o << "forward: relative error (predicted - measured)/measured, Eq. 29 (K: Eq. 27)\n";
+  std::snprintf(b, sizeof b, "%-8s %10s %10s %10s   %10s %10s %10s\n", "modulus", "pre mean", "pre max",
+                "pre rms", "post mean", "post max", "post rms");
+  o << b;
+  for (std::size_t j = 0; j < kNumModuli; ++j) {
+    const ErrorStats &a = S.pre_peak_error[j], &p = S.post_peak_error[j];
+    auto pct = [](const ErrorStats& e, double v) -> std::string {
+      if (e.n == 0) return "-";
+      char c[32];
+      std::snprintf(c, sizeof c, "%+.2f%%", 100 * v);
+      return c;
+    };
+    std::snprintf(b, sizeof b, "%-8s %10s %10s %10s   %10s %10s %10s\n", kModulusNames[j],
+                  pct(a, a.mean).c_str(), pct(a, a.max_abs).c_str(), pct(a, a.rms).c_str(),
+                  pct(p, p.mean).c_str(), pct(p, p.max_abs).c_str(), pct(p, p.rms).c_str());
+    o << b;
+  }
+  o << "\ninversion of C11..C55 with Phi given; sigma_rel (" << to_string(S.sigma_source) << "):";
+  for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+    std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.sigma_rel[j]);
+    o << b;
+  }
+  o << "; calibration covariance " << (S.calibration_propagated ? "propagated" : "not propagated") << "\n";
+  std::snprintf(b, sizeof b, "%-10s %6s %8s %10s %10s %10s %10s %10s %10s %9s\n", "rows", "n", "inverted",
+                "Zc mean", "Zc max", "Zc rms", "ac mean", "ac max", "ac rms", "chi2/dof");
+  o << b;
+  auto line = [&](const char* label, const InversionStats& s) {
+    std::snprintf(b, sizeof b, "%-10s %6zu %8zu %+10.4f %10.4f %10.4f %+10.4f %10.4f %10.4f %9.3f\n", label,
+                  s.n_rows, s.n_inverted, s.zc.mean, s.zc.max_abs, s.zc.rms, s.ac.mean, s.ac.max_abs,
+                  s.ac.rms, s.mean_chi2_over_dof);
+    o << b;
+  };
+  line("pre-peak", S.pre_peak);
+  line("post-peak", S.post_peak);
+  o << "\n";
+  auto cov = [&](const char* label, const InversionStats& s) {
+    std::snprintf(b, sizeof b,
+                  "%s coverage of the %.0f%% intervals: Z_c %.1f%% (%zu/%zu), a_c %.1f%% (%zu/%zu)\n", label,
+                  100 * S.confidence, 100 * s.zc_coverage, s.zc_covered, s.n_inverted, 100 * s.ac_coverage,
+                  s.ac_covered, s.n_inverted);
+    o << b;
+  };
+  cov("pre-peak", S.pre_peak);
+  if (S.post_peak.n_rows > 0) cov("post-peak", S.post_peak);
+  return o.str();
+}
+
+std::string validate_summary_json(const ValidateSummary& S) {
+  using nlohmann::json;
+  auto err = [](const ErrorStats& e) {
+    return json{{"n", e.n}, {"mean", e.mean}, {"max_abs", e.max_abs}, {"rms", e.rms}};
+  };
+  auto invs = [&](const InversionStats& s) {
+    return json{{"n_rows", s.n_rows},
+                {"n_inverted", s.n_inverted},
+                {"n_flagged", s.n_flagged},
+                {"zc_error", err(s.zc)},
+                {"ac_error", err(s.ac)},
+                {"zc_coverage", s.zc_coverage},
+                {"ac_coverage", s.ac_coverage},
+                {"mean_chi2_over_dof", s.mean_chi2_over_dof}};
+  };
+  json j;
+  j["schema"] = "polyelastic.validation/1";
+  j["files"] = S.files;
+  j["peak_rows"] = S.peak_rows;
+  j["confidence"] = S.confidence;
+  j["sigma_source"] = to_string(S.sigma_source);
+  json sig = json::object();
+  for (std::size_t k = 0; k < kNumTIModuli; ++k) sig[kModulusNames[k]] = S.sigma_rel[k];
+  j["sigma_rel"] = sig;
+  j["calibration_propagated"] = S.calibration_propagated;
+  json fw = json::object();
+  for (std::size_t k = 0; k < kNumModuli; ++k)
+    fw[kModulusNames[k]] = json{{"pre_peak", err(S.pre_peak_error[k])}, {"post_peak", err(S.post_peak_error[k])}};
+  j["forward_relative_error"] = fw;
+  j["inversion"] = json{{"pre_peak", invs(S.pre_peak)}, {"post_peak", invs(S.post_peak)}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace polyelastic

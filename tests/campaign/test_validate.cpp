@@ -1,0 +1,263 @@
+// `validate` (library and command): forward errors of Eq. 29 and the coverage
+// of the inverted Z_c, a_c intervals on synthetic trajectories, where the truth
+// is known (tests/fit/synthetic.hpp; Eq. 29 + Gaussian relative noise).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "../fit/synthetic.hpp"
+#include "polyelastic/campaign/validate.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/fit/fit.hpp"
+
+using namespace polyelastic;
+
+namespace {
+
+const std::string kSrc = POLYELASTIC_SOURCE_DIR;
+const std::string kExe = POLYELASTIC_EXE;
+std::string example(const std::string& mu) {
+  return kSrc + "/data/examples/synthetic-dodecahedra-mu" + mu + ".csv";
+}
+
+std::string tmp(const std::string& name) {
+  return ::testing::TempDir() + "polyelastic_validate_" + std::to_string(::getpid()) + "_" + name;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The shipped example: fit on mu = 0.1, 0.4, 0.8 (pre-peak rows, joint fit,
+// sigma per modulus estimated), validate on the held-out mu = 0.2.
+Calibration fitted_on_shipped() {
+  std::vector<Trajectory> tr{read_trajectory(example("0.1")), read_trajectory(example("0.4")),
+                             read_trajectory(example("0.8"))};
+  return fit_calibration(tr, FitOptions{});
+}
+
+TEST(Validate, HeldOutShippedFrictionForwardAndCoverage) {
+  const Calibration cal = fitted_on_shipped();
+  const ValidateSummary s = validate(cal, {read_trajectory(example("0.2"))}, ValidateOptions{});
+  ASSERT_EQ(s.status, ValidateStatus::kOk);
+  EXPECT_EQ(s.sigma_source, SigmaSource::kCalibration);
+  EXPECT_TRUE(s.calibration_propagated);
+  // 40 pre-peak rows (peak = row 39), 15 post-peak rows, as generated.
+  EXPECT_EQ(s.pre_peak.n_rows, 40u);
+  EXPECT_EQ(s.post_peak.n_rows, 15u);
+  ASSERT_EQ(s.peak_rows.size(), 1u);
+  EXPECT_EQ(s.peak_rows[0], 39u);
+  // Forward: pre-peak RMS relative error = the generator's noise (1 % on
+  // C11 C22 C44 C55, 2 % on C12 C23) plus a small calibration error.
+  for (int j : {0, 1, 4, 5}) {
+    EXPECT_GT(s.pre_peak_error[j].rms, 0.006) << kModulusNames[j];
+    EXPECT_LT(s.pre_peak_error[j].rms, 0.015) << kModulusNames[j];
+  }
+  for (int j : {2, 3}) {
+    EXPECT_GT(s.pre_peak_error[j].rms, 0.012) << kModulusNames[j];
+    EXPECT_LT(s.pre_peak_error[j].rms, 0.03) << kModulusNames[j];
+  }
+  // Post-peak the generator puts the moduli up to 8 % above Eq. 29: the
+  // prediction is biased low there (softening regime, paper Sect. 6.2).
+  EXPECT_LT(s.post_peak_error[0].mean, -0.02);
+  EXPECT_GT(s.post_peak_error[0].max_abs, 0.05);
+  // Inversion pre-peak: every row inverted, coverage within the acceptance band.
+  EXPECT_EQ(s.pre_peak.n_inverted, 40u);
+  EXPECT_GE(s.pre_peak.zc_coverage, 0.85);
+  EXPECT_LE(s.pre_peak.zc_coverage, 0.99 + 1e-12);
+  EXPECT_GE(s.pre_peak.ac_coverage, 0.85);
+  EXPECT_LE(s.pre_peak.ac_coverage, 0.99 + 1e-12);
+  EXPECT_LT(s.pre_peak.zc.rms, 0.5);   // Z_c ~ 8-12
+  EXPECT_LT(s.pre_peak.ac.rms, 0.05);  // a_c in [0, 0.3]
+  // Post-peak the moduli are too high for the model: Z_c is overestimated and
+  // the intervals miss the truth more often.
+  EXPECT_GT(s.post_peak.zc.mean, 0.0);
+  EXPECT_LT(s.post_peak.zc_coverage, s.pre_peak.zc_coverage);
+  std::printf("%s", validate_summary_table(s).c_str());
+}
+
+// Many independent campaigns (fit on three frictions, validate on the fourth):
+// the 95 % intervals must cover ~95 % of the pre-peak rows. 24 campaigns x 40
+// rows; the binomial standard error of a 95 % coverage over 960 rows is 0.7 %,
+// and rows of one campaign share the calibration error, so the band is
+// +-2.5 % (about 3.5 binomial standard errors).
+TEST(Validate, CoverageOverManySyntheticCampaignsIsNominal) {
+  std::size_t n = 0, zc = 0, ac = 0, nmax = 0, zc_free = 0, ac_free = 0;
+  for (std::uint64_t seed = 1; seed <= 24; ++seed) {
+    auto trajs = synthetic::make_campaign(synthetic::paper_dodecahedra(), synthetic::campaign_paths(40, 15, 0.08),
+                                          synthetic::default_sigma_rel(), 7000 + seed);
+    const std::size_t hold = seed % 4;
+    std::vector<Trajectory> train;
+    for (std::size_t f = 0; f < trajs.size(); ++f)
+      if (f != hold) train.push_back(trajs[f]);
+    const Calibration cal = fit_calibration(train, FitOptions{});
+    const ValidateSummary s = validate(cal, {trajs[hold]}, ValidateOptions{});
+    n += s.pre_peak.n_inverted;
+    nmax += s.pre_peak.n_rows;
+    zc += s.pre_peak.zc_covered;
+    ac += s.pre_peak.ac_covered;
+    // Without the calibration covariance the intervals only hold the
+    // measurement noise: they must cover less.
+    ValidateOptions no_cov;
+    no_cov.propagate_calibration = false;
+    const ValidateSummary t = validate(cal, {trajs[hold]}, no_cov);
+    zc_free += t.pre_peak.zc_covered;
+    ac_free += t.pre_peak.ac_covered;
+  }
+  EXPECT_EQ(n, nmax);
+  const double cz = double(zc) / n, ca = double(ac) / n;
+  std::printf("coverage over %zu held-out rows: Z_c %.2f%%, a_c %.2f%% (without calibration covariance: "
+              "%.2f%%, %.2f%%)\n",
+              n, 100 * cz, 100 * ca, 100.0 * zc_free / n, 100.0 * ac_free / n);
+  EXPECT_NEAR(cz, 0.95, 0.025);
+  EXPECT_NEAR(ca, 0.95, 0.025);
+  EXPECT_LE(zc_free, zc);
+  EXPECT_LE(ac_free, ac);
+}
+
+// The published parameters ARE the generator's: with them, the forward error
+// is pure noise and the sigma estimated from the residuals is the noise level.
+TEST(Validate, PublishedCalibrationSigmaFromResiduals) {
+  const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
+  std::vector<Trajectory> tr;
+  for (const char* mu : {"0.1", "0.2", "0.4", "0.8"}) tr.push_back(read_trajectory(example(mu)));
+  const ValidateSummary s = validate(cal, tr, ValidateOptions{});
+  EXPECT_EQ(s.sigma_source, SigmaSource::kResiduals);
+  EXPECT_FALSE(s.calibration_propagated);  // the published row has no covariance
+  const auto sig = synthetic::default_sigma_rel();
+  for (std::size_t j = 0; j < 6; ++j) {
+    // 160 rows: the RMS of N(0, sigma) is sigma within ~6 % (1 standard error)
+    EXPECT_NEAR(s.sigma_rel[j] / sig[j], 1.0, 0.2) << kModulusNames[j];
+    EXPECT_NEAR(s.pre_peak_error[j].mean, 0.0, 4 * sig[j] / std::sqrt(160.0)) << kModulusNames[j];
+  }
+  EXPECT_NEAR(s.pre_peak.zc_coverage, 0.95, 0.05);
+  EXPECT_NEAR(s.pre_peak.ac_coverage, 0.95, 0.05);
+  EXPECT_NEAR(s.pre_peak.mean_chi2_over_dof, 1.0, 0.3);
+
+  ValidateOptions given;
+  given.sigma_rel = 0.05;
+  const ValidateSummary g = validate(cal, tr, given);
+  EXPECT_EQ(g.sigma_source, SigmaSource::kGiven);
+  for (double v : g.sigma_rel) EXPECT_EQ(v, 0.05);
+  // 2.5 to 5 times the real noise: intervals too wide, everything covered, chi2/dof << 1.
+  EXPECT_GT(g.pre_peak.zc_coverage, 0.99);
+  EXPECT_LT(g.pre_peak.mean_chi2_over_dof, 0.3);
+}
+
+TEST(Validate, RejectsMismatchedInput) {
+  const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
+  Trajectory t = read_trajectory(example("0.1"));
+  Trajectory other = t;
+  other.metadata["shape"] = "sphere";
+  EXPECT_THROW(validate(cal, {other}, ValidateOptions{}), InputError);
+  other = t;
+  other.metadata["alpha_t"] = "0.5";
+  EXPECT_THROW(validate(cal, {other}, ValidateOptions{}), InputError);
+  other = t;
+  other.rows[3].C23 = -0.01;
+  try {
+    validate(cal, {other}, ValidateOptions{});
+    FAIL() << "no error for a negative modulus";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("C23"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(":" + std::to_string(t.row_line[3])), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(validate(cal, {}, ValidateOptions{}), InputError);
+  ValidateOptions bad;
+  bad.sigma_rel = 0.0;
+  EXPECT_THROW(validate(cal, {t}, bad), ConfigError);
+  bad = ValidateOptions{};
+  bad.alpha_t = 0.5;
+  EXPECT_THROW(validate(cal, {t}, bad), InputError);
+}
+
+struct CmdResult {
+  int rc;
+  std::string out, err;
+};
+
+CmdResult run(const std::string& args) {
+  const std::string o = tmp("stdout.txt"), e = tmp("stderr.txt");
+  const int status = std::system((kExe + " validate " + args + " > " + o + " 2> " + e).c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
+}
+
+TEST(ValidateCli, FitThenValidateHeldOut) {
+  const std::string cal = tmp("cal.json"), out = tmp("rows.csv");
+  const std::string fit_cmd = kExe + " fit --trajectory " + example("0.1") + " " + example("0.4") + " " +
+                              example("0.8") + " --out " + cal + " > " + tmp("fit.txt") + " 2>&1";
+  ASSERT_EQ(std::system(fit_cmd.c_str()), 0) << slurp(tmp("fit.txt"));
+  const CmdResult r = run("--calibration " + cal + " --trajectory " + example("0.2") + " --out " + out);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  // The line scripts rely on.
+  const auto pos = r.out.find("pre-peak coverage of the 95% intervals: Z_c ");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  double cz = 0, ca = 0;
+  ASSERT_EQ(std::sscanf(r.out.c_str() + pos, "pre-peak coverage of the 95%% intervals: Z_c %lf%% (%*[^)]), a_c %lf%%",
+                        &cz, &ca),
+            2)
+      << r.out.substr(pos, 120);
+  EXPECT_GE(cz, 85.0);
+  EXPECT_LE(cz, 99.0);
+  EXPECT_GE(ca, 85.0);
+  EXPECT_LE(ca, 99.0);
+  const std::string csv = slurp(out);
+  std::istringstream in(csv);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("file,line,row,pre_peak,eps_q,q_over_p,phi,zc,ac,pred_C11,", 0), 0u) << header;
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 55);
+
+  const CmdResult j = run("--calibration " + cal + " --trajectory " + example("0.2") + " --json");
+  ASSERT_EQ(j.rc, 0) << j.err;
+  const auto doc = nlohmann::json::parse(j.out);
+  EXPECT_EQ(doc["schema"], "polyelastic.validation/1");
+  EXPECT_NEAR(doc["inversion"]["pre_peak"]["zc_coverage"].get<double>(), cz / 100, 1e-3);
+  std::remove(cal.c_str());
+  std::remove(out.c_str());
+}
+
+TEST(ValidateCli, ErrorsExitCodesAndNoPartialOutput) {
+  const std::string cal = kSrc + "/data/calibrations/paper-table1-dodecahedra.json";
+  const std::string out = tmp("never.csv");
+  std::remove(out.c_str());
+  // A trajectory with a bad cell: exit 2, file and line named, nothing written.
+  const std::string bad = tmp("bad.csv");
+  {
+    std::string text = slurp(example("0.1"));
+    const auto p = text.find(",synthetic\n");
+    ASSERT_NE(p, std::string::npos);
+    const auto q = text.rfind(',', p - 1);
+    text.replace(q + 1, p - q - 1, "abc");  // inertial_number of the first row
+    std::ofstream(bad) << text;
+  }
+  CmdResult r = run("--calibration " + cal + " --trajectory " + bad + " --out " + out);
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(bad + ":"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(out).good());
+  r = run("--calibration " + tmp("missing.json") + " --trajectory " + example("0.1"));
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("missing.json"), std::string::npos) << r.err;
+  r = run("--calibration " + cal + " --trajectory " + example("0.1") + " --sigma-rel 0");
+  EXPECT_NE(r.rc, 0);
+  r = run("--calibration " + kSrc + "/data/calibrations/emt-alpha0.8.json --trajectory " + example("0.1") +
+          " --alpha-t 0.5");
+  EXPECT_EQ(r.rc, 2);
+  std::remove(bad.c_str());
+}
+
+}  // namespace
