@@ -5,8 +5,8 @@
 #include <memory>
 #include <vector>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
@@ -189,32 +189,43 @@ void closed_form_start(const Problem& P, double& x, double& a) {
   x = std::max((best_B - P.n) / P.m, P.x_lo);
 }
 
-// Whitening of residuals: by the standard errors (diagonal) or by the Cholesky
-// factor of a full data covariance V = L L^T.
+// Whitening of residuals: by the standard errors (diagonal), or by a matrix W
+// with W^T W = V^-1 for the full data covariance V = D + F F^T, D = diag(sigma^2),
+// F = J_p Sigma_p^(1/2) (the calibration part, linearized at (x, a)).
+// W = (I + S^2)^(-1/2) Q^T D^(-1/2) with Q S R^T the SVD of D^(-1/2) F, so V
+// is never formed: near K = 0 its calibration part (d f/d n = g = O(1)) exceeds
+// the data part (O(K^2)) by 20 orders of magnitude and a Cholesky factor of V
+// fails or loses the data part entirely, while 1 + s^2 keeps it exactly.
 struct Whitener {
   bool full = false;
-  Eigen::LLT<MatK> llt;
+  MatK w;
   std::array<double, kMaxK> inv_sigma{};
 
   void set_diagonal(const Problem& P) {
     full = false;
     for (int i = 0; i < P.k; ++i) inv_sigma[i] = 1.0 / P.sigma[i];
   }
-  bool set_full(const MatK& V) {
+  bool set_full(const Problem& P, const MatKP& F) {
     full = true;
-    llt.compute(V);
-    return llt.info() == Eigen::Success;
+    MatKP U = F;
+    for (int i = 0; i < P.k; ++i) U.row(i) /= P.sigma[i];
+    Eigen::JacobiSVD<MatKP> svd(U, Eigen::ComputeFullU);
+    const auto& sv = svd.singularValues();  // P.k values (P.k <= 7 < 14 parameters)
+    w = svd.matrixU().transpose();
+    for (int i = 0; i < P.k; ++i) w.row(i) /= std::sqrt(1.0 + sv[i] * sv[i]);
+    for (int j = 0; j < P.k; ++j) w.col(j) /= P.sigma[j];
+    return w.allFinite();
   }
   void apply(VecK& e) const {
     if (full) {
-      llt.matrixL().solveInPlace(e);
+      e = (w * e).eval();
     } else {
       for (int i = 0; i < e.size(); ++i) e[i] *= inv_sigma[i];
     }
   }
   void apply(MatK2& J) const {
     if (full) {
-      llt.matrixL().solveInPlace(J);
+      J = (w * J).eval();
     } else {
       for (int i = 0; i < J.rows(); ++i) J.row(i) *= inv_sigma[i];
     }
@@ -320,16 +331,14 @@ int levenberg_marquardt(const Problem& P, const Whitener& W, double& x, double& 
   return it;
 }
 
-// Data covariance with the calibration part, V = D + J_p Sigma_p J_p^T
-// (linearized at (x, a)).
-MatK data_covariance(const Problem& P, const ModelParameters& mp,
-                     const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>& cov,
-                     double x, double a) {
+// The calibration part of the data covariance as a factor: V = D + F F^T with
+// F = J_p Sigma_p^(1/2), J_p = d f / d p at (x, a).
+MatKP calibration_factor(const Problem& P, const ModelParameters& mp,
+                         const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>& cov_sqrt,
+                         double x, double a) {
   MatKP Jp(P.k, kNumModelParameters);
   for (int i = 0; i < P.k; ++i) Jp.row(i) = mp.gradient_parameters(P.id[i], x, a).transpose();
-  MatK V = Jp * cov * Jp.transpose();
-  for (int i = 0; i < P.k; ++i) V(i, i) += P.sigma[i] * P.sigma[i];
-  return V;
+  return Jp * cov_sqrt;
 }
 
 struct FitOutcome {
@@ -344,7 +353,7 @@ struct FitOutcome {
 // calibration covariance) the effective-variance iteration: V is evaluated at
 // the current estimate, LM is rerun with V fixed, until the estimate settles.
 FitOutcome fit(const Problem& P, const ModelParameters& mp,
-               const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>* cov, int max_it,
+               const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>* cov_sqrt, int max_it,
                double tol) {
   FitOutcome out;
   double x = 0, a = 0;
@@ -353,14 +362,14 @@ FitOutcome fit(const Problem& P, const ModelParameters& mp,
   W.set_diagonal(P);
   bool conv = false;
   out.iterations = levenberg_marquardt(P, W, x, a, max_it, tol, conv);
-  if (cov) {
+  if (cov_sqrt) {
     for (int outer = 0; outer < 20; ++outer) {
-      if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+      if (!W.set_full(P, calibration_factor(P, mp, *cov_sqrt, x, a))) return out;
       const double x0 = x, a0 = a;
       out.iterations += levenberg_marquardt(P, W, x, a, max_it, tol, conv);
       if (std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10) break;
     }
-    if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+    if (!W.set_full(P, calibration_factor(P, mp, *cov_sqrt, x, a))) return out;
   }
   VecK e;
   MatK2 J;
@@ -458,7 +467,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
     return res;
   }
 
-  const FitOutcome F = fit(P, cal_.params, use_cov_ ? &cov_ : nullptr, opt_.max_iterations, opt_.tolerance);
+  const FitOutcome F = fit(P, cal_.params, use_cov_ ? &cov_sqrt_ : nullptr, opt_.max_iterations, opt_.tolerance);
   res.iterations = F.iterations;
   if (!F.ok) {
     res.status = InverseStatus::kFailed;
