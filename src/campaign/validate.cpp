@@ -302,15 +302,15 @@ std::string validate_summary_table(const ValidateSummary& S) {
   o << b;
   for (std::size_t j = 0; j < kNumModuli; ++j) {
     const ErrorStats &a = S.pre_peak_error[j], &p = S.post_peak_error[j];
-    auto pct = [](const ErrorStats& e, double v) -> std::string {
+    auto pct = [](const ErrorStats& e, double v, bool sign) -> std::string {
       if (e.n == 0) return "-";
       char c[32];
-      std::snprintf(c, sizeof c, "%+.2f%%", 100 * v);
+      std::snprintf(c, sizeof c, sign ? "%+.2f%%" : "%.2f%%", 100 * v);
       return c;
     };
     std::snprintf(b, sizeof b, "%-8s %10s %10s %10s   %10s %10s %10s\n", kModulusNames[j],
-                  pct(a, a.mean).c_str(), pct(a, a.max_abs).c_str(), pct(a, a.rms).c_str(),
-                  pct(p, p.mean).c_str(), pct(p, p.max_abs).c_str(), pct(p, p.rms).c_str());
+                  pct(a, a.mean, true).c_str(), pct(a, a.max_abs, false).c_str(), pct(a, a.rms, false).c_str(),
+                  pct(p, p.mean, true).c_str(), pct(p, p.max_abs, false).c_str(), pct(p, p.rms, false).c_str());
     o << b;
   }
   o << "\ninversion of C11..C55 with Phi given; sigma_rel (" << to_string(S.sigma_source) << "):";
