@@ -19,6 +19,14 @@ struct InvertArgs {
   double phi = kNotGiven, sigma_phi = kNotGiven;
   double alpha_t = kNotGiven;
   double sigma_rel = 0.01, sigma_abs = 0.0, estar = 1.0;
+  std::array<double, 4> velocity = {kNotGiven, kNotGiven, kNotGiven, kNotGiven};
+  std::array<double, 4> sigma_velocity = {kNotGiven, kNotGiven, kNotGiven, kNotGiven};
+  double rho = kNotGiven, sigma_rho = kNotGiven, void_ratio = kNotGiven, sigma_void_ratio = kNotGiven;
+  double p = kNotGiven, sigma_p = kNotGiven;
+  std::string unit;
+  double kn = kNotGiven, d = kNotGiven, sigma_estar_rel = 0.0;
+  bool hertz = false;
+  double E = kNotGiven, sigma_E = 0.0, nu = kNotGiven, sigma_nu = 0.0, hertz_prefactor = 1.0;
   int samples = 0;
   std::uint64_t seed = 1;
   bool no_cal_cov = false, json = false;
@@ -50,6 +58,41 @@ void add_invert(CLI::App& app) {
   single.push_back(cmd->add_option("--phi", a->phi, "One measurement: packing fraction Phi (gives Z_c)"));
   single.push_back(cmd->add_option("--sigma-phi", a->sigma_phi, "Standard error of --phi (default 0)"));
   single.push_back(cmd->add_option("--id", a->id, "One measurement: its id in the output")->capture_default_str());
+  const std::array<const char*, 4> vflag = {"--vp-z", "--vp-x", "--vs-zx", "--vs-xy"};
+  const std::array<const char*, 4> vwhat = {
+      "P-wave speed along the symmetry axis z (m/s): C11 = rho vp_z^2",
+      "P-wave speed across the axis (m/s): C22 = rho vp_x^2",
+      "S-wave speed, z-x plane (m/s): C55 = rho vs_zx^2",
+      "S-wave speed, transverse x-y plane (m/s): C44 = rho vs_xy^2"};
+  for (std::size_t j = 0; j < 4; ++j) {
+    single.push_back(cmd->add_option(vflag[j], a->velocity[j], std::string("One measurement: ") + vwhat[j]));
+    single.push_back(cmd->add_option(std::string("--sigma-") + (vflag[j] + 2), a->sigma_velocity[j],
+                                     std::string("Standard error of ") + vflag[j] + " (m/s)"));
+  }
+  single.push_back(cmd->add_option("--rho", a->rho, "One measurement: bulk density (kg/m^3), needed by wave speeds"));
+  single.push_back(cmd->add_option("--sigma-rho", a->sigma_rho, "Standard error of --rho (kg/m^3)"));
+  single.push_back(cmd->add_option("--void-ratio", a->void_ratio, "One measurement: void ratio e > 0, Phi = 1/(1 + e)"));
+  single.push_back(cmd->add_option("--sigma-void-ratio", a->sigma_void_ratio, "Standard error of --void-ratio"));
+  cmd->add_option("--unit", a->unit,
+                  "Unit of the moduli, sigmas, pressures, E and --estar: Pa, kPa, MPa or GPa (default: moduli "
+                  "over E*). Required with wave speeds, --hertz or --kn/--d");
+  cmd->add_option("--kn", a->kn, "Linear contacts: normal stiffness k_n (N/m); with --d gives E* = k_n/d");
+  cmd->add_option("--d", a->d, "Linear contacts: particle size d (m) of the calibration's E* definition");
+  cmd->add_option("--sigma-estar-rel", a->sigma_estar_rel,
+                  "Relative standard error of E* (--estar or --kn/--d), common to all moduli of a row")
+      ->capture_default_str();
+  cmd->add_flag("--hertz", a->hertz,
+                "Hertz-Mindlin contacts: E* = Etilde (p/(Etilde Phi Z_c))^(1/3), Etilde = E/(1 - nu^2), "
+                "solved with Phi Z_c (needs --unit, --E, --nu and p per row or --p)");
+  cmd->add_option("--E", a->E, "Hertz: Young's modulus of the grain material (in --unit)");
+  cmd->add_option("--sigma-E", a->sigma_E, "Hertz: standard error of --E (in --unit)")->capture_default_str();
+  cmd->add_option("--nu", a->nu, "Hertz: Poisson's ratio of the grain material");
+  cmd->add_option("--sigma-nu", a->sigma_nu, "Hertz: standard error of --nu")->capture_default_str();
+  cmd->add_option("--hertz-prefactor", a->hertz_prefactor,
+                  "Hertz: constant multiplying E* (the paper gives E* up to a constant)")
+      ->capture_default_str();
+  cmd->add_option("--p", a->p, "Confining pressure (in --unit) for rows without a p column value");
+  cmd->add_option("--sigma-p", a->sigma_p, "Standard error of --p (in --unit; default 0)");
   cmd->add_option("--estar", a->estar,
                   "E* in the unit of the moduli: moduli, their sigmas and --sigma-abs are divided by it "
                   "(default 1: moduli already over E*)");
@@ -90,8 +133,26 @@ void add_invert(CLI::App& app) {
       m.sigma = a->sigma;
       m.phi = a->phi;
       m.sigma_phi = a->sigma_phi;
+      m.velocity = a->velocity;
+      m.sigma_velocity = a->sigma_velocity;
+      m.rho = a->rho;
+      m.sigma_rho = a->sigma_rho;
+      m.void_ratio = a->void_ratio;
+      m.sigma_void_ratio = a->sigma_void_ratio;
       req.single = m;
     }
+    req.unit = a->unit;
+    if (a->kn == a->kn) req.kn = a->kn;
+    if (a->d == a->d) req.d = a->d;
+    req.default_pressure = a->p;
+    req.default_sigma_pressure = a->sigma_p;
+    req.options.sigma_estar_rel = a->sigma_estar_rel;
+    req.options.hertz.enabled = a->hertz;
+    req.options.hertz.E = a->E;
+    req.options.hertz.sigma_E = a->sigma_E;
+    req.options.hertz.nu = a->nu;
+    req.options.hertz.sigma_nu = a->sigma_nu;
+    req.options.hertz.prefactor = a->hertz_prefactor;
     if (a->alpha_t == a->alpha_t) req.alpha_t = a->alpha_t;
     req.options.sigma_rel = a->sigma_rel;
     req.options.sigma_abs = a->sigma_abs;
@@ -102,8 +163,8 @@ void add_invert(CLI::App& app) {
 
     const InvertRun run = run_invert(req);
     if (!a->out.empty()) write_file_atomic(a->out, results_to_csv(run.results));
-    std::cout << (a->json ? results_to_json(run.inverter, run.context, run.results)
-                          : results_to_table(run.inverter, run.context, run.results));
+    std::cout << (a->json ? results_to_json(run.inverter, run.context, run.results, run.trends)
+                          : results_to_table(run.inverter, run.context, run.results, run.trends));
     if (!a->out.empty() && !a->json) std::cout << "wrote " << a->out << "\n";
   });
 }

@@ -28,7 +28,46 @@ void validate_measurement(const Measurement& m, const std::string& source) {
     throw InputError(source, m.line, (m.id.empty() ? std::string() : "'" + m.id + "': ") + what);
   };
   if (m.id.empty()) fail("empty id");
-  if (m.count() == 0) fail("no modulus given (any of C11 C22 C12 C23 C44 C55 K is needed)");
+  bool any_velocity = false;
+  for (std::size_t j = 0; j < 4; ++j) {
+    const std::string vn = kVelocityNames[j];
+    const double v = m.velocity[j], s = m.sigma_velocity[j];
+    if (v == v) {
+      any_velocity = true;
+      if (!std::isfinite(v) || v <= 0) fail(vn + " must be a positive wave speed (m/s)");
+      if (!(m.rho == m.rho)) fail(vn + " given without rho: a wave speed needs the bulk density (kg/m^3)");
+      const auto mod = static_cast<std::size_t>(kVelocityModulus[j]);
+      if (m.value[mod] == m.value[mod] && !m.from_velocity[mod])
+        fail(std::string(kModulusNames[mod]) + " given both directly and by " + vn);
+    }
+    if (s == s) {
+      if (v != v) fail("sigma_" + vn + " given without " + vn);
+      if (!std::isfinite(s) || s <= 0) fail("sigma_" + vn + " must be a positive finite number");
+    }
+  }
+  if (m.rho == m.rho && (!std::isfinite(m.rho) || m.rho <= 0)) fail("rho must be a positive density (kg/m^3)");
+  if (m.sigma_rho == m.sigma_rho) {
+    if (m.rho != m.rho) fail("sigma_rho given without rho");
+    if (!std::isfinite(m.sigma_rho) || m.sigma_rho < 0) fail("sigma_rho must be a non-negative finite number");
+  }
+  if (m.void_ratio == m.void_ratio) {
+    if (!std::isfinite(m.void_ratio) || m.void_ratio <= 0)
+      fail("void ratio e = " + std::to_string(m.void_ratio) + " must be positive (Phi = 1/(1 + e))");
+    if (m.phi == m.phi) fail("both phi and void_ratio given: give one (Phi = 1/(1 + e))");
+  }
+  if (m.sigma_void_ratio == m.sigma_void_ratio) {
+    if (m.void_ratio != m.void_ratio) fail("sigma_void_ratio given without void_ratio");
+    if (!std::isfinite(m.sigma_void_ratio) || m.sigma_void_ratio < 0)
+      fail("sigma_void_ratio must be a non-negative finite number");
+  }
+  if (m.pressure == m.pressure && (!std::isfinite(m.pressure) || m.pressure <= 0))
+    fail("pressure p must be positive");
+  if (m.sigma_pressure == m.sigma_pressure) {
+    if (m.pressure != m.pressure) fail("sigma_p given without p");
+    if (!std::isfinite(m.sigma_pressure) || m.sigma_pressure < 0) fail("sigma_p must be a non-negative finite number");
+  }
+  if (m.count() == 0 && !any_velocity)
+    fail("no modulus given (any of C11 C22 C12 C23 C44 C55 K, or a wave speed vp_z vp_x vs_zx vs_xy, is needed)");
   for (std::size_t i = 0; i < kNumModuli; ++i) {
     const std::string nm = kModulusNames[i];
     const double v = m.value[i], s = m.sigma[i];
@@ -49,6 +88,53 @@ void validate_measurement(const Measurement& m, const std::string& source) {
   }
 }
 
+double pascal_per_unit(const std::string& unit) {
+  if (unit == "Pa") return 1.0;
+  if (unit == "kPa") return 1e3;
+  if (unit == "MPa") return 1e6;
+  if (unit == "GPa") return 1e9;
+  throw ConfigError("unknown unit '" + unit + "' (expected Pa, kPa, MPa or GPa)");
+}
+
+Measurement resolve_lab_quantities(const Measurement& in, const LabUnits& units, const std::string& source) {
+  Measurement m = in;
+  bool any_velocity = false;
+  for (double v : m.velocity) any_velocity = any_velocity || (v == v);
+  if (any_velocity && !units.physical())
+    throw InputError(source, m.line,
+                     "'" + m.id + "': wave speeds give moduli in Pa: give the unit of the moduli, pressures "
+                     "and E (--unit) and how to get E* (--estar, --kn/--d or --hertz)");
+  if (units.physical()) {
+    const double f = units.pascal_per_unit;
+    for (std::size_t i = 0; i < kNumModuli; ++i) {
+      if (m.from_velocity[i]) continue;
+      m.value[i] *= f;
+      m.sigma[i] *= f;
+    }
+    m.pressure *= f;
+    m.sigma_pressure *= f;
+  }
+  for (std::size_t j = 0; j < 4; ++j) {
+    const double v = m.velocity[j];
+    if (!(v == v)) continue;
+    // C = rho V^2 (SI: kg/m^3 (m/s)^2 = Pa); the speed's error enters twice.
+    const auto i = static_cast<std::size_t>(kVelocityModulus[j]);
+    m.value[i] = m.rho * v * v;
+    const double sv = m.sigma_velocity[j];
+    m.sigma[i] = (sv == sv) ? 2.0 * m.value[i] * sv / v : kNotGiven;
+    m.from_velocity[i] = true;
+    m.velocity[j] = m.sigma_velocity[j] = kNotGiven;
+  }
+  if (any_velocity && m.sigma_rho == m.sigma_rho) m.density_rel_sigma = m.sigma_rho / m.rho;
+  if (m.void_ratio == m.void_ratio) {
+    const double e = m.void_ratio;
+    m.phi = 1.0 / (1.0 + e);
+    if (m.sigma_void_ratio == m.sigma_void_ratio) m.sigma_phi = m.sigma_void_ratio / ((1.0 + e) * (1.0 + e));
+    m.void_ratio = m.sigma_void_ratio = kNotGiven;
+  }
+  return m;
+}
+
 void InverseOptions::validate() const {
   if (!(std::isfinite(sigma_rel) && sigma_rel > 0)) throw ConfigError("sigma_rel must be positive");
   if (!(std::isfinite(sigma_abs) && sigma_abs >= 0)) throw ConfigError("sigma_abs must be >= 0");
@@ -61,6 +147,18 @@ void InverseOptions::validate() const {
     throw ConfigError("a_c bounds must satisfy -1/2 <= ac_lower < ac_upper <= 1 (Eq. 10)");
   if (max_iterations < 1) throw ConfigError("max_iterations must be >= 1");
   if (!(tolerance > 0 && tolerance < 1e-2)) throw ConfigError("tolerance must lie in (0, 1e-2)");
+  if (!(std::isfinite(sigma_estar_rel) && sigma_estar_rel >= 0)) throw ConfigError("sigma_estar_rel must be >= 0");
+  if (hertz.enabled) {
+    if (estar != 1.0 || sigma_estar_rel != 0.0)
+      throw ConfigError("Hertz contacts derive E* from E, nu and p: do not give estar as well");
+    if (!(std::isfinite(hertz.E) && hertz.E > 0))
+      throw ConfigError("Hertz contacts need the grain Young's modulus E > 0 (--E)");
+    if (!(std::isfinite(hertz.nu) && hertz.nu > -1 && hertz.nu < 0.5))
+      throw ConfigError("Hertz contacts need the grain Poisson's ratio nu in (-1, 0.5) (--nu)");
+    if (!(std::isfinite(hertz.sigma_E) && hertz.sigma_E >= 0 && std::isfinite(hertz.sigma_nu) && hertz.sigma_nu >= 0))
+      throw ConfigError("sigma of E and nu must be >= 0");
+    if (!(std::isfinite(hertz.prefactor) && hertz.prefactor > 0)) throw ConfigError("Hertz prefactor must be > 0");
+  }
 }
 
 const char* flag_name(InverseFlag f) {
@@ -111,17 +209,26 @@ using MatK = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxK, kMa
 using MatK2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxK, 2>;
 using MatKP = Eigen::Matrix<double, Eigen::Dynamic, kNumModelParameters, 0, kMaxK, kNumModelParameters>;
 
-// One fit's data over E*: modulus i has value y_i and standard error sigma_i,
-// and the model B g_i(a) with B = n + m x (Eq. 27) and g_i = r_i + s_i a
-// (Eq. 29; K has r = 1, s = 0).
+// One fit's data divided by the known part c of the stress scale: modulus i
+// has value y_i and standard error sigma_i, and the model h(x) B g_i(a) with
+// B = n + m x (Eq. 27), g_i = r_i + s_i a (Eq. 29; K has r = 1, s = 0) and
+//   h = 1                       for linear contacts, E* = c (k_n/d or given),
+//   h = x^(-1/3)                for Hertz-Mindlin, E* = c x^(-1/3) with
+//                               c = Etilde (p/Etilde)^(1/3) (paper Sect. 7).
+// Common relative errors: sigma_lnc of c on every modulus, sigma_lnrho of the
+// density on the moduli derived from wave speeds (rho_mask = 1).
 struct Problem {
   int k = 0;
   std::array<Modulus, kMaxK> id{};
-  std::array<double, kMaxK> y{}, sigma{}, r{}, s{};
+  std::array<double, kMaxK> y{}, sigma{}, r{}, s{}, rho_mask{};
   double n = 0, m = 0;
   bool fit_ac = true;  // false when no given modulus depends on a_c
+  bool hertz = false;
+  double sigma_lnc = 0, sigma_lnrho = 0;
   double x_lo = 0, a_lo = -0.5, a_hi = 1.0;
 };
+
+double scale_h(const Problem& P, double x) { return P.hertz ? 1.0 / std::cbrt(x) : 1.0; }
 
 void set_model(Problem& P, const ModelParameters& mp) {
   P.n = mp.n;
@@ -165,6 +272,7 @@ void closed_form_start(const Problem& P, double& x, double& a) {
     v += w * P.r[i] * P.s[i];
     t += w * P.s[i] * P.s[i];
   }
+  // best_B is h(x) (n + m x); h = 1 for linear contacts.
   double best_a = 0, best_B = u > 0 ? p / u : 0, best_R = -1;
   if (P.fit_ac) {
     double cand[3] = {P.a_lo, P.a_hi, 0.5 * (P.a_lo + P.a_hi)};
@@ -187,6 +295,20 @@ void closed_form_start(const Problem& P, double& x, double& a) {
   }
   a = best_a;
   x = std::max((best_B - P.n) / P.m, P.x_lo);
+  if (P.hertz && best_B > 0) {
+    // Solve x^(-1/3)(n + m x) = best_B; the left side increases with x for
+    // n <= 0 (derivative x^(-4/3)(2 m x - n)/3 > 0), and on x > n/(2m) otherwise.
+    auto phi = [&](double xv) { return (P.n + P.m * xv) / std::cbrt(xv); };
+    double lo = std::max(P.x_lo, P.n > 0 ? P.n / (2 * P.m) : 0.0);
+    if (!(lo > 0)) lo = 1e-12;
+    double hi = std::max(2.0 * lo, 1.0);
+    while (phi(hi) < best_B && hi < 1e12) hi *= 2;
+    for (int it = 0; it < 200 && hi - lo > 1e-14 * hi; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (phi(mid) < best_B ? lo : hi) = mid;
+    }
+    x = std::max(0.5 * (lo + hi), P.x_lo);
+  }
 }
 
 // Whitening of residuals: by the standard errors (diagonal) or by the Cholesky
@@ -224,14 +346,17 @@ struct Whitener {
 // Whitened residual e = W (f - y) and Jacobian W df/d(x, a) at (x, a).
 void evaluate(const Problem& P, const Whitener& W, double x, double a, VecK& e, MatK2* J) {
   const double B = P.n + P.m * x;
+  const double h = scale_h(P, x);
+  // d(h B)/dx: m for linear contacts; h (m - B/(3x)) for Hertz.
+  const double dhB = P.hertz ? h * (P.m - B / (3.0 * x)) : P.m;
   e.resize(P.k);
   if (J) J->resize(P.k, 2);
   for (int i = 0; i < P.k; ++i) {
     const double g = P.r[i] + P.s[i] * a;
-    e[i] = B * g - P.y[i];
+    e[i] = h * B * g - P.y[i];
     if (J) {
-      (*J)(i, 0) = P.m * g;
-      (*J)(i, 1) = B * P.s[i];
+      (*J)(i, 0) = dhB * g;
+      (*J)(i, 1) = h * B * P.s[i];
     }
   }
   W.apply(e);
@@ -320,14 +445,29 @@ int levenberg_marquardt(const Problem& P, const Whitener& W, double& x, double& 
   return it;
 }
 
-// Data covariance with the calibration part, V = D + J_p Sigma_p J_p^T
-// (linearized at (x, a)).
+// Data covariance with the parts that are common to several moduli,
+// linearized at (x, a) with the model values f (not the data, which would
+// bias the estimate low, "Peelle's pertinent puzzle"):
+//   V = D + J_p Sigma_p J_p^T + sigma_lnc^2 f f^T + sigma_lnrho^2 (mask f)(mask f)^T.
 MatK data_covariance(const Problem& P, const ModelParameters& mp,
-                     const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>& cov,
+                     const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>* cov,
                      double x, double a) {
-  MatKP Jp(P.k, kNumModelParameters);
-  for (int i = 0; i < P.k; ++i) Jp.row(i) = mp.gradient_parameters(P.id[i], x, a).transpose();
-  MatK V = Jp * cov * Jp.transpose();
+  MatK V = MatK::Zero(P.k, P.k);
+  const double h = scale_h(P, x);
+  if (cov) {
+    MatKP Jp(P.k, kNumModelParameters);
+    for (int i = 0; i < P.k; ++i) Jp.row(i) = h * mp.gradient_parameters(P.id[i], x, a).transpose();
+    V += Jp * (*cov) * Jp.transpose();
+  }
+  if (P.sigma_lnc > 0 || P.sigma_lnrho > 0) {
+    VecK f(P.k), fr(P.k);
+    const double B = P.n + P.m * x;
+    for (int i = 0; i < P.k; ++i) {
+      f[i] = h * B * (P.r[i] + P.s[i] * a);
+      fr[i] = P.rho_mask[i] * f[i];
+    }
+    V += (P.sigma_lnc * P.sigma_lnc) * f * f.transpose() + (P.sigma_lnrho * P.sigma_lnrho) * fr * fr.transpose();
+  }
   for (int i = 0; i < P.k; ++i) V(i, i) += P.sigma[i] * P.sigma[i];
   return V;
 }
@@ -353,14 +493,14 @@ FitOutcome fit(const Problem& P, const ModelParameters& mp,
   W.set_diagonal(P);
   bool conv = false;
   out.iterations = levenberg_marquardt(P, W, x, a, max_it, tol, conv);
-  if (cov) {
+  if (cov || P.sigma_lnc > 0 || P.sigma_lnrho > 0) {
     for (int outer = 0; outer < 20; ++outer) {
-      if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+      if (!W.set_full(data_covariance(P, mp, cov, x, a))) return out;
       const double x0 = x, a0 = a;
       out.iterations += levenberg_marquardt(P, W, x, a, max_it, tol, conv);
       if (std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10) break;
     }
-    if (!W.set_full(data_covariance(P, mp, *cov, x, a))) return out;
+    if (!W.set_full(data_covariance(P, mp, cov, x, a))) return out;
   }
   VecK e;
   MatK2 J;
@@ -408,15 +548,36 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   InverseResult res;
   res.id = meas.id;
   Problem P;
+  // The known part c of the stress scale and its relative error.
+  double c = opt_.estar;
+  P.sigma_lnc = opt_.sigma_estar_rel;
+  if (opt_.hertz.enabled) {
+    const double p = meas.pressure;
+    if (!(p > 0)) {
+      res.status = InverseStatus::kFailed;
+      res.message = "Hertz contacts need the confining pressure p of the row";
+      return res;
+    }
+    const auto& H = opt_.hertz;
+    const double nu = H.nu, Et = H.E / (1 - nu * nu);
+    // E* = prefactor Etilde^(2/3) p^(1/3) (Phi Z_c)^(-1/3) (paper Sect. 7): c is all but the last factor.
+    c = H.prefactor * std::cbrt(Et * Et * p);
+    const double sp = (meas.sigma_pressure == meas.sigma_pressure) ? meas.sigma_pressure / p : 0.0;
+    const double sEt2 = (H.sigma_E / H.E) * (H.sigma_E / H.E) +
+                        std::pow(2 * nu * H.sigma_nu / (1 - nu * nu), 2);  // (d ln Etilde)^2
+    P.sigma_lnc = std::sqrt(4.0 / 9.0 * sEt2 + sp * sp / 9.0);
+    P.hertz = true;
+  }
+  P.sigma_lnrho = meas.density_rel_sigma;
   for (std::size_t i = 0; i < kNumModuli; ++i) {
     const double v = meas.value[i];
     if (!(v == v)) continue;
     const int k = P.k++;
     P.id[k] = static_cast<Modulus>(i);
-    P.y[k] = v / opt_.estar;
+    P.y[k] = v / c;
+    P.rho_mask[k] = meas.from_velocity[i] ? 1.0 : 0.0;
     const double s = meas.sigma[i];
-    P.sigma[k] = (s == s) ? s / opt_.estar
-                          : (opt_.sigma_abs > 0 ? opt_.sigma_abs / opt_.estar : opt_.sigma_rel * P.y[k]);
+    P.sigma[k] = (s == s) ? s / c : (opt_.sigma_abs > 0 ? opt_.sigma_abs / c : opt_.sigma_rel * P.y[k]);
   }
   res.n_moduli = P.k;
   P.a_lo = opt_.ac_lower;
@@ -482,6 +643,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
 
   const double inf = std::numeric_limits<double>::infinity();
   res.status = InverseStatus::kConverged;
+  res.estar = c * scale_h(P, F.x);
   res.phi_zc = make_estimate(F.x, std::sqrt(C(0, 0)), z_, x_lo_, inf);
   if (P.fit_ac) {
     res.ac = make_estimate(F.a, std::sqrt(C(1, 1)), z_, opt_.ac_lower, opt_.ac_upper);
@@ -522,7 +684,8 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
     std::unique_ptr<gsl_rng, void (*)(gsl_rng*)> rng(gsl_rng_alloc(gsl_rng_mt19937), gsl_rng_free);
     gsl_rng_set(rng.get(), static_cast<unsigned long>(opt_.seed + index));
     std::array<double, kMaxK> fhat{};
-    for (int i = 0; i < P.k; ++i) fhat[i] = cal_.params.modulus(P.id[i], F.x, P.fit_ac ? F.a : 0.0);
+    for (int i = 0; i < P.k; ++i)
+      fhat[i] = scale_h(P, F.x) * cal_.params.modulus(P.id[i], F.x, P.fit_ac ? F.a : 0.0);
     std::vector<double> xs, as, zs;
     xs.reserve(N);
     as.reserve(N);
@@ -537,7 +700,11 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
         for (int j = 0; j < kNumModelParameters; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
         mp = ModelParameters::from_vector(p0 + cov_sqrt_ * xi);
       }
-      for (int i = 0; i < P.k; ++i) Q.y[i] = fhat[i] + P.sigma[i] * gsl_ran_gaussian(rng.get(), 1.0);
+      // Common relative errors (stress scale, density) as one draw per row.
+      const double fc = 1 + P.sigma_lnc * gsl_ran_gaussian(rng.get(), 1.0);
+      const double fr = 1 + P.sigma_lnrho * gsl_ran_gaussian(rng.get(), 1.0);
+      for (int i = 0; i < P.k; ++i)
+        Q.y[i] = fhat[i] * fc * (P.rho_mask[i] > 0 ? fr : 1.0) + P.sigma[i] * gsl_ran_gaussian(rng.get(), 1.0);
       double phi_s = 0;
       if (have_phi) {
         do {
@@ -550,6 +717,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
       }
       set_model(Q, mp);
       Q.fit_ac = P.fit_ac;
+      Q.sigma_lnc = Q.sigma_lnrho = 0;  // drawn above, not in the weights
       const FitOutcome G = fit(Q, mp, nullptr, opt_.max_iterations, opt_.tolerance);
       if (!G.ok) {
         ++failures;
@@ -574,8 +742,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
       est.upper = gsl_stats_quantile_from_sorted_data(v.data(), 1, v.size(), 1.0 - alpha);
     };
     if (P.fit_ac) {
-      const double c = gsl_stats_correlation(xs.data(), 1, as.data(), 1, xs.size());
-      res.corr_phi_zc_ac = c;
+      res.corr_phi_zc_ac = gsl_stats_correlation(xs.data(), 1, as.data(), 1, xs.size());
       summarize(as, res.ac);
     }
     summarize(xs, res.phi_zc);

@@ -42,6 +42,11 @@ const std::vector<std::string>& measurement_columns() {
     for (const char* m : kModulusNames) c.push_back(std::string("sigma_") + m);
     c.emplace_back("phi");
     c.emplace_back("sigma_phi");
+    // Laboratory columns (issue 8): docs/lab-data.md.
+    for (const char* k : {"specimen", "p", "sigma_p", "rho", "sigma_rho", "void_ratio", "sigma_void_ratio"})
+      c.emplace_back(k);
+    for (const char* v : kVelocityNames) c.emplace_back(v);
+    for (const char* v : kVelocityNames) c.push_back(std::string("sigma_") + v);
     return c;
   }();
   return cols;
@@ -68,10 +73,28 @@ std::vector<Measurement> parse_measurements(const std::string& text, const std::
     if (t.has_column(sname) && !t.has_column(m))
       throw InputError(path, hline, "column '" + sname + "' without column '" + m + "'");
   }
+  for (const char* v : kVelocityNames) {
+    const std::string sname = std::string("sigma_") + v;
+    if (t.has_column(v)) {
+      any_modulus = true;
+      if (!t.has_column("rho"))
+        throw InputError(path, hline, std::string("column '") + v +
+                                          "' without column 'rho': wave speeds need the bulk density (kg/m^3)");
+    }
+    if (t.has_column(sname) && !t.has_column(v))
+      throw InputError(path, hline, "column '" + sname + "' without column '" + v + "'");
+  }
   if (!any_modulus)
-    throw InputError(path, hline, "no modulus column (expected any of C11 C22 C12 C23 C44 C55 K)");
-  if (t.has_column("sigma_phi") && !t.has_column("phi"))
-    throw InputError(path, hline, "column 'sigma_phi' without column 'phi'");
+    throw InputError(path, hline,
+                     "no modulus column (expected any of C11 C22 C12 C23 C44 C55 K, or a wave speed "
+                     "vp_z vp_x vs_zx vs_xy with rho)");
+  for (const char* q : {"phi", "p", "rho", "void_ratio"}) {
+    const std::string sname = std::string("sigma_") + q;
+    if (t.has_column(sname) && !t.has_column(q))
+      throw InputError(path, hline, "column '" + sname + "' without column '" + q + "'");
+  }
+  if (t.has_column("phi") && t.has_column("void_ratio"))
+    throw InputError(path, hline, "both columns 'phi' and 'void_ratio': give one (Phi = 1/(1 + e))");
   if (t.rows.empty()) throw InputError(path, hline, "no measurements: the file has a header but no data rows");
 
   std::vector<Measurement> out;
@@ -92,6 +115,20 @@ std::vector<Measurement> parse_measurements(const std::string& text, const std::
     }
     if (const auto v = t.optional_number(r, "phi")) m.phi = *v;
     if (const auto v = t.optional_number(r, "sigma_phi")) m.sigma_phi = *v;
+    m.specimen = t.cell(r, "specimen");
+    auto opt = [&](const char* col, double& dst) {
+      if (const auto v = t.optional_number(r, col)) dst = *v;
+    };
+    opt("p", m.pressure);
+    opt("sigma_p", m.sigma_pressure);
+    opt("rho", m.rho);
+    opt("sigma_rho", m.sigma_rho);
+    opt("void_ratio", m.void_ratio);
+    opt("sigma_void_ratio", m.sigma_void_ratio);
+    for (std::size_t j = 0; j < kVelocityNames.size(); ++j) {
+      opt(kVelocityNames[j], m.velocity[j]);
+      opt((std::string("sigma_") + kVelocityNames[j]).c_str(), m.sigma_velocity[j]);
+    }
     validate_measurement(m, path);
     out.push_back(std::move(m));
   }

@@ -104,7 +104,7 @@ std::string results_to_csv(const std::vector<InverseResult>& results) {
 }
 
 std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
-                            const std::vector<InverseResult>& results) {
+                            const std::vector<InverseResult>& results, const std::vector<TrendSummary>& trends) {
   using nlohmann::json;
   const auto& c = inv.calibration();
   const auto& o = inv.options();
@@ -121,6 +121,11 @@ std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
                   {"monte_carlo_samples", o.monte_carlo_samples},
                   {"seed", o.seed},
                   {"confidence", o.confidence},
+                  {"sigma_estar_rel", o.sigma_estar_rel},
+                  {"hertz", o.hertz.enabled ? json{{"E", o.hertz.E}, {"sigma_E", o.hertz.sigma_E},
+                                                   {"nu", o.hertz.nu}, {"sigma_nu", o.hertz.sigma_nu},
+                                                   {"prefactor", o.hertz.prefactor}}
+                                            : json(nullptr)},
                   {"ac_bounds", {o.ac_lower, o.ac_upper}},
                   {"phi_zc_lower_bound", inv.phi_zc_lower_bound()}};
   j["uncertainty"] = uncertainty_note(inv);
@@ -143,14 +148,23 @@ std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
                    {"p_value", fitted ? jnum(r.p_value) : json(nullptr)},
                    {"iterations", r.iterations},
                    {"monte_carlo_samples_used", r.mc_samples_used},
+                   {"estar", fitted ? jnum(r.estar) : json(nullptr)},
                    {"flags", f}});
   }
   j["results"] = arr;
+  json tr = json::array();
+  for (const auto& t : trends)
+    tr.push_back({{"specimen", t.specimen}, {"quantity", t.quantity}, {"variable", t.variable}, {"n", t.n},
+                  {"first", jnum(t.first)}, {"last", jnum(t.last)}, {"mean", jnum(t.mean)},
+                  {"mean_sigma", jnum(t.mean_sigma)}, {"chi2_constant", jnum(t.chi2_constant)}, {"dof", t.dof},
+                  {"p_constant", jnum(t.p_constant)}, {"slope", jnum(t.slope)},
+                  {"slope_sigma", jnum(t.slope_sigma)}});
+  j["trends"] = tr;
   return j.dump(2) + "\n";
 }
 
 std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
-                             const std::vector<InverseResult>& results) {
+                             const std::vector<InverseResult>& results, const std::vector<TrendSummary>& trends) {
   const auto& c = inv.calibration();
   const auto& o = inv.options();
   std::string out;
@@ -161,13 +175,22 @@ std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
   out += "measurements " + ctx.measurements_source + "\n";
   out += "uncertainty  " + uncertainty_note(inv) + "\n";
   out += "sigma        " + default_sigma_note(o) + " for moduli without their own sigma";
-  if (o.estar != 1.0) out += "; moduli divided by E* = " + num(o.estar);
+  if (o.hertz.enabled) {
+    out += "; Hertz-Mindlin E* = " + num(o.hertz.prefactor) + " Etilde (p/(Etilde Phi Z_c))^(1/3), E = " +
+           num(o.hertz.E) + " +- " + num(o.hertz.sigma_E) + ", nu = " + num(o.hertz.nu) + " +- " +
+           num(o.hertz.sigma_nu);
+  } else if (o.estar != 1.0) {
+    out += "; moduli divided by E* = " + num(o.estar);
+    if (o.sigma_estar_rel > 0) out += " (+- " + num(100 * o.sigma_estar_rel) + " %)";
+  }
   out += "\n";
+  const bool show_estar = o.hertz.enabled || o.estar != 1.0;
   const int pct = static_cast<int>(std::lround(100 * o.confidence));
-  std::snprintf(line, sizeof line, "%-12s %17s %17s %17s %17s %17s %17s %6s %8s %3s %7s  %s\n", "id",
+  std::snprintf(line, sizeof line, "%-12s %17s %17s %17s %17s %17s %17s %6s %8s %3s %7s %s %s\n", "id",
                 "PhiZc +- sigma", ("PhiZc " + std::to_string(pct) + "%").c_str(), "Zc +- sigma",
                 ("Zc " + std::to_string(pct) + "%").c_str(), "ac +- sigma",
-                ("ac " + std::to_string(pct) + "%").c_str(), "corr", "chi2", "dof", "p", "flags");
+                ("ac " + std::to_string(pct) + "%").c_str(), "corr", "chi2", "dof", "p",
+                show_estar ? "               E*" : "", " flags");
   out += line;
   for (const auto& r : results) {
     auto pm = [](const Estimate& e, int prec) {
@@ -185,11 +208,26 @@ std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
       out += line;
       continue;
     }
-    std::snprintf(line, sizeof line, "%-12s %s %s %s %s %s %s %6s %8s %3d %7s  %s\n", r.id.c_str(),
+    char es[32] = "";
+    if (show_estar) std::snprintf(es, sizeof es, " %16.5g", r.estar);
+    std::snprintf(line, sizeof line, "%-12s %s %s %s %s %s %s %6s %8s %3d %7s%s  %s\n", r.id.c_str(),
                   pm(r.phi_zc, 3).c_str(), ci(r.phi_zc, 3).c_str(), pm(r.zc, 3).c_str(), ci(r.zc, 3).c_str(),
                   pm(r.ac, 4).c_str(), ci(r.ac, 4).c_str(), fixed(r.corr_phi_zc_ac, 2, 6).c_str(),
-                  fixed(r.chi2, 2, 8).c_str(), r.dof, fixed(r.p_value, 3, 7).c_str(), flags.c_str());
+                  fixed(r.chi2, 2, 8).c_str(), r.dof, fixed(r.p_value, 3, 7).c_str(), es, flags.c_str());
     out += line;
+  }
+  if (!trends.empty()) {
+    out += "\ntrend per specimen (rows treated as independent; slope per Pa of p when --unit is given, else per unit of p or per row)\n";
+    std::snprintf(line, sizeof line, "%-12s %-7s %-4s %3s %10s %10s %10s %10s %8s %7s %12s %12s\n", "specimen",
+                  "qty", "var", "n", "first", "last", "mean", "+- sigma", "chi2", "p_const", "slope",
+                  "+- sigma");
+    out += line;
+    for (const auto& t : trends) {
+      std::snprintf(line, sizeof line, "%-12s %-7s %-4s %3d %10.4f %10.4f %10.4f %10.4f %8.2f %7.3f %12.4g %12.4g\n",
+                    t.specimen.c_str(), t.quantity.c_str(), t.variable.c_str(), t.n, t.first, t.last, t.mean,
+                    t.mean_sigma, t.chi2_constant, t.p_constant, t.slope, t.slope_sigma);
+      out += line;
+    }
   }
   return out;
 }

@@ -163,3 +163,36 @@ TEST(Cli, BadInputFailsWithoutTouchingTheOutput) {
   r = run("--calibration " + kCal + " --measurements " + kExample + " --sigma-rel 0.01 --sigma-abs 0.01");
   EXPECT_NE(r.rc, 0);
 }
+
+TEST(Cli, LabInputsAndTheirInconsistencies) {
+  const std::string spheres = kSrc + "/data/calibrations/paper-table1-spheres.json";
+  const std::string lab = kSrc + "/data/examples/lab-glass-beads.csv";
+  const std::string out = tmp("lab.csv");
+  std::remove(out.c_str());
+  const std::string hertz = " --unit kPa --hertz --E 70e6 --sigma-E 1.4e6 --nu 0.22 --sigma-nu 0.01";
+  CmdResult r = run("--calibration " + spheres + " --measurements " + lab + hertz + " --out " + out);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("trend per specimen"), std::string::npos);
+  EXPECT_NE(r.out.find("GB-tx"), std::string::npos);
+  std::istringstream in(slurp(out));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, kColumns);
+
+  // Each inconsistency: exit 2, a message, and the output file left as it was.
+  { std::ofstream(out) << "previous\n"; }
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"--calibration " + spheres + " --vp-z 400 --vp-x 380" + hertz + " --p 100", "without rho"},
+      {"--calibration " + spheres + " --C11 1.9 --C22 1.8 --void-ratio -0.3", "void ratio"},
+      {"--calibration " + spheres + " --measurements " + lab + " --unit kPa --hertz --nu 0.22", "Young's modulus"},
+      {"--calibration " + spheres + " --vp-z 400 --vp-x 380 --rho 1600" + hertz, "confining pressure"},
+      {"--calibration " + spheres + " --vp-z 400 --vp-x 380 --rho 1600 --estar 1e5", "wave speeds"},
+      {"--calibration " + spheres + " --C11 190 --C22 180 --unit MPa", "need E*"},
+  };
+  for (const auto& [args, needle] : bad) {
+    r = run(args + " --out " + out);
+    EXPECT_EQ(r.rc, 2) << args << "\n" << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << args << "\n" << r.err;
+    EXPECT_EQ(slurp(out), "previous\n") << args;
+  }
+}

@@ -36,6 +36,21 @@ struct Measurement {
   std::array<double, kNumModuli> sigma = filled(kNotGiven);
   double phi = kNotGiven;        ///< packing fraction Phi; NaN = not given
   double sigma_phi = kNotGiven;  ///< standard error of Phi; NaN = 0 (exact)
+  /// Confining pressure p and its standard error, in the unit of the moduli;
+  /// used by Hertz-Mindlin contacts (E* depends on p), NaN = not given.
+  double pressure = kNotGiven, sigma_pressure = kNotGiven;
+  std::string specimen;  ///< rows of one specimen (e.g. a pressure series); empty = none
+
+  // Laboratory quantities, turned into moduli and Phi by resolve_lab_quantities():
+  double rho = kNotGiven, sigma_rho = kNotGiven;  ///< bulk density, kg/m^3
+  /// Wave speeds in m/s, in kVelocityNames order vp_z vp_x vs_zx vs_xy; NaN = not given.
+  std::array<double, 4> velocity = {kNotGiven, kNotGiven, kNotGiven, kNotGiven};
+  std::array<double, 4> sigma_velocity = {kNotGiven, kNotGiven, kNotGiven, kNotGiven};
+  double void_ratio = kNotGiven, sigma_void_ratio = kNotGiven;  ///< e, Phi = 1/(1 + e)
+  /// Set by resolve_lab_quantities: which moduli came from wave speeds (they
+  /// share the relative error of rho, density_rel_sigma).
+  std::array<bool, kNumModuli> from_velocity{};
+  double density_rel_sigma = 0;
 
   bool has(Modulus m) const { return value[static_cast<std::size_t>(m)] == value[static_cast<std::size_t>(m)]; }
   int count() const;
@@ -50,9 +65,38 @@ struct Measurement {
   }
 };
 
+/// Wave speeds and the moduli they give with the bulk density rho:
+/// C11 = rho V_P,z^2, C22 = rho V_P,x^2, C55 = rho V_S,zx^2, C44 = rho V_S,xy^2
+/// (axis 1 = z, the symmetry axis; V_S,zx propagates along z polarized along x
+/// or the reverse, V_S,xy in the transverse plane).
+inline constexpr std::array<const char*, 4> kVelocityNames = {"vp_z", "vp_x", "vs_zx", "vs_xy"};
+inline constexpr std::array<Modulus, 4> kVelocityModulus = {Modulus::C11, Modulus::C22, Modulus::C55,
+                                                            Modulus::C44};
+
+/// Units of a measurement's stress-like values (moduli, sigmas, pressure).
+struct LabUnits {
+  /// Pascals per unit of the moduli and pressure values (e.g. 1e6 for MPa);
+  /// NaN = the moduli are already over E* (no physical unit).
+  double pascal_per_unit = kNotGiven;
+  bool physical() const { return pascal_per_unit == pascal_per_unit; }
+};
+/// Pascals per unit for "Pa", "kPa", "MPa", "GPa"; throws ConfigError otherwise.
+double pascal_per_unit(const std::string& unit);
+
+/// Converts the laboratory quantities of a validated measurement: moduli,
+/// sigmas and pressure to Pa (when units.physical()), wave speeds to moduli
+/// with rho (Pa), the void ratio to Phi = 1/(1 + e) with sigma_Phi =
+/// sigma_e/(1 + e)^2. Throws InputError (source, m.line) for wave speeds
+/// without physical units. Returns the converted measurement (lab fields
+/// cleared, from_velocity and density_rel_sigma set).
+Measurement resolve_lab_quantities(const Measurement& m, const LabUnits& units, const std::string& source);
+
 /// Checks one measurement; throws InputError naming `source` and m.line for:
-/// no modulus, a modulus <= 0 or not finite, a sigma <= 0 or without its
-/// modulus, Phi outside (0, 1], sigma_phi < 0 or without Phi, an empty id.
+/// no modulus (or wave speed), a modulus <= 0 or not finite, a sigma <= 0 or
+/// without its modulus, Phi outside (0, 1], sigma_phi < 0 or without Phi, an
+/// empty id, a wave speed without rho or <= 0, a modulus given both directly
+/// and by its wave speed, a void ratio <= 0 or given with Phi, a sigma of any
+/// quantity without the quantity, a pressure <= 0.
 void validate_measurement(const Measurement& m, const std::string& source);
 
 struct InverseOptions {
@@ -63,8 +107,21 @@ struct InverseOptions {
   /// for a modulus without its own sigma; 0 = use sigma_rel.
   double sigma_abs = 0.0;
   /// Measured moduli and their sigmas are divided by this (the E* of Eq. 29 in
-  /// the input unit). 1 when the input is already over E*.
+  /// the input unit, e.g. k_n/d). 1 when the input is already over E*.
   double estar = 1.0;
+  /// Relative standard error of estar, common to all moduli of a row.
+  double sigma_estar_rel = 0.0;
+  /// Hertz-Mindlin contacts (paper Sect. 7): E* = prefactor Etilde
+  /// (p / (Etilde Phi Z_c))^(1/3), Etilde = E / (1 - nu^2), p the confining
+  /// pressure of the row (Measurement::pressure). E* then depends on the
+  /// unknown Phi Z_c and is solved with it; the standard errors of E, nu and p
+  /// are propagated. E and p in the unit of the moduli. Excludes estar != 1.
+  struct Hertz {
+    bool enabled = false;
+    double E = kNotGiven, sigma_E = 0.0;    ///< grain Young's modulus
+    double nu = kNotGiven, sigma_nu = 0.0;  ///< grain Poisson's ratio
+    double prefactor = 1.0;  ///< the paper gives E* up to a constant; 1 as written there
+  } hertz;
   /// Add the calibration covariance to the data covariance (linearized,
   /// V = D + J_p Sigma_p J_p^T); has no effect when the calibration has none.
   bool propagate_calibration = true;
@@ -130,6 +187,8 @@ struct InverseResult {
   int n_moduli = 0;
   int iterations = 0;
   int mc_samples_used = 0;     ///< Monte-Carlo resamples that gave a solution
+  /// E* used for this row in the unit of the moduli (Hertz: at the estimate of Phi Z_c).
+  double estar = kNotGiven;
   unsigned flags = 0;
 
   bool has(InverseFlag f) const { return (flags & f) != 0; }

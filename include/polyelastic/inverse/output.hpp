@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "polyelastic/inverse/inverse.hpp"
+#include "polyelastic/inverse/trend.hpp"
 
 namespace polyelastic {
 
@@ -25,10 +26,12 @@ struct InversionContext {
 /// One JSON document: schema "polyelastic.inversion/1", the calibration and
 /// options used, and the results (null for unavailable numbers).
 std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
-                            const std::vector<InverseResult>& results);
+                            const std::vector<InverseResult>& results,
+                            const std::vector<TrendSummary>& trends = {});
 
 /// A readable table with a header saying how the uncertainties were obtained.
 std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
-                             const std::vector<InverseResult>& results);
+                             const std::vector<InverseResult>& results,
+                             const std::vector<TrendSummary>& trends = {});
 
 }  // namespace polyelastic
