@@ -340,3 +340,38 @@ TEST(Lab, InconsistentInputIsRejected) {
   rq.unit = "bar";
   expect_config(rq, "unknown unit 'bar'");
 }
+
+TEST(Lab, MonteCarloAgreesWithLinearizedForHertzAndDensity) {
+  const Calibration cal = read_calibration(kSpheres);
+  InverseOptions o;
+  o.hertz.enabled = true;
+  o.hertz.E = 70e9;
+  o.hertz.sigma_E = 2.1e9;
+  o.hertz.nu = 0.22;
+  o.hertz.sigma_nu = 0.01;
+  const double x = 3.3, a = 0.2, p = 2e5, es = hertz_estar(70e9, 0.22, p, x);
+  Measurement m;
+  m.id = "mc";
+  for (std::size_t j = 0; j < 4; ++j) {
+    const auto i = static_cast<std::size_t>(kVelocityModulus[j]);
+    m.value[i] = es * cal.params.modulus(kVelocityModulus[j], x, a) * (1 + 0.004 * (double(j) - 1.5));
+    m.sigma[i] = 0.02 * m.value[i];
+    m.from_velocity[i] = true;
+  }
+  m.density_rel_sigma = 0.01;
+  m.pressure = p;
+  m.sigma_pressure = 0.02 * p;
+  m.phi = 0.61;
+  m.sigma_phi = 0.004;
+  const InverseResult lin = Inverter(cal, o).invert(m);
+  o.monte_carlo_samples = 4000;
+  const InverseResult mc = Inverter(cal, o).invert(m);
+  ASSERT_EQ(mc.status, InverseStatus::kConverged);
+  for (auto [l, c] : {std::pair{lin.phi_zc, mc.phi_zc}, std::pair{lin.ac, mc.ac}, std::pair{lin.zc, mc.zc}}) {
+    std::printf("MC/linearized sigma %.4f, lower %+.3f sigma, upper %+.3f sigma\n", c.sigma / l.sigma,
+                (c.lower - l.lower) / l.sigma, (c.upper - l.upper) / l.sigma);
+    EXPECT_NEAR(c.sigma / l.sigma, 1.0, 0.05);
+    EXPECT_NEAR(c.lower, l.lower, 0.15 * l.sigma);
+    EXPECT_NEAR(c.upper, l.upper, 0.15 * l.sigma);
+  }
+}
