@@ -1,6 +1,7 @@
 // Output formats and the `polyelastic invert` command end to end (the real
 // executable): exact CSV columns, JSON, exit codes, no partial output.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <fstream>
@@ -29,7 +30,11 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-std::string tmp(const std::string& name) { return ::testing::TempDir() + "polyelastic_inverse_" + name; }
+// ctest runs each test in its own process, two at a time: temporary names
+// carry the process id so that concurrent tests never share a file.
+std::string tmp(const std::string& name) {
+  return ::testing::TempDir() + "polyelastic_inverse_" + std::to_string(::getpid()) + "_" + name;
+}
 
 struct CmdResult {
   int rc;

@@ -1,5 +1,7 @@
 // Laboratory inputs (issue 8): units, wave speeds with density, void ratio,
 // Hertz-Mindlin E* solved with Phi Z_c, pressure series, inconsistent input.
+#include <unistd.h>
+
 #include <cmath>
 #include <fstream>
 #include <memory>
@@ -35,7 +37,7 @@ double hertz_estar(double E, double nu, double p, double x) {
 }
 
 std::string tmp_file(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "polyelastic_lab_" + name;
+  const std::string path = ::testing::TempDir() + "polyelastic_lab_" + std::to_string(::getpid()) + "_" + name;
   std::ofstream(path) << text;
   return path;
 }
