@@ -1,5 +1,7 @@
-# Header-only so far (periodic_cell.hpp); shapes and polyhedra add sources here.
-add_library(polyelastic_geometry INTERFACE)
-add_library(polyelastic::geometry ALIAS polyelastic_geometry)
-target_include_directories(polyelastic_geometry INTERFACE ${PROJECT_SOURCE_DIR}/include)
-target_link_libraries(polyelastic_geometry INTERFACE polyelastic::common Eigen3::Eigen)
+# Periodic cell (header only), convex polyhedra and sphero-polyhedron contacts.
+polyelastic_module(geometry
+  SOURCES convex_polyhedron.cpp polyhedron_contact.cpp
+  DEPS polyelastic::common Eigen3::Eigen)
+# Shipped shapes, for shape_by_name(); the CLI may pass another directory.
+target_compile_definitions(polyelastic_geometry PRIVATE
+  POLYELASTIC_SHAPE_DIR="${PROJECT_SOURCE_DIR}/data/shapes")
