@@ -1,0 +1,444 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/geometry/polyhedron_contact.hpp"
+
+using namespace polyelastic;
+using Eigen::AngleAxisd;
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+using FT = FeatureType;
+
+namespace {
+
+const std::string kShapes = std::string(POLYELASTIC_SOURCE_DIR) + "/data/shapes";
+
+// Cube of edge 2 centred at the origin with r = 0.1 added (core = the file's cube),
+// so that the analytic positions below are simple numbers.
+const double kR = 0.1;
+const double kDelta = 0.01;          // overlap imposed in every configuration
+const double kGap = 2 * kR - kDelta;  // core distance
+
+const SpheroPolyhedron& cube() {
+  static const SpheroPolyhedron c = make_sphero_polyhedron(shape_by_name("cube", kShapes), kR, SpheroSizing::AddRadius);
+  return c;
+}
+
+Pose pose(const Vector3d& x, const Quaterniond& q = Quaterniond::Identity()) {
+  Pose p;
+  p.position = x;
+  p.orientation = q;
+  return p;
+}
+
+std::vector<ContactFeature> contacts(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
+                                     const Pose& pb) {
+  std::vector<ContactFeature> out;
+  const ContactSummary s = polyhedron_contacts(a, pa, b, pb, out);
+  EXPECT_FALSE(s.cores_intersect);
+  EXPECT_EQ(s.n_points, static_cast<int>(out.size()));
+  std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.id.key() < y.id.key(); });
+  return out;
+}
+
+int count(const std::vector<ContactFeature>& c, FT ta, FT tb) {
+  return static_cast<int>(std::count_if(c.begin(), c.end(), [&](const auto& x) {
+    return x.id.type_a == ta && x.id.type_b == tb;
+  }));
+}
+
+// Rank of the spread of the contact points: 0 one point, 1 a line, 2 a plane.
+int spread_rank(const std::vector<ContactFeature>& c) {
+  if (c.size() < 2) return 0;
+  Vector3d mean = Vector3d::Zero();
+  for (const auto& x : c) mean += x.point;
+  mean /= static_cast<double>(c.size());
+  Eigen::MatrixXd X(c.size(), 3);
+  for (std::size_t k = 0; k < c.size(); ++k) X.row(k) = (c[k].point - mean).transpose();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(X);
+  int r = 0;
+  for (int k = 0; k < 3; ++k) r += svd.singularValues()[k] > 1e-9;
+  return r;
+}
+
+// Every point: the expected normal, overlap, lever arms consistent with the point.
+void expect_common(const std::vector<ContactFeature>& c, const Vector3d& normal, const Pose& pa, const Pose& pb) {
+  for (const auto& x : c) {
+    EXPECT_LT((x.normal - normal).norm(), 1e-12) << x.normal.transpose();
+    EXPECT_NEAR(x.overlap, kDelta, 1e-12);
+    EXPECT_NEAR(x.distance, kGap, 1e-12);
+    EXPECT_LT((x.lever_a - (x.point - pa.position)).norm(), 1e-12);
+    EXPECT_LT((x.lever_b - (x.point - pb.position)).norm(), 1e-12);
+  }
+}
+
+// contacts(B, A) = contacts(A, B) with ids swapped and normals flipped, and
+// the pruned search equals the all-features one.
+void expect_symmetric_and_complete(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
+                                   const Pose& pb) {
+  const auto ab = contacts(a, pa, b, pb);
+  auto ba = contacts(b, pb, a, pa);
+  ASSERT_EQ(ab.size(), ba.size());
+  for (auto& x : ba) x.id = x.id.swapped();
+  std::sort(ba.begin(), ba.end(), [](const auto& x, const auto& y) { return x.id.key() < y.id.key(); });
+  for (std::size_t k = 0; k < ab.size(); ++k) {
+    EXPECT_EQ(ab[k].id, ba[k].id);
+    EXPECT_LT((ab[k].point - ba[k].point).norm(), 1e-10);
+    EXPECT_LT((ab[k].normal + ba[k].normal).norm(), 1e-10);
+    EXPECT_NEAR(ab[k].overlap, ba[k].overlap, 1e-10);
+    EXPECT_LT((ab[k].lever_a - ba[k].lever_b).norm(), 1e-10);
+  }
+  std::vector<ContactFeature> all;
+  polyhedron_contacts_all_features(a, pa, b, pb, all);
+  std::sort(all.begin(), all.end(), [](const auto& x, const auto& y) { return x.id.key() < y.id.key(); });
+  ASSERT_EQ(all.size(), ab.size());
+  for (std::size_t k = 0; k < ab.size(); ++k) {
+    EXPECT_EQ(all[k].id, ab[k].id);
+    EXPECT_LT((all[k].point - ab[k].point).norm(), 1e-12);
+  }
+}
+
+// The same configuration moved rigidly by (Q, T) gives the same ids, with
+// points, normals and lever arms transformed.
+void expect_frame_invariant(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb) {
+  const auto ref = contacts(a, pa, b, pb);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 5; ++trial) {
+    const Quaterniond Q = Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized();
+    const Vector3d T(10 * g(rng), 10 * g(rng), 10 * g(rng));
+    const auto c = contacts(a, pose(Q * pa.position + T, Q * pa.orientation), b,
+                            pose(Q * pb.position + T, Q * pb.orientation));
+    ASSERT_EQ(c.size(), ref.size());
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      EXPECT_EQ(c[k].id, ref[k].id);
+      EXPECT_LT((c[k].point - (Q * ref[k].point + T)).norm(), 1e-10);
+      EXPECT_LT((c[k].normal - Q * ref[k].normal).norm(), 1e-10);
+      EXPECT_LT((c[k].lever_a - Q * ref[k].lever_a).norm(), 1e-10);
+      EXPECT_NEAR(c[k].overlap, ref[k].overlap, 1e-10);
+    }
+  }
+}
+
+void expect_all_properties(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb) {
+  expect_symmetric_and_complete(a, pa, b, pb);
+  expect_frame_invariant(a, pa, b, pb);
+}
+
+const double kS2 = std::sqrt(2.0), kS3 = std::sqrt(3.0);
+
+}  // namespace
+
+TEST(SpheroPolyhedron, SteinerVolumeAndVolumePreservingCore) {
+  const auto c = shape_by_name("cube", kShapes);
+  const double r = 0.3;
+  // Rounded cube of edge a: a^3 + 6 a^2 r + 3 pi a r^2 + 4 pi r^3 / 3.
+  EXPECT_NEAR(sphero_volume(c, r), 8 + 24 * r + 6 * M_PI * r * r + 4 * M_PI / 3 * r * r * r, 1e-12);
+  for (const char* name : {"dodecahedron", "icosahedron", "tetrahedron"}) {
+    const auto n = shape_by_name(name, kShapes).normalized();
+    const auto sp = make_sphero_polyhedron(n, 0.05);
+    EXPECT_NEAR(sp.volume, M_PI / 6, 1e-12) << name;  // d = 1 kept
+    EXPECT_LT(sp.core_scale, 1);
+    EXPECT_NEAR(sp.core.volume(), std::pow(sp.core_scale, 3) * n.volume(), 1e-12);
+    EXPECT_NEAR(sp.bounding_radius, sp.core_scale * n.circumradius() + 0.05, 1e-12);
+  }
+  EXPECT_THROW(make_sphero_polyhedron(c, -1), ConfigError);
+  EXPECT_THROW(make_sphero_polyhedron(c.normalized(), 0.6), ConfigError);
+}
+
+TEST(PolyhedronContact, AlignedFacesGiveFourCornerPoints) {
+  // Equal squares exactly on top of each other: every corner is a vertex
+  // above a vertex, and the V-F, F-V, E-E candidates there all reduce to one
+  // V-V pair (the degenerate rule), so 4 points, not 8 and not 0.
+  const Pose pa = pose({0, 0, 0}), pb = pose({0, 0, 2 + kGap});
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(count(c, FT::Vertex, FT::Vertex), 4);
+  expect_common(c, Vector3d::UnitZ(), pa, pb);
+  for (const auto& x : c) {
+    EXPECT_NEAR(std::abs(x.point.x()), 1, 1e-12);
+    EXPECT_NEAR(std::abs(x.point.y()), 1, 1e-12);
+    EXPECT_NEAR(x.point.z(), 1 + kGap / 2, 1e-12);
+  }
+  EXPECT_EQ(spread_rank(c), 2);  // triple
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, OffsetFacesGiveTheContactPolygonCorners) {
+  // B shifted by (0.5, 0.3): the overlap of the faces is [-0.5, 1] x [-0.7, 1];
+  // its corners are a vertex of A on B's face (1, 1), a vertex of B on A's face
+  // (-0.5, -0.7), and two edge crossings (1, -0.7) and (-0.5, 1).
+  const Pose pa = pose({0, 0, 0}), pb = pose({0.5, 0.3, 2 + kGap});
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(count(c, FT::Vertex, FT::Face), 1);
+  EXPECT_EQ(count(c, FT::Face, FT::Vertex), 1);
+  EXPECT_EQ(count(c, FT::Edge, FT::Edge), 2);
+  expect_common(c, Vector3d::UnitZ(), pa, pb);
+  std::vector<Eigen::Vector2d> want = {{1, 1}, {-0.5, -0.7}, {1, -0.7}, {-0.5, 1}};
+  for (const auto& w : want) {
+    const auto it = std::find_if(c.begin(), c.end(), [&](const ContactFeature& x) { return (x.point.head<2>() - w).norm() < 1e-12; });
+    EXPECT_NE(it, c.end()) << w.transpose();
+  }
+  for (const auto& x : c) {
+    EXPECT_NEAR(x.point.z(), 1 + kGap / 2, 1e-12);
+    if (x.id.type_a == FT::Vertex) {
+      EXPECT_LT((x.point.head<2>() - Eigen::Vector2d(1, 1)).norm(), 1e-12);
+    }
+  }
+  EXPECT_EQ(spread_rank(c), 2);
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, RotatedSquareFacesGiveEightEdgeCrossings) {
+  // B turned by 45 degrees about z: the faces overlap in a regular octagon
+  // whose corners are all edge-edge crossings, at |x| or |y| = 1 and |x|+|y| = sqrt 2.
+  const Pose pa = pose({0, 0, 0}), pb = pose({0, 0, 2 + kGap}, Quaterniond(AngleAxisd(M_PI / 4, Vector3d::UnitZ())));
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 8u);
+  EXPECT_EQ(count(c, FT::Edge, FT::Edge), 8);
+  expect_common(c, Vector3d::UnitZ(), pa, pb);
+  for (const auto& x : c) {
+    EXPECT_NEAR(std::max(std::abs(x.point.x()), std::abs(x.point.y())), 1, 1e-12);
+    EXPECT_NEAR(std::abs(x.point.x()) + std::abs(x.point.y()), kS2, 1e-12);
+  }
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, EdgeOnFaceGivesTwoCollinearPoints) {
+  // A above B, turned 45 degrees about x so that its lowest edge (along x,
+  // y = 0) lies on B's top face, shifted by 0.5 in x: the edge end at
+  // x = -0.5 is a vertex on the face, and the edge leaves the face across B's
+  // edge x = 1 (an edge-edge crossing).
+  const Quaterniond q(AngleAxisd(M_PI / 4, Vector3d::UnitX()));
+  const Pose pa = pose({0.5, 0, 1 + kS2 + kGap}, q), pb = pose({0, 0, 0});
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(count(c, FT::Vertex, FT::Face), 1);
+  EXPECT_EQ(count(c, FT::Edge, FT::Edge), 1);
+  expect_common(c, -Vector3d::UnitZ(), pa, pb);
+  for (const auto& x : c) {
+    EXPECT_NEAR(x.point.y(), 0, 1e-12);
+    EXPECT_NEAR(x.point.z(), 1 + kGap / 2, 1e-12);
+    EXPECT_NEAR(x.point.x(), x.id.type_a == FT::Vertex ? -0.5 : 1.0, 1e-12);
+  }
+  EXPECT_EQ(spread_rank(c), 1);  // double
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, EdgeSpanningTheFaceGivesTwoVertexEdgePoints) {
+  // Same edge exactly over the face from x = -1 to 1: its ends lie above B's
+  // edges, so they are vertex-edge contacts (neither V-F nor E-E, not both).
+  const Quaterniond q(AngleAxisd(M_PI / 4, Vector3d::UnitX()));
+  const Pose pa = pose({0, 0, 1 + kS2 + kGap}, q), pb = pose({0, 0, 0});
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(count(c, FT::Vertex, FT::Edge), 2);
+  expect_common(c, -Vector3d::UnitZ(), pa, pb);
+  for (const auto& x : c) EXPECT_NEAR(std::abs(x.point.x()), 1, 1e-12);
+  EXPECT_EQ(spread_rank(c), 1);
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, VertexOnFaceGivesOnePoint) {
+  // A's body diagonal (1,1,1) turned to -z: that vertex points down onto B's face.
+  const Quaterniond q = Quaterniond::FromTwoVectors(Vector3d(1, 1, 1), Vector3d(0, 0, -1));
+  const Pose pa = pose({0.2, -0.1, 1 + kS3 + kGap}, q), pb = pose({0, 0, 0});
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].id.type_a, FT::Vertex);
+  EXPECT_EQ(c[0].id.type_b, FT::Face);
+  EXPECT_LT((cube().core.vertices()[c[0].id.index_a] - Vector3d(1, 1, 1)).norm(), 1e-12);
+  EXPECT_NEAR(cube().core.faces()[c[0].id.index_b].normal.z(), 1, 1e-12);
+  expect_common(c, -Vector3d::UnitZ(), pa, pb);
+  EXPECT_LT((c[0].point - Vector3d(0.2, -0.1, 1 + kGap / 2)).norm(), 1e-12);
+  EXPECT_LT((c[0].lever_a - Vector3d(0, 0, -kS3 - kGap / 2)).norm(), 1e-12);
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, CrossedEdgesGiveOneEdgeEdgePoint) {
+  // A's top edge along y (x = 0, z = sqrt 2) under B's bottom edge along x
+  // (y = -0.2, z = sqrt 2 + gap): closest points (0, -0.2, sqrt 2) and (0, -0.2, sqrt 2 + gap).
+  const Pose pa = pose({0, 0, 0}, Quaterniond(AngleAxisd(M_PI / 4, Vector3d::UnitY())));
+  const Pose pb = pose({0.3, -0.2, 2 * kS2 + kGap}, Quaterniond(AngleAxisd(M_PI / 4, Vector3d::UnitX())));
+  const auto c = contacts(cube(), pa, cube(), pb);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].id.type_a, FT::Edge);
+  EXPECT_EQ(c[0].id.type_b, FT::Edge);
+  expect_common(c, Vector3d::UnitZ(), pa, pb);
+  EXPECT_LT((c[0].point - Vector3d(0, -0.2, kS2 + kGap / 2)).norm(), 1e-12);
+  expect_all_properties(cube(), pa, cube(), pb);
+}
+
+TEST(PolyhedronContact, FeatureIdsStableUnderSmallMotions) {
+  const Pose pa = pose({0, 0, 0}), pb = pose({0.5, 0.3, 2 + kGap});
+  const auto ref = contacts(cube(), pa, cube(), pb);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vector3d dx = 1e-4 * Vector3d(g(rng), g(rng), g(rng));
+    const Quaterniond dq(AngleAxisd(1e-4 * std::abs(g(rng)), Vector3d(g(rng), g(rng), g(rng)).normalized()));
+    const auto c = contacts(cube(), pa, cube(), pose(pb.position + dx, dq));
+    ASSERT_EQ(c.size(), ref.size());
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      EXPECT_EQ(c[k].id, ref[k].id);
+      EXPECT_LT((c[k].point - ref[k].point).norm(), 1e-3);
+    }
+  }
+}
+
+TEST(PolyhedronContact, SeparatedPairsAreRejectedAndCacheWorks) {
+  const Pose pa = pose({0, 0, 0});
+  std::vector<ContactFeature> out;
+  // Gap just above 2 r: no contact, rejected by GJK (bounding spheres overlap).
+  const Pose pb = pose({0.5, 0.3, 2 + 2 * kR + 1e-6});
+  SeparationCache cache;
+  auto s = polyhedron_contacts(cube(), pa, cube(), pb, out, &cache);
+  EXPECT_TRUE(out.empty());
+  EXPECT_EQ(s.stage, ContactStage::Gjk);
+  EXPECT_GE(s.core_distance, 2 * kR);
+  EXPECT_NEAR(cache.axis.z(), 1, 1e-9);
+  s = polyhedron_contacts(cube(), pa, cube(), pb, out, &cache);
+  EXPECT_EQ(s.stage, ContactStage::CachedAxis);
+  EXPECT_TRUE(out.empty());
+  s = polyhedron_contacts(cube(), pa, cube(), pose({0, 0, 10}), out, &cache);
+  EXPECT_EQ(s.stage, ContactStage::BoundingSphere);
+  // Back in contact: the stale cache axis does not reject it.
+  s = polyhedron_contacts(cube(), pa, cube(), pose({0.5, 0.3, 2 + kGap}), out, &cache);
+  EXPECT_EQ(s.stage, ContactStage::Features);
+  EXPECT_EQ(out.size(), 4u);
+  EXPECT_NEAR(s.core_distance, kGap, 1e-12);
+  EXPECT_NEAR(core_distance(cube(), pa, cube(), pose({0.5, 0.3, 2 + kGap})), kGap, 1e-12);
+}
+
+namespace {
+
+// Brute-force core distance: vertex-face projections and all segment pairs.
+double brute_distance(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb) {
+  auto world = [](const SpheroPolyhedron& s, const Pose& p) {
+    std::vector<Vector3d> v;
+    for (const auto& x : s.core.vertices()) v.push_back(p.orientation * x + p.position);
+    return v;
+  };
+  const auto va = world(a, pa), vb = world(b, pb);
+  double best = 1e300;
+  auto seg_point = [](const Vector3d& x, const Vector3d& p, const Vector3d& q) {
+    const double t = std::clamp((x - p).dot(q - p) / (q - p).squaredNorm(), 0.0, 1.0);
+    return (p + t * (q - p) - x).norm();
+  };
+  auto seg_seg = [&](const Vector3d& p0, const Vector3d& p1, const Vector3d& q0, const Vector3d& q1) {
+    // Dense sampling refined by point-segment distances (independent of the library's formula).
+    double d = std::min({seg_point(p0, q0, q1), seg_point(p1, q0, q1), seg_point(q0, p0, p1), seg_point(q1, p0, p1)});
+    const Vector3d u = p1 - p0, v = q1 - q0, w = p0 - q0;
+    const double A = u.dot(u), B = u.dot(v), C = v.dot(v), D = u.dot(w), E = v.dot(w), den = A * C - B * B;
+    if (den > 1e-14 * A * C) {
+      const double s = (B * E - C * D) / den, t = (A * E - B * D) / den;
+      if (s > 0 && s < 1 && t > 0 && t < 1) d = std::min(d, (p0 + s * u - q0 - t * v).norm());
+    }
+    return d;
+  };
+  for (const auto& ea : a.core.edges())
+    for (const auto& eb : b.core.edges()) best = std::min(best, seg_seg(va[ea.v[0]], va[ea.v[1]], vb[eb.v[0]], vb[eb.v[1]]));
+  auto vf = [&](const std::vector<Vector3d>& v, const SpheroPolyhedron& o, const Pose& po) {
+    for (const auto& x : v) {
+      const Vector3d xb = po.orientation.inverse() * (x - po.position);
+      for (const auto& f : o.core.faces()) {
+        const double s = f.normal.dot(xb) - f.offset;
+        if (s < 0) continue;
+        bool in = true;
+        for (std::size_t k = 0; k < f.side_normal.size(); ++k) in = in && f.side_normal[k].dot(xb) <= f.side_offset[k];
+        if (in) best = std::min(best, s);
+      }
+    }
+  };
+  vf(va, b, pb);
+  vf(vb, a, pa);
+  return best;
+}
+
+}  // namespace
+
+TEST(PolyhedronContact, RandomDodecahedronIcosahedronPairsMatchBruteForce) {
+  std::mt19937 rng(2024);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(0, 1);
+  int touching = 0, multi = 0;
+  for (const char* na : {"dodecahedron", "icosahedron"})
+    for (const char* nb : {"dodecahedron", "icosahedron"})
+      for (double r : {0.02, 0.05}) {
+        const auto A = make_sphero_polyhedron(shape_by_name(na, kShapes).normalized(), r);
+        const auto B = make_sphero_polyhedron(shape_by_name(nb, kShapes).normalized(), r);
+        for (int trial = 0; trial < 150; ++trial) {
+          const Pose pa = pose(Vector3d(g(rng), g(rng), g(rng)), Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized());
+          const Quaterniond qb = Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized();
+          const Vector3d dir = Vector3d(g(rng), g(rng), g(rng)).normalized();
+          // Bisect the centre distance along dir for a core gap in (0, 3 r).
+          const double target = 3 * r * u(rng);
+          double lo = 0.3, hi = 2.0;
+          for (int it = 0; it < 60; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (core_distance(A, pa, B, pose(pa.position + mid * dir, qb)) < target ? lo : hi) = mid;
+          }
+          const Pose pb = pose(pa.position + hi * dir, qb);
+          const double bd = brute_distance(A, pa, B, pb);
+          std::vector<ContactFeature> c;
+          const auto s = polyhedron_contacts(A, pa, B, pb, c);
+          ASSERT_FALSE(s.cores_intersect);
+          if (bd < 2 * r - 1e-9) {
+            ++touching;
+            multi += c.size() > 1;
+            ASSERT_FALSE(c.empty()) << "lost contact, brute distance " << bd;
+            double dmin = 1e300;
+            for (const auto& x : c) dmin = std::min(dmin, x.distance);
+            EXPECT_NEAR(dmin, bd, 1e-9);
+            EXPECT_NEAR(s.core_distance, bd, 1e-9);
+          } else if (bd > 2 * r + 1e-9) {
+            EXPECT_TRUE(c.empty());
+          }
+          for (std::size_t i = 0; i < c.size(); ++i) {
+            EXPECT_NEAR(c[i].normal.norm(), 1, 1e-12);
+            EXPECT_NEAR(c[i].overlap, 2 * r - c[i].distance, 1e-15);
+            EXPECT_GT(c[i].overlap, 0);
+            for (std::size_t j = 0; j < i; ++j) EXPECT_GT((c[i].point - c[j].point).norm(), 1e-7) << "double point";
+          }
+          std::vector<ContactFeature> all;
+          polyhedron_contacts_all_features(A, pa, B, pb, all);
+          ASSERT_EQ(all.size(), c.size());
+          for (std::size_t k = 0; k < c.size(); ++k) EXPECT_EQ(all[k].id, c[k].id);
+        }
+      }
+  EXPECT_GT(touching, 600);  // ~2/3 of the 1200 pairs have a gap below 2 r
+  std::printf("random pairs: %d touching, %d with more than one point\n", touching, multi);
+}
+
+TEST(PolyhedronContact, FaceFaceDodecahedraGiveADecagonOfEdgeCrossings) {
+  // The dodecahedron is centrally symmetric and its opposite faces are turned
+  // by 36 degrees: B, unrotated, at (2 h + gap) n touches face 0 of A with its
+  // opposite face, and two concentric pentagons turned by 36 degrees overlap
+  // in a decagon whose 10 corners are edge crossings.
+  const auto D = make_sphero_polyhedron(shape_by_name("dodecahedron", kShapes).normalized(), 0.02);
+  const PolyFace& f = D.core.faces()[0];
+  const double h = f.offset;  // inradius of the core
+  const double gap = 0.04 - 0.001;
+  const Pose pa = pose({0, 0, 0});
+  const Pose pb = pose((2 * h + gap) * f.normal);
+  std::vector<ContactFeature> c;
+  polyhedron_contacts(D, pa, D, pb, c);
+  int ee = 0;
+  for (const auto& x : c) {
+    EXPECT_LT((x.normal - f.normal).norm(), 1e-9);
+    EXPECT_NEAR(x.overlap, 0.001, 1e-9);
+    ee += x.id.type_a == FT::Edge && x.id.type_b == FT::Edge;
+  }
+  EXPECT_EQ(c.size(), 10u);
+  EXPECT_EQ(ee, 10);
+  expect_symmetric_and_complete(D, pa, D, pb);
+}
