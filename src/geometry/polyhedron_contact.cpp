@@ -189,7 +189,7 @@ GjkOut gjk(const Body& A, const Body& B, const Vector3d& guess, double margin, d
       out.separated = true;
       break;
     }
-    if (vv - vw <= 1e-12 * vv) break;  // converged: |v| within 5e-13 relative of the distance
+    if (vv - vw <= 1e-10 * vv) break;  // converged: |v| within 5e-11 relative of the distance
     bool repeat = false;
     for (int k = 0; k < s.n; ++k) repeat = repeat || (s.ia[k] == ia && s.ib[k] == ib);
     if (repeat) break;
@@ -271,6 +271,10 @@ struct Scratch {
   std::vector<Vector3d> va, vb;      // vertices in the pair frame
   std::vector<char> ca, cb;          // candidate vertices
   std::vector<int> ea, eb;           // candidate edges
+  std::vector<int> ia, ib;           // candidate vertices
+  std::vector<Vector3d> xa, xb;      // ... in the other body's frame
+  std::vector<Vector3d> ma, mb;      // candidate edge midpoints
+  std::vector<double> ha, hb;        // ... and half lengths
   std::vector<FeaturePair> keys;     // candidate feature pairs, unique
 };
 
@@ -566,18 +570,25 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
       if (cand[v]) return true;
     return false;
   };
+  // Candidate vertices in the other body's frame, for the face tests.
   const Matrix3d RBt = B.R.transpose(), RAt = A.R.transpose();
+  w.ia.clear();
+  w.ib.clear();
+  w.xa.clear();
+  w.xb.clear();
+  for (int i = 0; i < na; ++i)
+    if (w.ca[i]) w.ia.push_back(i), w.xa.push_back(RBt * (w.va[i] - tB));
+  for (int j = 0; j < nb; ++j)
+    if (w.cb[j]) w.ib.push_back(j), w.xb.push_back(RAt * w.vb[j]);
   for (int fi = 0; fi < b.core.n_faces(); ++fi) {
     const PolyFace& f = b.core.faces()[fi];
     if (f.normal.dot(nB) > -turn + 1e-9 || !face_candidate(f, w.cb)) continue;
-    for (int i = 0; i < na; ++i)
-      if (w.ca[i]) nar.gen_vertex_face(true, i, fi, RBt * (w.va[i] - tB));
+    for (std::size_t k = 0; k < w.ia.size(); ++k) nar.gen_vertex_face(true, w.ia[k], fi, w.xa[k]);
   }
   for (int fi = 0; fi < a.core.n_faces(); ++fi) {
     const PolyFace& f = a.core.faces()[fi];
     if (f.normal.dot(nA) < turn - 1e-9 || !face_candidate(f, w.ca)) continue;
-    for (int j = 0; j < nb; ++j)
-      if (w.cb[j]) nar.gen_vertex_face(false, j, fi, RAt * w.vb[j]);
+    for (std::size_t k = 0; k < w.ib.size(); ++k) nar.gen_vertex_face(false, w.ib[k], fi, w.xb[k]);
   }
   w.ea.clear();
   w.eb.clear();
@@ -589,8 +600,35 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
     const auto& ed = b.core.edges()[e];
     if (w.cb[ed.v[0]] || w.cb[ed.v[1]]) w.eb.push_back(e);
   }
-  for (int i : w.ea)
-    for (int j : w.eb) nar.gen_edge_edge(i, j);
+  // Edge pairs whose bounding spheres are farther apart than R cannot touch.
+  w.ma.clear();
+  w.mb.clear();
+  w.ha.clear();
+  w.hb.clear();
+  // Only the part of an edge inside the band can touch: clip it to the band
+  // (sign +1: n.x > lim for A, -1: n.x < lim for B) and bound that part.
+  auto clipped = [&](const Vector3d& p, const Vector3d& q, double lim, double sign, std::vector<Vector3d>& m,
+                     std::vector<double>& h) {
+    const double hp = sign * (n.dot(p) - lim), hq = sign * (n.dot(q) - lim);
+    Vector3d p0 = p, q0 = q;
+    if (hp < 0) p0 = q + (p - q) * (hq / (hq - hp));
+    if (hq < 0) q0 = p + (q - p) * (hp / (hp - hq));
+    m.push_back(0.5 * (p0 + q0));
+    h.push_back(0.5 * (q0 - p0).norm() + tol);
+  };
+  for (int e : w.ea) {
+    const auto& ed = a.core.edges()[e];
+    clipped(w.va[ed.v[0]], w.va[ed.v[1]], g.intersect ? -1e300 : beta - R - tol, 1.0, w.ma, w.ha);
+  }
+  for (int e : w.eb) {
+    const auto& ed = b.core.edges()[e];
+    clipped(w.vb[ed.v[0]], w.vb[ed.v[1]], g.intersect ? 1e300 : alpha + R + tol, -1.0, w.mb, w.hb);
+  }
+  for (std::size_t i = 0; i < w.ea.size(); ++i)
+    for (std::size_t j = 0; j < w.eb.size(); ++j) {
+      const double reach = w.ha[i] + w.hb[j] + R;
+      if ((w.ma[i] - w.mb[j]).squaredNorm() < reach * reach) nar.gen_edge_edge(w.ea[i], w.eb[j]);
+    }
 
   ContactFeature c;
   for (const auto& k : w.keys) {
