@@ -15,3 +15,6 @@ add_subdirectory(elasticity)
 add_subdirectory(model)
 add_subdirectory(geometry)
 add_subdirectory(micro)
+add_subdirectory(apps)
+add_subdirectory(inverse)
+
