@@ -1,7 +1,7 @@
 # Google Benchmark programs (Release builds); figures go to bench/RESULTS.md.
+add_executable(bench_invert bench_invert.cpp)
+target_link_libraries(bench_invert PRIVATE polyelastic::inverse benchmark::benchmark GSL::gsl polyelastic_warnings)
 # Sphero-polyhedron contact detection (geometry/polyhedron_contact.hpp).
 add_executable(bench_polyhedron_contact bench_polyhedron_contact.cpp)
 target_link_libraries(bench_polyhedron_contact PRIVATE polyelastic::geometry benchmark::benchmark polyelastic_warnings)
 target_compile_definitions(bench_polyhedron_contact PRIVATE POLYELASTIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_executable(bench_invert bench_invert.cpp)
-target_link_libraries(bench_invert PRIVATE polyelastic::inverse benchmark::benchmark GSL::gsl polyelastic_warnings)
