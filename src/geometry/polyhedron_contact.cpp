@@ -627,7 +627,7 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
   for (std::size_t i = 0; i < w.ea.size(); ++i)
     for (std::size_t j = 0; j < w.eb.size(); ++j) {
       const double reach = w.ha[i] + w.hb[j] + R;
-      if ((w.ma[i] - w.mb[j]).squaredNorm() < reach * reach) nar.gen_edge_edge(w.ea[i], w.eb[j]);
+      if (!prune || (w.ma[i] - w.mb[j]).squaredNorm() < reach * reach) nar.gen_edge_edge(w.ea[i], w.eb[j]);
     }
 
   ContactFeature c;
