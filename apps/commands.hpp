@@ -7,5 +7,6 @@
 namespace polyelastic::app {
 
 void add_emt(CLI::App& app);
+void add_simulate(CLI::App& app);
 
 }  // namespace polyelastic::app

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "polyelastic 0.1.0");
   polyelastic::app::add_emt(app);
+  polyelastic::app::add_simulate(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,132 @@
+// `polyelastic simulate isotropic`: prepare a static isotropic packing with the
+// embedded DEM engine (random gas -> frictionless compaction -> servo-held
+// relaxation); `triaxial` is to be added as a sibling subcommand.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/protocol.hpp"
+
+namespace polyelastic::app {
+
+namespace {
+
+void add_isotropic(CLI::App& sim) {
+  auto* cmd = sim.add_subcommand(
+      "isotropic",
+      "Random gas -> isotropic compaction -> relaxation at the target pressure held by a servo.\n"
+      "Writes DIR/snapshot.txt (docs/formats.md, Snapshot) and DIR/state.csv.\n"
+      "Units: d = mean diameter, k_n, rho = 1; E* = k_n/d; tau = sqrt(m/k_n), m = rho pi d^3/6.");
+  auto o = std::make_shared<dem::IsotropicOptions>();
+  auto shape = std::make_shared<std::string>("sphere");
+  auto out = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto quiet = std::make_shared<bool>(false);
+  cmd->add_option("--shape", *shape, "Particle shape (only 'sphere' so far)")->capture_default_str();
+  cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
+  cmd->add_option("--pressure", o->pressure, "Target pressure p/E* (> 0; paper 4e-6)")->capture_default_str();
+  cmd->add_option("--out", *out, "Output directory (created)")->required();
+  cmd->add_option("--mu", o->engine.mu, "Friction coefficient during compaction (>= 0)")->capture_default_str();
+  cmd->add_option("--alpha-t", o->engine.alpha_t, "Stiffness ratio k_t/k_n in [0, 1]")->capture_default_str();
+  cmd->add_option("--restitution", o->engine.restitution, "Normal restitution coefficient in (0, 1]")
+      ->capture_default_str();
+  cmd->add_option("--dt", o->engine.dt_fraction, "Time step in tau (rejected above the stability limit)")
+      ->capture_default_str();
+  cmd->add_option("--drag", o->engine.drag, "Weak global drag on velocities, per tau (>= 0)")
+      ->capture_default_str();
+  cmd->add_option("--skin", o->engine.skin, "Verlet skin, in d")->capture_default_str();
+  cmd->add_option("--polydispersity", o->polydispersity,
+                  "Radius spread w: radii uniform in [(1-w)/2, (1+w)/2] d, in [0, 0.9]")
+      ->capture_default_str();
+  cmd->add_option("--phi-gas", o->phi_gas, "Solid fraction of the initial gas, in (0, 0.35]")->capture_default_str();
+  cmd->add_option("--phi-fast", o->phi_fast, "Solid fraction reached by the fast compression")
+      ->capture_default_str();
+  cmd->add_option("--fast-rate", o->fast_rate, "Fast compression strain rate per axis, per tau")
+      ->capture_default_str();
+  cmd->add_option("--slow-rate", o->slow_rate,
+                  "Slow compression strain rate per axis, per tau (also the servo's rate bound)")
+      ->capture_default_str();
+  cmd->add_option("--servo-time", o->servo.time, "Servo time T, in tau")->capture_default_str();
+  cmd->add_option("--ke-tol", o->ke_tol, "Static criterion: E_kin / E_elastic below this")->capture_default_str();
+  cmd->add_option("--unbalanced-tol", o->unbalanced_tol,
+                  "Static criterion: mean |F_i| / mean |f_c| below this")->capture_default_str();
+  cmd->add_option("--pressure-tol", o->pressure_tol, "Static criterion: |p/p_target - 1| below this")
+      ->capture_default_str();
+  cmd->add_option("--max-steps", o->max_steps, "Give up after this many steps")->capture_default_str();
+  cmd->add_option("--threads", o->engine.threads, "OpenMP threads")->capture_default_str();
+  cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
+  cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
+  cmd->callback([=]() {
+    if (*shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
+    o->servo.max_rate = o->slow_rate;
+    o->validate();  // before creating anything
+    std::filesystem::create_directories(*out);
+    o->out_dir = *out;
+    dem::ProgressFn progress;
+    if (!*quiet)
+      progress = [](const dem::StateRow& r) {
+        std::fprintf(stderr, "\r[phase %d] t=%.4g tau  steps=%lld  phi=%.5f  p/E*=%.4e  Z=%.3f  Ek/Ee=%.2e  unb=%.2e   ",
+                     r.phase, r.time, static_cast<long long>(r.steps), r.phi, r.p_over_estar, r.z,
+                     r.ke_ratio, r.unbalanced);
+        std::fflush(stderr);
+      };
+    const dem::IsotropicSummary s = dem::run_isotropic(*o, progress);
+    if (!*quiet) std::fprintf(stderr, "\n");
+    const auto& m = s.micro;
+    std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
+    std::printf("phi           %.5f\n", s.phi);
+    std::printf("p/E*          %.5e\n", s.p_over_estar);
+    std::printf("Z             %.4f (all particles)   Z_nonrattler %.4f   Z_c %.4f\n", m.z,
+                m.z_nonrattler, m.zc_nonrattler);
+    std::printf("rattlers      %d of %d (fewer than %d force-bearing contacts, iterated)\n",
+                m.n_rattlers, m.n_particles, m.rattler_min_contacts);
+    std::printf("a_c           %.4f\n", m.ac);
+    std::printf("steps         %lld (dt = %.4g tau, t = %.6g tau), %.2f s wall\n",
+                static_cast<long long>(s.steps), s.dt, s.time, s.wall_seconds);
+    std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
+    std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
+    if (*json) {
+      nlohmann::json j;
+      j["status"] = dem::to_string(s.status);
+      j["message"] = s.message;
+      j["phi"] = s.phi;
+      j["p_over_estar"] = s.p_over_estar;
+      j["z"] = m.z;
+      j["z_nonrattler"] = m.z_nonrattler;
+      j["zc"] = m.zc_nonrattler;
+      j["zc_all"] = m.zc;
+      j["n_particles"] = m.n_particles;
+      j["n_rattlers"] = m.n_rattlers;
+      j["rattler_min_contacts"] = m.rattler_min_contacts;
+      j["ac"] = m.ac;
+      j["steps"] = s.steps;
+      j["dt_tau"] = s.dt;
+      j["time_tau"] = s.time;
+      j["wall_seconds"] = s.wall_seconds;
+      j["ke_ratio"] = s.ke_ratio;
+      j["unbalanced"] = s.unbalanced;
+      j["seed"] = o->seed;
+      j["snapshot"] = s.snapshot_path;
+      std::printf("%s\n", j.dump().c_str());
+    }
+    if (s.status == dem::RunStatus::Failed) throw NumericalError(s.message);
+  });
+}
+
+}  // namespace
+
+void add_simulate(CLI::App& app) {
+  auto* sim = app.add_subcommand("simulate", "Prepare packings with the embedded DEM engine");
+  sim->require_subcommand(1);
+  add_isotropic(*sim);
+}
+
+}  // namespace polyelastic::app

@@ -1,0 +1,44 @@
+#pragma once
+// Shape-pair contact detection as free overloads, one per pair of shapes:
+// given the two particles and the minimum-image branch vector from i to j,
+// report the contact points (normal, overlap, lever arms). Spheres have one
+// point; sphero-polyhedra (later) report one point per sub-element pair
+// (vertex-face, edge-edge), each with its own feature key so that the
+// tangential history of every point persists on its own.
+#include <cstdint>
+
+#include "polyelastic/dem/vec3.hpp"
+
+namespace polyelastic::dem {
+
+struct Sphere {
+  double radius;
+};
+
+/// One contact point of a shape pair.
+struct ContactGeometry {
+  V3 n;                  ///< unit normal from i to j
+  double overlap = 0;    ///< > 0 in contact
+  V3 ri, rj;             ///< lever arms: centre of i (resp. j) to the contact point
+  std::uint32_t feature = 0;  ///< sub-element pair key (0 for spheres)
+};
+
+/// Sphere-sphere: contact when |l| < R_i + R_j. The contact point is placed in
+/// the middle of the overlap lens, at R_i - overlap/2 from the centre of i, so
+/// that x_i + r_i = x_j + r_j exactly. Returns false (and leaves g unchanged)
+/// when the spheres do not touch. Inlined into the pair loop.
+inline bool detect(const Sphere& a, const Sphere& b, const V3& branch, ContactGeometry& g) {
+  const double rsum = a.radius + b.radius;
+  const double d2 = norm2(branch);
+  if (d2 >= rsum * rsum) return false;
+  const double d = std::sqrt(d2);
+  if (!(d > 0)) return false;  // coincident centres: no defined normal
+  g.n = (1.0 / d) * branch;
+  g.overlap = rsum - d;
+  g.ri = (a.radius - 0.5 * g.overlap) * g.n;
+  g.rj = -(b.radius - 0.5 * g.overlap) * g.n;
+  g.feature = 0;
+  return true;
+}
+
+}  // namespace polyelastic::dem

@@ -1,0 +1,138 @@
+#pragma once
+// The DEM engine for sphere scenes in a tri-periodic cell (DESIGN.md, "The
+// DEM engine"): velocity-Verlet integration with rotations, the contact law of
+// paper Eqs. 1-2, an O(N) Verlet neighbour list, homogeneous cell deformation
+// by a velocity gradient L, and the Love-Weber plus kinetic stress.
+//
+// Units (code units): d = 1 (mean diameter), k_n = 1 by default, rho = 1. The
+// reported time unit of DESIGN.md is tau = sqrt(m / k_n) with m = rho pi d^3 / 6
+// the mass of a sphere of diameter d; time_unit() returns tau in code units.
+//
+// Kinematics under deformation: velocities are peculiar (relative to the
+// affine flow L x). A step moves x <- (I + L dt)(x + v dt) and h <- (I + L dt) h,
+// so fractional coordinates follow only the peculiar motion, and the relative
+// velocity at a contact includes the affine part L l. The SLLOD correction
+// -L v of the peculiar acceleration is neglected: it is O(L) relative to the
+// velocities themselves, and quasi-static runs keep |L| tau below 1e-3.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "polyelastic/dem/contact_law.hpp"
+#include "polyelastic/dem/neighbor_list.hpp"
+#include "polyelastic/dem/pair_loop.hpp"
+#include "polyelastic/dem/particles.hpp"
+#include "polyelastic/micro/contact_network.hpp"
+
+namespace polyelastic::dem {
+
+struct EngineOptions {
+  double kn = 1.0;                 ///< normal stiffness k_n (E* = k_n / d)
+  double alpha_t = 0.8;            ///< k_t / k_n, in [0, 1]
+  double mu = 0.0;                 ///< Coulomb friction mu_s >= 0 (0: no history, no rotations)
+  double restitution = 0.5;        ///< normal restitution e in (0, 1] -> damping ratio (Eq. 1's gamma)
+  double tangential_damping = 0.0; ///< gamma_t / gamma_n (Eq. 2 has none; LAMMPS' default is 0.5)
+  double density = 1.0;            ///< rho
+  double dt_fraction = 0.1;        ///< time step in units of tau = sqrt(m(d=1) / k_n)
+  double skin = 0.1;               ///< Verlet skin, in d
+  double drag = 0.0;               ///< global viscous drag rate on peculiar velocities, per tau
+  double max_overlap = 0.05;       ///< blow-up bound on any overlap, in d
+  int threads = 1;                 ///< OpenMP threads for force and neighbour loops
+
+  /// Throws ConfigError naming the option that is out of range.
+  void validate() const;
+};
+
+/// Largest stable time step, code units: 2 / omega_max with the Gershgorin
+/// bound omega_max^2 = 2 Z_max k_eff / m_min over Z_max = 12 contacts (the
+/// kissing number), k_eff = max(k_n, 7/2 k_t) with friction (tangential
+/// contact stiffness acting on translation and rotation of solid spheres,
+/// effective inverse mass 7/(2m) per sphere instead of 1/m), k_n without.
+/// Sufficient for stability of the undamped contact network of any packing.
+double critical_time_step(const EngineOptions& opt, double min_mass);
+
+class Engine {
+ public:
+  /// Takes the scene (contact records, if any, seed the tangential history)
+  /// and computes the initial forces. Throws ConfigError on invalid options, a
+  /// time step above critical_time_step(), or a cell too small for the
+  /// cut-off; NumericalError on a non-finite scene.
+  Engine(Scene scene, const EngineOptions& opt);
+
+  /// Advances nsteps steps, or fewer if the run fails (then failed() is true
+  /// and the state is the one of the failing step, to be discarded).
+  void run(std::int64_t nsteps);
+
+  bool failed() const { return !failure_.empty(); }
+  const std::string& failure() const { return failure_; }
+
+  /// The scene with its contact records (key, history, force) filled in.
+  Scene scene() const;
+  const PeriodicCell& cell() const { return scene_.cell; }
+  const SphereParticles& particles() const { return scene_.particles; }
+  int n_particles() const { return scene_.particles.size(); }
+  double time() const { return scene_.time; }
+  std::int64_t steps() const { return scene_.steps; }
+  const EngineOptions& options() const { return opt_; }
+
+  /// Velocity gradient of the cell (code units), applied from the next step.
+  void set_velocity_gradient(const Eigen::Matrix3d& L);
+  const Eigen::Matrix3d& velocity_gradient() const { return scene_.velocity_gradient; }
+
+  double dt() const { return dt_; }               ///< code units
+  double time_unit() const { return tau_; }        ///< tau in code units
+  double estar() const { return opt_.kn / mean_diameter_; }
+
+  /// Stress of the last force evaluation, compressive positive: Love-Weber
+  /// (1/V) sum_c f_c (x) l_c, symmetrised, plus kinetic (1/V) sum m v (x) v.
+  Eigen::Matrix3d stress() const;
+  Eigen::Matrix3d contact_stress() const;
+  double pressure() const { return stress().trace() / 3.0; }
+  double solid_fraction() const;
+  double kinetic_energy() const;        ///< translational + rotational (peculiar)
+  double elastic_energy() const;        ///< sum k_n delta^2/2 + k_t |xi|^2/2
+  /// mean_i |F_i| / mean_c |f_c|: net contact force on particles relative to
+  /// the mean contact force (0 in static equilibrium; 1 when no contacts).
+  double unbalanced_force_ratio() const;
+  int n_contacts() const { return acc_.n_contacts; }
+  int n_sliding() const { return acc_.n_sliding; }
+  double max_overlap() const { return acc_.max_overlap; }
+  int neighbor_builds() const { return nlist_.builds(); }
+  int n_pairs() const { return nlist_.n_pairs(); }
+
+  /// The frozen contact network (every overlapping pair with its force of i
+  /// on j evaluated at the current state without advancing the history).
+  ContactNetwork contact_network() const;
+
+ private:
+  void compute_forces();
+  template <class Law> void compute_forces_with();
+  void rebuild();
+  void kick(double h);
+  void drift();
+  void set_law();
+  PairLoopInput loop_input() const;
+
+  EngineOptions opt_;
+  Scene scene_;
+  LawParams law_;
+  bool frictional_ = false;
+  double dt_ = 0, tau_ = 0, mean_diameter_ = 1;
+  NeighborList nlist_;
+  std::vector<V3> history_;          // per list pair (frictional scenes only)
+  std::vector<V3> history_scratch_;
+  std::array<V3, 27> shift_{};
+  double L_[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  bool deforming_ = false;
+  std::vector<double> f_, t_;        // contact forces and torques
+  std::vector<std::vector<double>> fbuf_, tbuf_;  // per extra thread
+  std::vector<int> chunk_;           // thread ranges over i (balanced by pair count)
+  std::vector<double> inv_mass_, inv_inertia_;
+  PairAccum acc_;
+  std::string failure_;
+};
+
+}  // namespace polyelastic::dem

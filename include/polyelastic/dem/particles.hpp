@@ -1,0 +1,57 @@
+#pragma once
+// Particle state as structure of arrays: one contiguous array per quantity
+// (3-vectors stored x0 y0 z0 x1 y1 z1 ...), so that the integrator streams
+// through memory and the pair loop gathers only what it needs.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "polyelastic/geometry/periodic_cell.hpp"
+
+namespace polyelastic::dem {
+
+struct SphereParticles {
+  std::vector<double> x;      ///< centres (Cartesian; unwrapped between neighbour rebuilds)
+  std::vector<double> v;      ///< velocities relative to the affine flow L x (peculiar)
+  std::vector<double> w;      ///< angular velocities (kept for every scene; integrated only with friction)
+  std::vector<double> radius;
+  std::vector<double> mass;   ///< rho 4/3 pi R^3
+
+  int size() const { return static_cast<int>(radius.size()); }
+  /// Appends one sphere at rest.
+  void add(const Eigen::Vector3d& centre, double r, double density) {
+    for (int k = 0; k < 3; ++k) {
+      x.push_back(centre[k]);
+      v.push_back(0.0);
+      w.push_back(0.0);
+    }
+    radius.push_back(r);
+    mass.push_back(density * 4.0 / 3.0 * M_PI * r * r * r);
+  }
+  void resize(int n) {
+    x.assign(3 * n, 0.0); v.assign(3 * n, 0.0); w.assign(3 * n, 0.0);
+    radius.assign(n, 0.0); mass.assign(n, 0.0);
+  }
+};
+
+/// Tangential history of one contact point, keyed by (i, j, feature) with i < j.
+struct ContactRecord {
+  int i = -1, j = -1;
+  std::uint32_t feature = 0;
+  Eigen::Vector3d history = Eigen::Vector3d::Zero();  ///< xi of Eq. 2 (j relative to i)
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();    ///< force of i on j (informative)
+};
+
+/// Everything needed to resume a run: saved and loaded by snapshot.hpp.
+struct Scene {
+  PeriodicCell cell;
+  SphereParticles particles;
+  Eigen::Matrix3d velocity_gradient = Eigen::Matrix3d::Zero();  ///< L, code time units
+  double time = 0;          ///< code time units (sqrt(rho d^3 / k_n) with rho = d = k_n = 1)
+  std::int64_t steps = 0;
+  std::vector<ContactRecord> contacts;  ///< persistent history (only frictional scenes)
+};
+
+}  // namespace polyelastic::dem

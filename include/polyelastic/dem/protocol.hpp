@@ -1,0 +1,97 @@
+#pragma once
+// Preparation protocols built on the engine.
+//
+// Isotropic compaction (DESIGN.md, "Notes from measurements"):
+//  1. gas: N spheres placed at random without overlap (random sequential
+//     addition) in a cubic cell at solid fraction phi_gas, at rest;
+//  2. fast: isotropic compression at the strain rate fast_rate to phi_fast;
+//  3. slow: compression at slow_rate until the pressure reaches the target;
+//  4. hold: the stress servo holds p at the target (it does not hold the
+//     volume: near jamming a packing relaxed at fixed volume can lose almost
+//     all its pressure) while the packing relaxes, until it is static:
+//       - E_kin / E_elastic < ke_tol,
+//       - unbalanced force ratio (mean |F_i| / mean |f_c|) < unbalanced_tol,
+//       - |p / p_target - 1| < pressure_tol,
+//       - number of contacts unchanged over stable_checks consecutive checks
+//         (one check every check_interval tau).
+// All rates are linear strain rates per tau on each axis, tau = sqrt(m/k_n).
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "polyelastic/dem/engine.hpp"
+#include "polyelastic/dem/servo.hpp"
+#include "polyelastic/micro/microstructure.hpp"
+
+namespace polyelastic::dem {
+
+/// N spheres of mean diameter 1, radii uniform in [(1 - w) / 2, (1 + w) / 2]
+/// for polydispersity w (rescaled so that the sample mean diameter is exactly
+/// 1), placed without overlap at solid fraction phi in a cubic cell, at rest.
+/// Throws ConfigError for phi outside (0, 0.35] (random sequential addition
+/// jams near 0.38), w outside [0, 0.9], or when placement fails.
+Scene random_gas(int n, double phi, double polydispersity, std::uint64_t seed,
+                 double density = 1.0);
+
+struct IsotropicOptions {
+  int n_particles = 1000;
+  std::uint64_t seed = 1;
+  double pressure = 1e-4;        ///< target p / E*
+  double polydispersity = 0.0;   ///< w, radius spread (see random_gas)
+  double phi_gas = 0.30;
+  double phi_fast = 0.58;
+  double fast_rate = 1e-3;       ///< per tau
+  double slow_rate = 3e-5;       ///< per tau
+  EngineOptions engine = default_engine();
+  ServoOptions servo = default_servo();
+  double ke_tol = 1e-8;
+  double unbalanced_tol = 1e-3;
+  double pressure_tol = 1e-2;
+  int stable_checks = 5;
+  double check_interval = 50.0;  ///< tau
+  double state_interval = 50.0;  ///< tau between rows of the state CSV
+  std::int64_t max_steps = 10000000;
+  std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
+
+  static EngineOptions default_engine();
+  static ServoOptions default_servo();
+  void validate() const;         ///< throws ConfigError
+};
+
+/// One row of the state CSV (and of the progress callback).
+struct StateRow {
+  double time = 0;               ///< tau
+  std::int64_t steps = 0;
+  int phase = 0;                 ///< 1 fast, 2 slow, 3 hold
+  double phi = 0, p_over_estar = 0, z = 0;
+  double kinetic_energy = 0;     ///< E_kin / (k_n d^2)
+  double ke_ratio = 0;           ///< E_kin / E_elastic
+  double unbalanced = 0;
+  int n_contacts = 0;
+};
+
+enum class RunStatus { Converged, NotConverged, Failed };
+const char* to_string(RunStatus s);
+
+struct IsotropicSummary {
+  RunStatus status = RunStatus::NotConverged;
+  std::string message;
+  Microstructure micro;          ///< of the final state (rattler rule in micro.rattler_min_contacts)
+  double p_over_estar = 0;
+  double phi = 0;
+  std::int64_t steps = 0;
+  double time = 0;               ///< tau
+  double dt = 0;                 ///< tau
+  double wall_seconds = 0;
+  double ke_ratio = 0, unbalanced = 0;
+  int neighbor_builds = 0;
+  std::string snapshot_path, state_path;
+};
+
+using ProgressFn = std::function<void(const StateRow&)>;
+
+/// Runs the protocol. On a blow-up the last good state (at most one check
+/// interval old) is written as the snapshot and the status is Failed.
+IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& progress = {});
+
+}  // namespace polyelastic::dem

@@ -1,0 +1,8 @@
+polyelastic_module(dem
+  SOURCES engine.cpp neighbor_list.cpp servo.cpp protocol.cpp snapshot.cpp
+  DEPS polyelastic::geometry polyelastic::micro)
+# OpenMP is optional: the force and neighbour loops use it when found.
+find_package(OpenMP QUIET)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(polyelastic_dem PUBLIC OpenMP::OpenMP_CXX)
+endif()

@@ -1,0 +1,276 @@
+#include "polyelastic/dem/protocol.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/snapshot.hpp"
+
+namespace polyelastic::dem {
+
+const char* to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::Converged: return "converged";
+    case RunStatus::NotConverged: return "not_converged";
+    case RunStatus::Failed: return "failed";
+  }
+  return "unknown";
+}
+
+Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density) {
+  if (n < 2) throw ConfigError("at least 2 particles are needed (got " + std::to_string(n) + ")");
+  if (!(phi > 0) || phi > 0.35)
+    throw ConfigError("gas solid fraction must be in (0, 0.35]: random sequential addition jams "
+                      "near 0.38, so denser gases cannot be made this way");
+  if (!(w >= 0) || w > 0.9) throw ConfigError("polydispersity must be in [0, 0.9]");
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<double> r(n);
+  double dsum = 0;
+  for (int i = 0; i < n; ++i) {
+    r[i] = 0.5 * (1.0 + w * (2 * uni(rng) - 1));
+    dsum += 2 * r[i];
+  }
+  double vol = 0, rmax = 0;
+  for (double& ri : r) {
+    ri *= n / dsum;  // mean diameter exactly 1
+    vol += 4.0 / 3.0 * M_PI * ri * ri * ri;
+    rmax = std::max(rmax, ri);
+  }
+  const double L = std::cbrt(vol / phi);
+  Scene sc;
+  sc.cell = PeriodicCell::cubic(L);
+  // Bins at least one largest diameter wide: an overlap can only be with a
+  // particle in the same or an adjacent bin.
+  const int nb = std::max(1, static_cast<int>(std::floor(L / (2 * rmax))));
+  std::vector<std::vector<int>> bins(static_cast<std::size_t>(nb) * nb * nb);
+  auto bin = [&](double c) { return std::min(nb - 1, static_cast<int>(c / L * nb)); };
+  const int max_attempts = 100000;
+  for (int i = 0; i < n; ++i) {
+    bool placed = false;
+    for (int a = 0; a < max_attempts && !placed; ++a) {
+      const Eigen::Vector3d x(L * uni(rng), L * uni(rng), L * uni(rng));
+      const int b[3] = {bin(x[0]), bin(x[1]), bin(x[2])};
+      bool ok = true;
+      for (int ox = -1; ox <= 1 && ok; ++ox)
+        for (int oy = -1; oy <= 1 && ok; ++oy)
+          for (int oz = -1; oz <= 1 && ok; ++oz) {
+            const int c = (((b[0] + ox + nb) % nb) * nb + (b[1] + oy + nb) % nb) * nb +
+                          (b[2] + oz + nb) % nb;
+            for (int j : bins[c]) {
+              const Eigen::Vector3d xj(sc.particles.x[3 * j], sc.particles.x[3 * j + 1],
+                                       sc.particles.x[3 * j + 2]);
+              const double rs = r[i] + r[j];
+              if (sc.cell.minimum_image(xj - x).squaredNorm() < rs * rs) {
+                ok = false;
+                break;
+              }
+            }
+          }
+      if (!ok) continue;
+      bins[(b[0] * nb + b[1]) * nb + b[2]].push_back(i);
+      sc.particles.add(x, r[i], density);
+      placed = true;
+    }
+    if (!placed)
+      throw ConfigError("could not place particle " + std::to_string(i) + " without overlap at solid fraction " +
+                        std::to_string(phi) + ": request a more dilute gas");
+  }
+  return sc;
+}
+
+EngineOptions IsotropicOptions::default_engine() {
+  EngineOptions e;
+  e.mu = 0.0;
+  e.restitution = 0.5;
+  e.drag = 0.01;  // weak: the gas and the slowly compressed flow lose kinetic energy
+  return e;
+}
+
+ServoOptions IsotropicOptions::default_servo() {
+  ServoOptions s;
+  s.modulus = 0.1;
+  s.time = 100.0;
+  s.max_rate = 3e-5;
+  return s;
+}
+
+void IsotropicOptions::validate() const {
+  if (n_particles < 2) throw ConfigError("--particles must be >= 2");
+  if (!(pressure > 0) || !std::isfinite(pressure)) throw ConfigError("--pressure must be positive");
+  if (pressure > 0.01)
+    throw ConfigError("--pressure above 1e-2 E*: overlaps would be of order 1% of d, outside the "
+                      "rigid-particle regime the model assumes");
+  if (!(phi_gas > 0) || phi_gas > 0.35) throw ConfigError("gas solid fraction must be in (0, 0.35]");
+  if (!(phi_fast > phi_gas) || phi_fast >= 0.64)
+    throw ConfigError("fast-compression solid fraction must be in (phi_gas, 0.64)");
+  if (!(fast_rate > 0) || !(slow_rate > 0) || fast_rate > 0.1 || slow_rate > fast_rate)
+    throw ConfigError("compression rates must satisfy 0 < slow_rate <= fast_rate <= 0.1 per tau");
+  if (!(polydispersity >= 0) || polydispersity > 0.9) throw ConfigError("polydispersity must be in [0, 0.9]");
+  if (!(ke_tol > 0) || !(unbalanced_tol > 0) || !(pressure_tol > 0) || stable_checks < 1)
+    throw ConfigError("relaxation tolerances must be positive");
+  if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
+  if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
+  engine.validate();
+  servo.validate();
+  // The cut-off must stay below half the cell width up to the densest state
+  // reachable (Phi ~ 0.7 at the largest sizes).
+  const double rmax = 0.5 * (1 + polydispersity);
+  const double vol = n_particles * M_PI / 6.0 * (1 + polydispersity * polydispersity);  // <d^3> lower bound
+  const double L = std::cbrt(vol / 0.7);
+  if (!(2 * rmax + engine.skin < 0.5 * L))
+    throw ConfigError("too few particles (" + std::to_string(n_particles) +
+                      ") for a periodic cell: the cell would become narrower than twice the "
+                      "interaction range 2 R_max + skin; use at least ~20 particles");
+}
+
+namespace {
+
+std::string csv_header() {
+  return "time,phase,steps,phi,p_over_estar,z,kinetic_energy,ke_ratio,unbalanced_force,n_contacts\n";
+}
+
+std::string csv_row(const StateRow& r) {
+  char b[320];
+  std::snprintf(b, sizeof b, "%.6g,%d,%lld,%.8g,%.8g,%.6g,%.6g,%.6g,%.6g,%d\n", r.time, r.phase,
+                static_cast<long long>(r.steps), r.phi, r.p_over_estar, r.z, r.kinetic_energy,
+                r.ke_ratio, r.unbalanced, r.n_contacts);
+  return b;
+}
+
+StateRow state_of(const Engine& e, int phase) {
+  StateRow r;
+  r.time = e.time() / e.time_unit();
+  r.steps = e.steps();
+  r.phase = phase;
+  r.phi = e.solid_fraction();
+  r.p_over_estar = e.pressure() / e.estar();
+  r.n_contacts = e.n_contacts();
+  r.z = 2.0 * e.n_contacts() / e.n_particles();
+  const double d = 1.0;  // mean diameter in code units
+  r.kinetic_energy = e.kinetic_energy() / (e.options().kn * d * d);
+  const double el = e.elastic_energy();
+  r.ke_ratio = el > 0 ? e.kinetic_energy() / el : INFINITY;
+  r.unbalanced = e.unbalanced_force_ratio();
+  return r;
+}
+
+}  // namespace
+
+IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& progress) {
+  opt.validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  IsotropicSummary sum;
+  Engine eng(random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed,
+                        opt.engine.density),
+             opt.engine);
+  const double tau = eng.time_unit(), dt = eng.dt();
+  sum.dt = dt / tau;
+  auto steps_of = [&](double t_tau) {
+    return std::max<std::int64_t>(1, static_cast<std::int64_t>(std::llround(t_tau * tau / dt)));
+  };
+  const std::int64_t chunk = 10;  // servo update interval, steps
+  const std::int64_t per_check = std::max(chunk, steps_of(opt.check_interval) / chunk * chunk);
+  const std::int64_t per_state = std::max(chunk, steps_of(opt.state_interval) / chunk * chunk);
+  const StressServo servo = StressServo::isotropic(opt.pressure, opt.servo);
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+
+  std::string csv = csv_header();
+  Scene last_good = eng.scene();
+  int phase = 1, stable = 0, last_contacts = -1;
+  StateRow row;
+  bool done = false;
+  while (!done && eng.steps() < opt.max_steps) {
+    if (phase == 1) eng.set_velocity_gradient(-opt.fast_rate / tau * I);
+    else if (phase == 2) eng.set_velocity_gradient(-opt.slow_rate / tau * I);
+    else eng.set_velocity_gradient(servo.velocity_gradient(eng.stress() / eng.estar()) / tau);
+    eng.run(chunk);
+    if (eng.failed()) {
+      sum.status = RunStatus::Failed;
+      sum.message = eng.failure() + "; the snapshot holds the last good state (step " +
+                    std::to_string(last_good.steps) + ")";
+      break;
+    }
+    if (phase == 1 && eng.solid_fraction() >= opt.phi_fast) phase = 2;
+    if (phase == 2 && eng.pressure() / eng.estar() >= opt.pressure) phase = 3;
+    const std::int64_t s = eng.steps();
+    if (s % per_state == 0) {
+      row = state_of(eng, phase);
+      csv += csv_row(row);
+      if (progress) progress(row);
+    }
+    if (s % per_check == 0) {
+      last_good = eng.scene();
+      if (phase == 3) {
+        if (s % per_state != 0) row = state_of(eng, phase);
+        const int nc = eng.n_contacts();
+        stable = (nc == last_contacts) ? stable + 1 : 0;
+        last_contacts = nc;
+        done = row.ke_ratio < opt.ke_tol && row.unbalanced < opt.unbalanced_tol &&
+               std::abs(row.p_over_estar / opt.pressure - 1) < opt.pressure_tol &&
+               stable >= opt.stable_checks;
+      }
+    }
+  }
+  if (sum.status != RunStatus::Failed) {
+    sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
+    sum.message = done ? "static: all relaxation criteria met"
+                       : "max_steps reached before the relaxation criteria were met";
+  }
+  const bool failed = sum.status == RunStatus::Failed;
+  Scene final_scene = failed ? last_good : eng.scene();
+  // Microstructure of the state kept (for a failure: the last good one).
+  if (failed) {
+    Engine back(final_scene, opt.engine);
+    sum.micro = analyze(back.contact_network());
+    sum.p_over_estar = back.pressure() / back.estar();
+    row = state_of(back, phase);
+  } else {
+    sum.micro = analyze(eng.contact_network());
+    sum.p_over_estar = eng.pressure() / eng.estar();
+    row = state_of(eng, phase);
+  }
+  sum.phi = sum.micro.phi;
+  sum.ke_ratio = row.ke_ratio;
+  sum.unbalanced = row.unbalanced;
+  sum.steps = final_scene.steps;
+  sum.time = final_scene.time / tau;
+  sum.neighbor_builds = eng.neighbor_builds();
+  if (!opt.out_dir.empty()) {
+    Snapshot snap;
+    snap.scene = std::move(final_scene);
+    auto num = [](double v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.17g", v);
+      return std::string(b);
+    };
+    snap.metadata = {{"protocol", "isotropic"},
+                     {"status", to_string(sum.status)},
+                     {"seed", std::to_string(opt.seed)},
+                     {"p_over_estar_target", num(opt.pressure)},
+                     {"polydispersity", num(opt.polydispersity)},
+                     {"kn", num(opt.engine.kn)},
+                     {"alpha_t", num(opt.engine.alpha_t)},
+                     {"mu", num(opt.engine.mu)},
+                     {"restitution", num(opt.engine.restitution)},
+                     {"tangential_damping", num(opt.engine.tangential_damping)},
+                     {"density", num(opt.engine.density)},
+                     {"dt_tau", num(sum.dt)},
+                     {"time_unit_tau", num(tau)}};
+    sum.snapshot_path = opt.out_dir + "/snapshot.txt";
+    sum.state_path = opt.out_dir + "/state.csv";
+    write_snapshot(sum.snapshot_path, snap);
+    std::string meta = "# protocol: isotropic\n# seed: " + std::to_string(opt.seed) +
+                       "\n# p_over_estar_target: " + num(opt.pressure) +
+                       "\n# time: tau = sqrt(m/k_n); kinetic_energy in k_n d^2; version: 1\n";
+    write_file_atomic(sum.state_path, meta + csv);
+  }
+  sum.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return sum;
+}
+
+}  // namespace polyelastic::dem

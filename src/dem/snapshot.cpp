@@ -1,0 +1,207 @@
+#include "polyelastic/dem/snapshot.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+
+namespace polyelastic::dem {
+
+namespace {
+
+void put(std::string& s, double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, " %.17g", v);
+  s += b;
+}
+
+}  // namespace
+
+std::string format_snapshot(const Snapshot& snap) {
+  const Scene& sc = snap.scene;
+  const SphereParticles& p = sc.particles;
+  std::string s = "polyelastic-snapshot " + std::to_string(kSnapshotVersion) + "\n";
+  for (const auto& [k, v] : snap.metadata) s += "# " + k + ": " + v + "\n";
+  s += "shape sphere\n";
+  s += "time";
+  put(s, sc.time);
+  s += "\nsteps " + std::to_string(sc.steps) + "\ncell";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) put(s, sc.cell.h()(r, c));
+  s += "\nvelocity_gradient";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) put(s, sc.velocity_gradient(r, c));
+  s += "\nparticles " + std::to_string(p.size()) + "\n";
+  for (int i = 0; i < p.size(); ++i) {
+    s += std::to_string(i);
+    put(s, p.radius[i]);
+    for (int k = 0; k < 3; ++k) put(s, p.x[3 * i + k]);
+    for (int k = 0; k < 3; ++k) put(s, p.v[3 * i + k]);
+    for (int k = 0; k < 3; ++k) put(s, p.w[3 * i + k]);
+    s += "\n";
+  }
+  s += "contacts " + std::to_string(sc.contacts.size()) + "\n";
+  for (const ContactRecord& c : sc.contacts) {
+    s += std::to_string(c.i) + " " + std::to_string(c.j) + " " + std::to_string(c.feature);
+    for (int k = 0; k < 3; ++k) put(s, c.history[k]);
+    for (int k = 0; k < 3; ++k) put(s, c.force[k]);
+    s += "\n";
+  }
+  s += "end\n";
+  return s;
+}
+
+void write_snapshot(const std::string& path, const Snapshot& snap) {
+  write_file_atomic(path, format_snapshot(snap));
+}
+
+namespace {
+
+struct Reader {
+  std::istringstream in;
+  std::string path;
+  std::size_t line = 0;
+  std::vector<std::string> tok;
+
+  [[noreturn]] void fail(const std::string& msg) const { throw InputError(path, line, msg); }
+
+  // Next non-comment line split into tokens; '#' lines go to meta.
+  void next(std::map<std::string, std::string>* meta, const char* expect) {
+    std::string s;
+    while (std::getline(in, s)) {
+      ++line;
+      if (!s.empty() && s.back() == '\r') s.pop_back();
+      if (s.empty()) continue;
+      if (s[0] == '#') {
+        if (meta) {
+          const auto c = s.find(':');
+          if (c != std::string::npos) {
+            auto trim = [](std::string t) {
+              const auto a = t.find_first_not_of(" \t"), b = t.find_last_not_of(" \t");
+              return a == std::string::npos ? std::string() : t.substr(a, b - a + 1);
+            };
+            (*meta)[trim(s.substr(1, c - 1))] = trim(s.substr(c + 1));
+          }
+        }
+        continue;
+      }
+      tok.clear();
+      std::istringstream ls(s);
+      for (std::string t; ls >> t;) tok.push_back(t);
+      return;
+    }
+    ++line;
+    fail(std::string("unexpected end of file, expected ") + expect);
+  }
+  void keyword(const char* key, std::size_t n_values) {
+    if (tok.empty() || tok[0] != key) fail(std::string("expected '") + key + "'");
+    if (tok.size() != n_values + 1)
+      fail(std::string("'") + key + "' needs " + std::to_string(n_values) + " value(s)");
+  }
+  double num(std::size_t k, const char* what) const { return parse_number(tok.at(k), path, line, what); }
+  long long integer(std::size_t k, const char* what) const {
+    const std::string& t = tok.at(k);
+    char* end = nullptr;
+    const long long v = std::strtoll(t.c_str(), &end, 10);
+    if (t.empty() || *end != '\0') fail(std::string(what) + " is not an integer: '" + t + "'");
+    return v;
+  }
+};
+
+}  // namespace
+
+Snapshot parse_snapshot(const std::string& text, const std::string& path) {
+  Reader r{std::istringstream(text), path, 0, {}};
+  Snapshot snap;
+  Scene& sc = snap.scene;
+  r.next(nullptr, "the header line");
+  if (r.tok.size() != 2 || r.tok[0] != "polyelastic-snapshot")
+    r.fail("not a polyelastic snapshot (first line must be 'polyelastic-snapshot <version>')");
+  if (r.integer(1, "version") != kSnapshotVersion)
+    r.fail("unsupported snapshot version " + r.tok[1] + " (this build reads version " +
+           std::to_string(kSnapshotVersion) + ")");
+  r.next(&snap.metadata, "'shape'");
+  r.keyword("shape", 1);
+  if (r.tok[1] != "sphere") r.fail("unsupported shape '" + r.tok[1] + "' (only sphere)");
+  r.next(&snap.metadata, "'time'");
+  r.keyword("time", 1);
+  sc.time = r.num(1, "time");
+  r.next(&snap.metadata, "'steps'");
+  r.keyword("steps", 1);
+  sc.steps = r.integer(1, "steps");
+  r.next(&snap.metadata, "'cell'");
+  r.keyword("cell", 9);
+  Eigen::Matrix3d h, L;
+  for (int k = 0; k < 9; ++k) h(k / 3, k % 3) = r.num(1 + k, "cell matrix entry");
+  try {
+    sc.cell = PeriodicCell(h);
+  } catch (const ConfigError& e) {
+    r.fail(std::string("invalid cell: ") + e.what());
+  }
+  r.next(&snap.metadata, "'velocity_gradient'");
+  r.keyword("velocity_gradient", 9);
+  for (int k = 0; k < 9; ++k) L(k / 3, k % 3) = r.num(1 + k, "velocity gradient entry");
+  sc.velocity_gradient = L;
+  r.next(&snap.metadata, "'particles'");
+  r.keyword("particles", 1);
+  const long long n = r.integer(1, "particle count");
+  if (n < 1 || n > 100000000) r.fail("particle count out of range");
+  SphereParticles& p = sc.particles;
+  p.resize(static_cast<int>(n));
+  for (long long i = 0; i < n; ++i) {
+    r.next(nullptr, "a particle line");
+    if (r.tok.size() != 11) r.fail("a particle line has 11 fields: id radius x y z vx vy vz wx wy wz");
+    if (r.integer(0, "particle id") != i) r.fail("particle ids must be 0, 1, 2, ... in order");
+    p.radius[i] = r.num(1, "radius");
+    if (!(p.radius[i] > 0)) r.fail("radius must be positive");
+    for (int k = 0; k < 3; ++k) {
+      p.x[3 * i + k] = r.num(2 + k, "position");
+      p.v[3 * i + k] = r.num(5 + k, "velocity");
+      p.w[3 * i + k] = r.num(8 + k, "angular velocity");
+    }
+  }
+  r.next(nullptr, "'contacts'");
+  r.keyword("contacts", 1);
+  const long long m = r.integer(1, "contact count");
+  if (m < 0) r.fail("contact count must be >= 0");
+  sc.contacts.resize(static_cast<std::size_t>(m));
+  for (long long c = 0; c < m; ++c) {
+    r.next(nullptr, "a contact line");
+    if (r.tok.size() != 9) r.fail("a contact line has 9 fields: i j feature hx hy hz fx fy fz");
+    ContactRecord& rec = sc.contacts[c];
+    rec.i = static_cast<int>(r.integer(0, "i"));
+    rec.j = static_cast<int>(r.integer(1, "j"));
+    const long long f = r.integer(2, "feature");
+    if (rec.i < 0 || rec.j < 0 || rec.i >= n || rec.j >= n || rec.i == rec.j)
+      r.fail("contact particle indices out of range");
+    if (f < 0) r.fail("feature must be >= 0");
+    rec.feature = static_cast<std::uint32_t>(f);
+    for (int k = 0; k < 3; ++k) {
+      rec.history[k] = r.num(3 + k, "tangential history");
+      rec.force[k] = r.num(6 + k, "contact force");
+    }
+  }
+  r.next(nullptr, "'end'");
+  r.keyword("end", 0);
+  // Fix the masses from the radii (density in metadata, default 1) so that a
+  // scene read for analysis is complete; the engine recomputes them anyway.
+  double rho = 1.0;
+  if (auto it = snap.metadata.find("density"); it != snap.metadata.end())
+    rho = parse_number(it->second, path, 0, "density");
+  for (int i = 0; i < p.size(); ++i) p.mass[i] = rho * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
+  return snap;
+}
+
+Snapshot read_snapshot(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, 0, "cannot open snapshot file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return parse_snapshot(ss.str(), path);
+}
+
+}  // namespace polyelastic::dem
