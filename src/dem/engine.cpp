@@ -103,8 +103,23 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
     }
   }
   scene_.contacts.clear();
+  // Initial evaluation without advancing the history (it already holds the
+  // increment of the last step), then the forces of the run that was saved, if any.
+  // The evaluation at the current (full-step) velocities may cap sliding
+  // contacts differently: keep the stored history as it is.
+  const std::vector<V3> saved_history = history_;
+  law_.dt = 0;
   compute_forces();
+  law_.dt = dt_;
+  history_ = saved_history;
   if (!std::isfinite(acc_.sum_fn)) throw NumericalError("initial contact forces are not finite");
+  if (scene_.force.size() == f_.size() && scene_.torque.size() == t_.size()) {
+    for (double q : scene_.force) if (!std::isfinite(q)) throw NumericalError("scene has a non-finite force");
+    f_ = scene_.force;
+    if (frictional_) t_ = scene_.torque;
+  }
+  scene_.force.clear();
+  scene_.torque.clear();
 }
 
 void Engine::set_velocity_gradient(const Eigen::Matrix3d& L) {
@@ -419,6 +434,8 @@ ContactNetwork Engine::contact_network() const {
 Scene Engine::scene() const {
   Scene s = scene_;
   s.contacts.clear();
+  s.force = f_;
+  s.torque = t_;
   // The stored history, not the one re-evaluated at the current velocities, so
   // that a resumed run continues from exactly the same spring state.
   auto add = [&](int i, int j, int k, const V3&, const ContactGeometry& g, const ContactResult& r,

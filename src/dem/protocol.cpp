@@ -1,6 +1,8 @@
 #include "polyelastic/dem/protocol.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -41,6 +43,8 @@ Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density
     rmax = std::max(rmax, ri);
   }
   const double L = std::cbrt(vol / phi);
+  // Largest first: random sequential addition fails on big spheres placed last.
+  std::sort(r.begin(), r.end(), std::greater<double>());
   Scene sc;
   sc.cell = PeriodicCell::cubic(L);
   // Bins at least one largest diameter wide: an overlap can only be with a
@@ -48,7 +52,7 @@ Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density
   const int nb = std::max(1, static_cast<int>(std::floor(L / (2 * rmax))));
   std::vector<std::vector<int>> bins(static_cast<std::size_t>(nb) * nb * nb);
   auto bin = [&](double c) { return std::min(nb - 1, static_cast<int>(c / L * nb)); };
-  const int max_attempts = 100000;
+  const int max_attempts = 1000000;
   for (int i = 0; i < n; ++i) {
     bool placed = false;
     for (int a = 0; a < max_attempts && !placed; ++a) {
@@ -116,6 +120,17 @@ void IsotropicOptions::validate() const {
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
   engine.validate();
   servo.validate();
+  {
+    // Smallest sphere: diameter (1 - w) before the rescaling to mean 1.
+    const double dmin = 1 - polydispersity;
+    const double mmin = engine.density * M_PI / 6 * dmin * dmin * dmin;
+    const double tau = std::sqrt(engine.density * M_PI / 6 / engine.kn);
+    const double limit = critical_time_step(engine, mmin) / tau;
+    if (engine.dt_fraction > limit)
+      throw ConfigError("time step " + std::to_string(engine.dt_fraction) +
+                        " tau is above the stability limit " + std::to_string(limit) +
+                        " tau for these particles and contact parameters");
+  }
   // The cut-off must stay below half the cell width up to the densest state
   // reachable (Phi ~ 0.7 at the largest sizes).
   const double rmax = 0.5 * (1 + polydispersity);

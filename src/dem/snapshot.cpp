@@ -42,6 +42,8 @@ std::string format_snapshot(const Snapshot& snap) {
     for (int k = 0; k < 3; ++k) put(s, p.x[3 * i + k]);
     for (int k = 0; k < 3; ++k) put(s, p.v[3 * i + k]);
     for (int k = 0; k < 3; ++k) put(s, p.w[3 * i + k]);
+    for (int k = 0; k < 3; ++k) put(s, sc.force.empty() ? 0.0 : sc.force[3 * i + k]);
+    for (int k = 0; k < 3; ++k) put(s, sc.torque.empty() ? 0.0 : sc.torque[3 * i + k]);
     s += "\n";
   }
   s += "contacts " + std::to_string(sc.contacts.size()) + "\n";
@@ -152,9 +154,12 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   if (n < 1 || n > 100000000) r.fail("particle count out of range");
   SphereParticles& p = sc.particles;
   p.resize(static_cast<int>(n));
+  sc.force.assign(3 * n, 0.0);
+  sc.torque.assign(3 * n, 0.0);
   for (long long i = 0; i < n; ++i) {
     r.next(nullptr, "a particle line");
-    if (r.tok.size() != 11) r.fail("a particle line has 11 fields: id radius x y z vx vy vz wx wy wz");
+    if (r.tok.size() != 17)
+      r.fail("a particle line has 17 fields: id radius x y z vx vy vz wx wy wz fx fy fz tx ty tz");
     if (r.integer(0, "particle id") != i) r.fail("particle ids must be 0, 1, 2, ... in order");
     p.radius[i] = r.num(1, "radius");
     if (!(p.radius[i] > 0)) r.fail("radius must be positive");
@@ -162,6 +167,8 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
       p.x[3 * i + k] = r.num(2 + k, "position");
       p.v[3 * i + k] = r.num(5 + k, "velocity");
       p.w[3 * i + k] = r.num(8 + k, "angular velocity");
+      sc.force[3 * i + k] = r.num(11 + k, "force");
+      sc.torque[3 * i + k] = r.num(14 + k, "torque");
     }
   }
   r.next(nullptr, "'contacts'");

@@ -51,7 +51,12 @@ struct Scene {
   Eigen::Matrix3d velocity_gradient = Eigen::Matrix3d::Zero();  ///< L, code time units
   double time = 0;          ///< code time units (sqrt(rho d^3 / k_n) with rho = d = k_n = 1)
   std::int64_t steps = 0;
-  std::vector<ContactRecord> contacts;  ///< persistent history (only frictional scenes)
+  std::vector<ContactRecord> contacts;  ///< every contact: key, history (frictional only), force
+  /// Contact force and torque on each particle from the last evaluation (3n
+  /// each; empty: recompute). Velocity Verlet's first half kick of the next
+  /// step uses them, and they depend on the half-step velocities of the
+  /// damping terms, so a resumed run needs them to continue exactly.
+  std::vector<double> force, torque;
 };
 
 }  // namespace polyelastic::dem

@@ -1,0 +1,213 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/micro/microstructure.hpp"
+#include "test_helpers.hpp"
+
+using namespace polyelastic;
+using namespace polyelastic::dem;
+using polyelastic::dem::testing::agitated_gas;
+using polyelastic::dem::testing::momentum;
+
+TEST(Engine, LinearMomentumIsConservedWithFrictionAndPolydispersity) {
+  EngineOptions opt;
+  opt.mu = 0.3;
+  opt.restitution = 0.6;
+  opt.tangential_damping = 0.5;
+  Engine eng(agitated_gas(200, 0.33, 0.4, 3, 0.01), opt);
+  const Eigen::Vector3d p0 = momentum(eng);
+  double pscale = 0;
+  for (int i = 0; i < eng.n_particles(); ++i)
+    pscale += eng.particles().mass[i] * std::abs(eng.particles().v[3 * i]);
+  eng.run(4000);
+  ASSERT_FALSE(eng.failed()) << eng.failure();
+  EXPECT_GT(eng.neighbor_builds(), 1);  // particles moved far enough to rebuild
+  EXPECT_LT((momentum(eng) - p0).norm(), 1e-13 * pscale);
+}
+
+TEST(Engine, EnergyIsConservedWithoutDampingAndDecaysWithIt) {
+  auto run = [](double e, std::vector<double>& energy) {
+    EngineOptions opt;
+    opt.mu = 0;
+    opt.restitution = e;
+    opt.dt_fraction = 0.02;
+    opt.max_overlap = 0.2;  // elastic collisions of fast small spheres overlap deeper
+    Engine eng(agitated_gas(150, 0.3, 0.2, 5, 0.04), opt);
+    for (int k = 0; k <= 20; ++k) {
+      energy.push_back(eng.kinetic_energy() + eng.elastic_energy());
+      eng.run(500);
+    }
+    EXPECT_FALSE(eng.failed()) << eng.failure();
+  };
+  std::vector<double> elastic, damped;
+  run(1.0, elastic);
+  run(0.5, damped);
+  for (double E : elastic) EXPECT_NEAR(E / elastic.front(), 1.0, 2e-3);
+  for (std::size_t k = 1; k < damped.size(); ++k)
+    EXPECT_LE(damped[k], damped[k - 1] * (1 + 2e-3));  // non-increasing up to the Verlet ripple
+  EXPECT_LT(damped.back(), 0.5 * damped.front());
+}
+
+TEST(Engine, DragDecaysAFreeParticleExponentially) {
+  EngineOptions opt;
+  opt.drag = 0.01;
+  Scene s;
+  s.cell = PeriodicCell::cubic(10.0);
+  s.particles.add({1, 1, 1}, 0.5, 1.0);
+  s.particles.add({6, 6, 6}, 0.5, 1.0);
+  s.particles.v[0] = 0.01;
+  Engine eng(s, opt);
+  eng.run(1000);
+  const double t_tau = eng.time() / eng.time_unit();
+  EXPECT_NEAR(eng.particles().v[0] / 0.01, std::exp(-0.01 * t_tau), 1e-12);
+}
+
+// The engine's contacts are exactly the overlapping pairs found by brute force,
+// at every sample of a run in a cell being sheared and compressed, which
+// exercises the rebuild criterion under deformation.
+TEST(Engine, ContactsEqualBruteForceUnderShearAndCompression) {
+  EngineOptions opt;
+  opt.mu = 0.3;
+  opt.skin = 0.05;
+  Scene s = agitated_gas(300, 0.34, 0.3, 11, 0.01);
+  Engine eng(s, opt);
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  L(0, 1) = 1e-3;
+  L(2, 0) = -5e-4;
+  L(0, 0) = L(1, 1) = L(2, 2) = -2e-4;
+  eng.set_velocity_gradient(L / eng.time_unit());
+  int checked = 0;
+  for (int k = 0; k < 30; ++k) {
+    eng.run(200);
+    ASSERT_FALSE(eng.failed()) << eng.failure();
+    const auto& p = eng.particles();
+    std::set<std::pair<int, int>> brute, mine;
+    for (const auto& ij : brute_force_pairs(eng.cell(), p.x.data(), p.radius.data(), p.size(), 0.0))
+      brute.insert({ij[0], ij[1]});
+    for (const auto& c : eng.contact_network().points) mine.insert({c.i, c.j});
+    EXPECT_EQ(mine, brute) << "sample " << k;
+    checked += static_cast<int>(brute.size());
+  }
+  EXPECT_GT(checked, 300);
+  EXPECT_GT(eng.neighbor_builds(), 3);
+  EXPECT_GT(std::abs(eng.cell().h()(0, 1)), 0.05 * eng.cell().h()(0, 0));  // really sheared
+}
+
+TEST(Engine, ContactNetworkStressEqualsEngineStressAndLeverArmsClose) {
+  EngineOptions opt;
+  opt.mu = 0.3;
+  Scene s = agitated_gas(200, 0.34, 0.2, 2, 0.0);
+  Engine eng0(s, opt);
+  eng0.set_velocity_gradient(-3e-3 / eng0.time_unit() * Eigen::Matrix3d::Identity());
+  eng0.run(3000);  // compress into contact
+  Scene sc = eng0.scene();
+  for (double& v : sc.particles.v) v = 0;
+  for (double& v : sc.particles.w) v = 0;
+  sc.velocity_gradient.setZero();
+  Engine eng(sc, opt);  // at rest: forces are those of the springs alone
+  const ContactNetwork net = eng.contact_network();
+  ASSERT_GT(net.points.size(), 50u);
+  EXPECT_LT((contact_stress(net) - eng.contact_stress()).norm(), 1e-12 * eng.contact_stress().norm());
+  for (const auto& c : net.points) {
+    EXPECT_LT((c.ri - c.rj - c.branch).norm(), 1e-12);  // x_i + r_i = x_j + r_j
+    EXPECT_NEAR(c.branch.normalized().dot(c.normal), 1.0, 1e-14);
+    EXPECT_GT(c.force.dot(c.normal), 0);
+  }
+}
+
+TEST(Engine, BlowUpStopsWithADiagnostic) {
+  EngineOptions opt;
+  opt.max_overlap = 0.05;
+  Scene s;
+  s.cell = PeriodicCell::cubic(10.0);
+  s.particles.add({4, 5, 5}, 0.5, 1.0);
+  s.particles.add({5.1, 5, 5}, 0.5, 1.0);
+  s.particles.v[0] = 5.0;  // hits far beyond the overlap bound
+  Engine eng(s, opt);
+  eng.run(1000);
+  ASSERT_TRUE(eng.failed());
+  EXPECT_NE(eng.failure().find("overlap"), std::string::npos) << eng.failure();
+  EXPECT_LT(eng.steps(), 1000);
+}
+
+TEST(Engine, RejectsInvalidOptions) {
+  Scene s = random_gas(50, 0.3, 0, 1);
+  auto with = [&](auto f) {
+    EngineOptions o;
+    f(o);
+    return o;
+  };
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.alpha_t = 1.5; })), ConfigError);
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.alpha_t = -0.1; })), ConfigError);
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.mu = -0.1; })), ConfigError);
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.restitution = 0; })), ConfigError);
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.dt_fraction = 0.5; })), ConfigError);
+  // Frictional scenes have a smaller limit (tangential stiffness on rotations).
+  EXPECT_NO_THROW(Engine(s, with([](EngineOptions& o) { o.dt_fraction = 0.3; })));
+  EXPECT_THROW(Engine(s, with([](EngineOptions& o) { o.dt_fraction = 0.3; o.mu = 0.3; })), ConfigError);
+  EXPECT_THROW(random_gas(1, 0.3, 0, 1), ConfigError);
+  EXPECT_THROW(random_gas(100, 0.5, 0, 1), ConfigError);
+  Scene tiny = random_gas(2, 0.3, 0, 1);  // cell narrower than twice the cut-off
+  EXPECT_THROW(Engine(tiny, EngineOptions{}), ConfigError);
+}
+
+// The bound is for 12 contacts per sphere (Gershgorin); an FCC crystal has
+// exactly 12 and is in equilibrium by symmetry, so a tiny perturbation tests
+// the linear stability of the network: at 0.9 of the bound the undamped
+// energy stays put (the crystal's true limit is sqrt(3) times higher: its top
+// mode has omega^2 = 8 k/m against the bound's 24 k/m).
+TEST(Engine, CriticalTimeStepIsStableForTwelveContactsPerSphere) {
+  const int nc = 4;
+  const double a = std::sqrt(2.0) * 0.999;  // nearest neighbours at 0.999 d
+  Scene s;
+  s.cell = PeriodicCell::cubic(nc * a);
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int x = 0; x < nc; ++x)
+    for (int y = 0; y < nc; ++y)
+      for (int z = 0; z < nc; ++z)
+        for (const auto& b : basis)
+          s.particles.add(a * Eigen::Vector3d(x + b[0] + 0.25, y + b[1] + 0.25, z + b[2] + 0.25), 0.5, 1.0);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-1e-5, 1e-5);
+  for (double& v : s.particles.v) v = u(rng);
+  EngineOptions opt;
+  opt.restitution = 1.0;
+  const double tau = std::sqrt(M_PI / 6);
+  opt.dt_fraction = 0.9 * critical_time_step(opt, M_PI / 6) / tau;
+  Engine eng(s, opt);
+  EXPECT_EQ(eng.n_contacts(), 6 * eng.n_particles());
+  const double e0 = eng.kinetic_energy() + eng.elastic_energy();
+  for (int k = 0; k < 5; ++k) {
+    eng.run(2000);
+    ASSERT_FALSE(eng.failed()) << eng.failure();
+    EXPECT_NEAR((eng.kinetic_energy() + eng.elastic_energy()) / e0, 1.0, 0.05);
+  }
+  EXPECT_EQ(eng.n_contacts(), 6 * eng.n_particles());
+  opt.dt_fraction *= 1.2;
+  EXPECT_THROW(Engine(s, opt), ConfigError);
+}
+
+#ifdef _OPENMP
+TEST(Engine, TwoThreadsMatchOneThreadToRounding) {
+  EngineOptions opt;
+  opt.mu = 0.3;
+  Scene s = agitated_gas(400, 0.34, 0.2, 9, 0.01);
+  EngineOptions o2 = opt;
+  o2.threads = 2;
+  Engine a(s, opt), b(s, o2);
+  a.run(300);
+  b.run(300);
+  double dx = 0, dv = 0;
+  for (int k = 0; k < 3 * a.n_particles(); ++k) {
+    dx = std::max(dx, std::abs(a.particles().x[k] - b.particles().x[k]));
+    dv = std::max(dv, std::abs(a.particles().v[k] - b.particles().v[k]));
+  }
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_LT(dv, 1e-12);
+  EXPECT_NEAR(a.pressure(), b.pressure(), 1e-12 * std::abs(a.pressure()) + 1e-18);
+}
+#endif

@@ -1,0 +1,79 @@
+#include <gtest/gtest.h>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/protocol.hpp"
+
+using namespace polyelastic;
+using namespace polyelastic::dem;
+
+// Frictionless isotropic compaction of N = 250 spheres to p/E* = 1e-4 (the
+// acceptance run uses N = 1000; see bench/RESULTS.md). Bounds, and why:
+//  - Z over non-rattlers >= 5.95: a frictionless periodic packing that is
+//    rigid needs N_c >= 3 (N' - 1) + 1 contacts among its N' non-rattlers,
+//    i.e. Z >= 6 - 4/N' = 5.98 at N' ~ 245 (isostaticity); <= 6.30: the excess
+//    Delta Z ~ sqrt(p/E*) above isostaticity is ~0.1 at 1e-4 (O'Hern et al.
+//    2003 scaling), plus finite-size fluctuations of order 1/sqrt(N').
+//  - Phi in [0.615, 0.650]: random close packing 0.637 of large systems, with
+//    the jamming density of N = 250 packings spread over +-0.01 (the width of
+//    the Phi_J distribution falls as N^-1/2) and shifted down at small N.
+TEST(Isotropic, FrictionlessCompactionOf250SpheresIsIsostaticNearRcp) {
+  IsotropicOptions opt;
+  opt.n_particles = 250;
+  opt.seed = 2;
+  opt.pressure = 1e-4;
+  const IsotropicSummary s = run_isotropic(opt);
+  ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
+  EXPECT_NEAR(s.p_over_estar / opt.pressure, 1.0, opt.pressure_tol);
+  EXPECT_LT(s.ke_ratio, opt.ke_tol);
+  EXPECT_LT(s.unbalanced, opt.unbalanced_tol);
+  EXPECT_EQ(s.micro.rattler_min_contacts, 4);
+  EXPECT_GE(s.micro.z_nonrattler, 5.95);
+  EXPECT_LE(s.micro.z_nonrattler, 6.30);
+  EXPECT_GE(s.phi, 0.615);
+  EXPECT_LE(s.phi, 0.650);
+  EXPECT_LT(s.micro.n_rattlers, 0.1 * 250);
+  EXPECT_LT(std::abs(s.micro.ac), 0.1);  // isotropic fabric, up to sampling noise
+  // Frictionless spheres: Z_c = Z (simple contacts only).
+  EXPECT_DOUBLE_EQ(s.micro.zc_nonrattler, s.micro.z_nonrattler);
+}
+
+TEST(Isotropic, RejectsBadRequests) {
+  int line = 0;
+  auto bad = [&line](auto f) {
+    IsotropicOptions o;
+    f(o);
+    ++line;
+    EXPECT_THROW(o.validate(), ConfigError) << "request " << line;
+  };
+  bad([](IsotropicOptions& o) { o.n_particles = 1; });
+  bad([](IsotropicOptions& o) { o.n_particles = 8; });  // cell too small for the cut-off
+  bad([](IsotropicOptions& o) { o.pressure = 0; });
+  bad([](IsotropicOptions& o) { o.pressure = -1e-4; });
+  bad([](IsotropicOptions& o) { o.engine.mu = -0.2; });
+  bad([](IsotropicOptions& o) { o.engine.alpha_t = 1.2; });
+  bad([](IsotropicOptions& o) { o.phi_gas = 0.45; });  // too dense a gas
+  bad([](IsotropicOptions& o) { o.engine.dt_fraction = 0.45; });
+}
+
+TEST(Servo, IsotropicAndTriaxialSigns) {
+  ServoOptions so;
+  so.modulus = 0.1;
+  so.time = 100;
+  so.max_rate = 1e-3;
+  const StressServo iso = StressServo::isotropic(1e-4, so);
+  Eigen::Matrix3d sig = 2e-4 * Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d L = iso.velocity_gradient(sig);
+  EXPECT_NEAR(L(0, 0), 1e-4 / (0.1 * 100), 1e-18);  // too much pressure: expand
+  EXPECT_EQ(L(0, 0), L(2, 2));
+  EXPECT_EQ(L(0, 1), 0);
+  sig.setZero();
+  EXPECT_LT(iso.velocity_gradient(sig)(1, 1), 0);  // no pressure: compress
+  sig = 10 * Eigen::Matrix3d::Identity();
+  EXPECT_EQ(iso.velocity_gradient(sig)(1, 1), 1e-3);  // bounded
+  const StressServo tri = StressServo::triaxial(1e-4, 1e-5, so);
+  sig = Eigen::Vector3d(1e-4, 0.5e-4, 3e-4).asDiagonal();
+  L = tri.velocity_gradient(sig);
+  EXPECT_EQ(L(0, 0), 0);
+  EXPECT_LT(L(1, 1), 0);
+  EXPECT_EQ(L(2, 2), -1e-5);  // imposed axial compression whatever sigma_zz
+}
