@@ -76,6 +76,9 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   law_.damp = 2.0 * restitution_to_beta(opt_.restitution) * std::sqrt(opt_.kn);
   law_.damp_t = opt_.tangential_damping * law_.damp;
   law_.dt = dt_;
+  uniform_sqrt_meff_ = std::sqrt(0.5 * p.mass[0]);
+  for (int i = 1; i < n; ++i)
+    if (p.mass[i] != p.mass[0]) uniform_sqrt_meff_ = 0;
   inv_mass_.resize(n);
   inv_inertia_.resize(n);
   for (int i = 0; i < n; ++i) {
@@ -109,7 +112,7 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   // contacts differently: keep the stored history as it is.
   const std::vector<V3> saved_history = history_;
   law_.dt = 0;
-  compute_forces();
+  compute_forces(true);
   law_.dt = dt_;
   history_ = saved_history;
   if (!std::isfinite(acc_.sum_fn)) throw NumericalError("initial contact forces are not finite");
@@ -188,11 +191,12 @@ PairLoopInput Engine::loop_input() const {
   in.image = nlist_.image();
   in.shift = shift_.data();
   in.L = L_;
+  in.sqrt_meff = uniform_sqrt_meff_;
   in.law = law_;
   return in;
 }
 
-template <class Law>
+template <class Law, bool kDiag>
 void Engine::compute_forces_with() {
   const int n = n_particles();
   const PairLoopInput in = loop_input();
@@ -201,9 +205,10 @@ void Engine::compute_forces_with() {
   std::fill(f_.begin(), f_.end(), 0.0);
   if constexpr (Law::kHistory) std::fill(t_.begin(), t_.end(), 0.0);
   const int T = opt_.threads;
+  acc_.max_overlap = 0;
   if (T == 1) {
-    acc_ = PairAccum{};
-    sphere_pair_loop<Law>(in, 0, n, hist, f_.data(), t_.data(), acc_);
+    if constexpr (kDiag) acc_ = PairAccum{};
+    sphere_pair_loop<Law, kDiag>(in, 0, n, hist, f_.data(), t_.data(), acc_);
     return;
   }
 #ifdef _OPENMP
@@ -217,7 +222,7 @@ void Engine::compute_forces_with() {
       std::fill(fbuf_[id - 1].begin(), fbuf_[id - 1].end(), 0.0);
       if constexpr (Law::kHistory) std::fill(tbuf_[id - 1].begin(), tbuf_[id - 1].end(), 0.0);
     }
-    sphere_pair_loop<Law>(in, chunk_[id], chunk_[id + 1], hist, f, t, accs[id]);
+    sphere_pair_loop<Law, kDiag>(in, chunk_[id], chunk_[id + 1], hist, f, t, accs[id]);
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (int k = 0; k < 3 * n; ++k) {
@@ -226,22 +231,28 @@ void Engine::compute_forces_with() {
         for (int b = 0; b < T - 1; ++b) t_[k] += tbuf_[b][k];
     }
   }
-  acc_ = PairAccum{};
-  for (const auto& a : accs) acc_.add(a);
+  if constexpr (kDiag) {
+    acc_ = PairAccum{};
+    for (const auto& a : accs) acc_.add(a);
+  } else {
+    for (const auto& a : accs) acc_.max_overlap = std::max(acc_.max_overlap, a.max_overlap);
+  }
 #endif
 }
 
-void Engine::compute_forces() {
-  if (frictional_) compute_forces_with<FrictionalLinear>();
-  else compute_forces_with<FrictionlessLinear>();
+void Engine::compute_forces(bool diagnostics) {
+  if (frictional_) {
+    if (diagnostics) compute_forces_with<FrictionalLinear, true>();
+    else compute_forces_with<FrictionalLinear, false>();
+  } else {
+    if (diagnostics) compute_forces_with<FrictionlessLinear, true>();
+    else compute_forces_with<FrictionlessLinear, false>();
+  }
 }
 
-void Engine::kick(double h) {
+void Engine::kick(double h, double c) {
   SphereParticles& p = scene_.particles;
   const int n = p.size();
-  // Drag integrated exactly over the half step (it is not part of f_, so the
-  // unbalanced-force ratio sees contact forces only).
-  const double c = opt_.drag > 0 ? std::exp(-opt_.drag / tau_ * h) : 1.0;
   double* v = p.v.data();
   const double* f = f_.data();
   for (int i = 0; i < n; ++i) {
@@ -284,24 +295,34 @@ void Engine::drift() {
 void Engine::run(std::int64_t nsteps) {
   if (failed()) return;
   SphereParticles& p = scene_.particles;
+  // Drag is integrated exactly over each half step, v <- c v + h f/m with
+  // c = exp(-drag h); it is not part of f_, so the unbalanced-force ratio sees
+  // contact forces only. Between two steps the closing half kick and the next
+  // opening one use the same forces and fuse into v <- c^2 v + (1 + c) h f/m.
+  const double h = 0.5 * dt_;
+  const double c = opt_.drag > 0 ? std::exp(-opt_.drag / tau_ * h) : 1.0;
   for (std::int64_t s = 0; s < nsteps; ++s) {
-    kick(0.5 * dt_);
+    if (s == 0) kick(h, c);
     drift();
     if (nlist_.needs_rebuild(scene_.cell, p.x.data())) {
       rebuild();
-      if (failed()) return;
+      if (failed()) { kick(h, c); return; }
     }
-    compute_forces();
-    kick(0.5 * dt_);
+    // Stress and counts only on the last step, where they are read; the
+    // overlap bound every step, the finiteness of the forces once per call.
+    const bool last = s + 1 == nsteps;
+    compute_forces(last);
+    if (!last) kick((1 + c) * h, c * c);
+    else kick(h, c);
     scene_.time += dt_;
     ++scene_.steps;
-    if (!(acc_.max_overlap < opt_.max_overlap * mean_diameter_) || !std::isfinite(acc_.sum_f)) {
+    if (acc_.max_overlap >= opt_.max_overlap * mean_diameter_ || (last && !std::isfinite(acc_.sum_fn))) {
       char buf[256];
       std::snprintf(buf, sizeof buf,
-                    "blow-up at step %lld: largest overlap %.4g d (bound %.4g d), sum of contact "
+                    "blow-up at step %lld: largest overlap %.4g d (bound %.4g d), sum of normal "
                     "forces %.4g",
                     static_cast<long long>(scene_.steps), acc_.max_overlap / mean_diameter_,
-                    opt_.max_overlap, acc_.sum_f);
+                    opt_.max_overlap, acc_.sum_fn);
       failure_ = buf;
       return;
     }
@@ -345,10 +366,10 @@ double Engine::kinetic_energy() const {
 
 double Engine::unbalanced_force_ratio() const {
   const int n = n_particles();
-  if (acc_.n_contacts == 0 || !(acc_.sum_f > 0)) return 1.0;
+  if (acc_.n_contacts == 0 || !(acc_.sum_fn > 0)) return 1.0;
   double s = 0;
   for (int i = 0; i < n; ++i) s += norm(V3::load(&f_[3 * i]));
-  return (s / n) / (acc_.sum_f / acc_.n_contacts);
+  return (s / n) / (acc_.sum_fn / acc_.n_contacts);
 }
 
 namespace {

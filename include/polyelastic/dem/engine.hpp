@@ -63,7 +63,10 @@ class Engine {
   Engine(Scene scene, const EngineOptions& opt);
 
   /// Advances nsteps steps, or fewer if the run fails (then failed() is true
-  /// and the state is the one of the failing step, to be discarded).
+  /// and the state is the one of the failing step, to be discarded). The
+  /// overlap bound is checked every step (a non-finite position fails the next
+  /// neighbour rebuild); the stress and contact diagnostics, and finiteness of
+  /// the forces, are evaluated on the last step of the call.
   void run(std::int64_t nsteps);
 
   bool failed() const { return !failure_.empty(); }
@@ -94,8 +97,8 @@ class Engine {
   double solid_fraction() const;
   double kinetic_energy() const;        ///< translational + rotational (peculiar)
   double elastic_energy() const;        ///< sum k_n delta^2/2 + k_t |xi|^2/2
-  /// mean_i |F_i| / mean_c |f_c|: net contact force on particles relative to
-  /// the mean contact force (0 in static equilibrium; 1 when no contacts).
+  /// mean_i |F_i| / mean_c f_n,c: net contact force on particles relative to
+  /// the mean normal contact force (0 in static equilibrium; 1 when no contacts).
   double unbalanced_force_ratio() const;
   int n_contacts() const { return acc_.n_contacts; }
   int n_sliding() const { return acc_.n_sliding; }
@@ -108,10 +111,10 @@ class Engine {
   ContactNetwork contact_network() const;
 
  private:
-  void compute_forces();
-  template <class Law> void compute_forces_with();
+  void compute_forces(bool diagnostics);
+  template <class Law, bool kDiag> void compute_forces_with();
   void rebuild();
-  void kick(double h);
+  void kick(double h, double c);  // v <- c v + h f / m
   void drift();
   void set_law();
   PairLoopInput loop_input() const;
@@ -131,6 +134,7 @@ class Engine {
   std::vector<std::vector<double>> fbuf_, tbuf_;  // per extra thread
   std::vector<int> chunk_;           // thread ranges over i (balanced by pair count)
   std::vector<double> inv_mass_, inv_inertia_;
+  double uniform_sqrt_meff_ = 0;     // > 0 when all masses are equal
   PairAccum acc_;
   std::string failure_;
 };
