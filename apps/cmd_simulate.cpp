@@ -61,7 +61,8 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--pressure-tol", o->pressure_tol, "Static criterion: |p/p_target - 1| below this")
       ->capture_default_str();
   cmd->add_option("--max-steps", o->max_steps, "Give up after this many steps")->capture_default_str();
-  cmd->add_option("--threads", o->engine.threads, "OpenMP threads")->capture_default_str();
+  cmd->add_option("--threads", o->engine.threads,
+                  "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
   cmd->callback([=]() {

@@ -83,7 +83,26 @@ Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density
       throw ConfigError("could not place particle " + std::to_string(i) + " without overlap at solid fraction " +
                         std::to_string(phi) + ": request a more dilute gas");
   }
-  return sc;
+  // Number the particles along the bins (x slowest, z fastest): neighbours in
+  // space are then close in memory, which the pair loop's gathers like. Dense
+  // packings keep this order, as particles move little relative to the flow.
+  std::vector<int> order(n);
+  std::vector<long> key(n);
+  const int nk = std::max(1, static_cast<int>(L));  // ~ one diameter per key bin
+  for (int i = 0; i < n; ++i) {
+    long k = 0;
+    for (int c = 0; c < 3; ++c)
+      k = k * nk + std::min(nk - 1, static_cast<int>(sc.particles.x[3 * i + c] / L * nk));
+    key[i] = k;
+    order[i] = i;
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key[a] < key[b]; });
+  Scene sorted;
+  sorted.cell = sc.cell;
+  for (int i : order)
+    sorted.particles.add({sc.particles.x[3 * i], sc.particles.x[3 * i + 1], sc.particles.x[3 * i + 2]},
+                         sc.particles.radius[i], density);
+  return sorted;
 }
 
 EngineOptions IsotropicOptions::default_engine() {
@@ -108,7 +127,9 @@ void IsotropicOptions::validate() const {
   if (pressure > 0.01)
     throw ConfigError("--pressure above 1e-2 E*: overlaps would be of order 1% of d, outside the "
                       "rigid-particle regime the model assumes");
-  if (!(phi_gas > 0) || phi_gas > 0.35) throw ConfigError("gas solid fraction must be in (0, 0.35]");
+  if (!(phi_gas > 0) || phi_gas > 0.35)
+    throw ConfigError("gas solid fraction must be in (0, 0.35]: random sequential addition jams "
+                      "near 0.38, so denser gases cannot be made without overlaps");
   if (!(phi_fast > phi_gas) || phi_fast >= 0.64)
     throw ConfigError("fast-compression solid fraction must be in (phi_gas, 0.64)");
   if (!(fast_rate > 0) || !(slow_rate > 0) || fast_rate > 0.1 || slow_rate > fast_rate)

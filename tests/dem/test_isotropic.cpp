@@ -2,6 +2,7 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
+#include "polyelastic/dem/snapshot.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -53,6 +54,23 @@ TEST(Isotropic, RejectsBadRequests) {
   bad([](IsotropicOptions& o) { o.engine.alpha_t = 1.2; });
   bad([](IsotropicOptions& o) { o.phi_gas = 0.45; });  // too dense a gas
   bad([](IsotropicOptions& o) { o.engine.dt_fraction = 0.45; });
+}
+
+TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
+  IsotropicOptions opt;
+  opt.n_particles = 100;
+  opt.engine.max_overlap = 2e-3;  // an artificially tight bound: the fast compression exceeds it
+  opt.out_dir = ::testing::TempDir();
+  const IsotropicSummary s = run_isotropic(opt);
+  ASSERT_EQ(s.status, RunStatus::Failed);
+  EXPECT_NE(s.message.find("overlap"), std::string::npos) << s.message;
+  const Snapshot snap = read_snapshot(s.snapshot_path);
+  EXPECT_EQ(snap.metadata.at("status"), "failed");
+  EXPECT_EQ(snap.scene.steps, s.steps);
+  EXPECT_GT(s.steps, 0);
+  // The kept state is sound: an engine accepts it and its overlaps are within the bound.
+  Engine eng(snap.scene, opt.engine);
+  EXPECT_LT(eng.max_overlap(), opt.engine.max_overlap);
 }
 
 TEST(Servo, IsotropicAndTriaxialSigns) {

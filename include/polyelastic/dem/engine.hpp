@@ -40,7 +40,11 @@ struct EngineOptions {
   double skin = 0.1;               ///< Verlet skin, in d
   double drag = 0.0;               ///< global viscous drag rate on peculiar velocities, per tau
   double max_overlap = 0.05;       ///< blow-up bound on any overlap, in d
-  int threads = 1;                 ///< OpenMP threads for force and neighbour loops
+  /// OpenMP threads for the pair loop (one parallel region per step, per-thread
+  /// force buffers). On a shared, oversubscribed machine run with
+  /// OMP_WAIT_POLICY=passive: spinning threads at the two barriers per step
+  /// then cost far more than they save (measured: bench/RESULTS.md).
+  int threads = 1;
 
   /// Throws ConfigError naming the option that is out of range.
   void validate() const;
