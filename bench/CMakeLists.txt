@@ -7,3 +7,6 @@ target_link_libraries(bench_linear_response PRIVATE polyelastic::probe polyelast
 add_executable(bench_polyhedron_contact bench_polyhedron_contact.cpp)
 target_link_libraries(bench_polyhedron_contact PRIVATE polyelastic::geometry benchmark::benchmark polyelastic_warnings)
 target_compile_definitions(bench_polyhedron_contact PRIVATE POLYELASTIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# dem: peer comparison driver for bench/bench_vs_lammps.sh (plain executable).
+add_executable(dem_scene dem_scene.cpp)
+target_link_libraries(dem_scene PRIVATE polyelastic::dem polyelastic_warnings)
