@@ -17,7 +17,7 @@ namespace {
 struct ModuliArgs {
   std::string packing;
   std::string method = "linear";
-  std::string solver = "ldlt";
+  std::string solver = "auto";
   double kn = 1.0;
   double alpha_t = 0.8;
   bool sliding = false;
@@ -134,7 +134,8 @@ void add_moduli(CLI::App& app) {
                 "The packing was made with friction: rattlers have fewer than 2 contacts instead "
                 "of 4 (d + 1)");
   cmd->add_option("--solver", args->solver,
-                  "Sparse solver: ldlt (Cholesky LDL^T, detects floppy networks), cg "
+                  "Sparse solver: auto (ldlt without rotations, cg with), ldlt (Cholesky LDL^T, "
+                  "certifies rigidity), cg "
                   "(Jacobi-preconditioned conjugate gradient) or cg-ic (incomplete-Cholesky "
                   "preconditioned CG); see bench/RESULTS.md")
       ->capture_default_str();

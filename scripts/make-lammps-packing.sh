@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make-lammps-packing.sh N SEED P OUT: a frictionless jammed packing of N
+# make-lammps-packing.sh N SEED P OUT [FTOL]: a frictionless jammed packing of N
 # monodisperse unit spheres (linear springs k_n = 1) at pressure P (units
 # k_n/d), made with LAMMPS (/usr/bin/lmp) and data/examples/jammed-spheres.in,
 # written as a LAMMPS text dump (id type x y z radius) to OUT.
@@ -7,11 +7,11 @@
 #   scripts/make-lammps-packing.sh 250 1 1e-4 data/examples/jammed-spheres-N250.dump
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-if [ $# -ne 4 ]; then
-  echo "usage: $0 N SEED P OUT" >&2
+if [ $# -lt 4 ] || [ $# -gt 5 ]; then
+  echo "usage: $0 N SEED P OUT [FTOL (default 1e-14)]" >&2
   exit 2
 fi
-n=$1; seed=$2; p=$3; out=$4
+n=$1; seed=$2; p=$3; out=$4; ftol=${5:-1e-14}
 command -v lmp >/dev/null || { echo "$0: lmp (Debian package lammps) not found" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -27,7 +27,7 @@ awk -v n=$tablen -v cut=$tablecut 'BEGIN {
 mkdir -p "$(dirname "$out")"
 (cd "$work" && lmp -in "$root/data/examples/jammed-spheres.in" -var N "$n" -var seed "$seed" \
    -var P "$p" -var out "$work/packing.dump" -var table "$work/spring.table" \
-   -var tablen $tablen -var tablecut $tablecut -log "$work/log" \
+   -var tablen $tablen -var tablecut $tablecut -var ftol "$ftol" -log "$work/log" \
    > "$work/screen" 2>&1) || { tail -20 "$work/screen" >&2; exit 1; }
 # The release loop stops when |p/P - 1| < 1e-3; refuse a run that ran out of iterations.
 awk '/^RELEASE/ {e = $NF} END {exit !(e + 0 < 1e-3)}' "$work/screen" ||

@@ -20,6 +20,7 @@ namespace polyelastic::probe {
 
 const char* name(LinearSolver s) {
   switch (s) {
+    case LinearSolver::Auto: return "auto";
     case LinearSolver::SimplicialLDLT: return "ldlt";
     case LinearSolver::ConjugateGradient: return "cg";
     case LinearSolver::ConjugateGradientIC: return "cg-ic";
@@ -28,10 +29,11 @@ const char* name(LinearSolver s) {
 }
 
 LinearSolver linear_solver_from_name(const std::string& n) {
+  if (n == "auto") return LinearSolver::Auto;
   if (n == "ldlt") return LinearSolver::SimplicialLDLT;
   if (n == "cg") return LinearSolver::ConjugateGradient;
   if (n == "cg-ic") return LinearSolver::ConjugateGradientIC;
-  throw ConfigError("unknown linear solver '" + n + "' (expected ldlt, cg or cg-ic)");
+  throw ConfigError("unknown linear solver '" + n + "' (expected auto, ldlt, cg or cg-ic)");
 }
 
 void LinearResponseOptions::validate() const {
@@ -135,7 +137,6 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   const int np = net.n_particles();
   LinearResponse out;
   LinearResponseSummary& sum = out.summary;
-  sum.solver = name(opt.solver);
   sum.n_particles = np;
 
   // Effective tangential stiffness per point (sliding points may lose it).
@@ -162,6 +163,10 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   const bool rot = net.rotations && (tangential || off_normal);
   sum.rotations = rot;
   const int ndp = rot ? 6 : 3;
+  const LinearSolver solver = opt.solver != LinearSolver::Auto
+                                  ? opt.solver
+                                  : (rot ? LinearSolver::ConjugateGradient : LinearSolver::SimplicialLDLT);
+  sum.solver = name(solver);
 
   // Rattlers: iterative removal by the number of stiff neighbours (pairs).
   const int min_contacts =
@@ -314,6 +319,17 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
   }
 
+  // Maxwell count: fewer independent constraints than unknowns means
+  // mechanisms, whatever the solver.
+  {
+    long long constraints = 0;
+    for (std::size_t c : used) constraints += kt[c] > 0 ? 3 : 1;
+    if (constraints < static_cast<long long>(n) - sum.n_local_modes)
+      throw NumericalError("the contact network is floppy: " + std::to_string(constraints) +
+                           " contact constraints for " +
+                           std::to_string(n - sum.n_local_modes) + " degrees of freedom");
+  }
+
   Eigen::SparseMatrix<double> H(n, n);
   H.setFromTriplets(trip.begin(), trip.end());
   trip.clear();
@@ -327,7 +343,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   if (n == 0 || xi_norm == 0) {
     X.setZero();
     sum.iterations = 0;
-  } else if (opt.solver == LinearSolver::SimplicialLDLT) {
+  } else if (solver == LinearSolver::SimplicialLDLT) {
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(H);
     const Eigen::VectorXd D = ldlt.info() == Eigen::Success ? Eigen::VectorXd(ldlt.vectorD())
                                                              : Eigen::VectorXd();
@@ -348,7 +364,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
     X = ldlt.solve(Xi);
     sum.iterations = 1;
-  } else if (opt.solver == LinearSolver::ConjugateGradient) {
+  } else if (solver == LinearSolver::ConjugateGradient) {
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::DiagonalPreconditioner<double>>
         cg;

@@ -291,7 +291,24 @@ TEST(LinearResponse, FrictionalSimpleCubicHasGearModes) {
   // (theta alternating in sign): zero tangential displacement at every
   // contact, a zero mode spread over the whole network.
   const auto net = simple_cubic(4, 0.99, 1.0, 0.8, true);
-  EXPECT_THROW(linear_response(net), NumericalError);
+  LinearResponseOptions opt;
+  opt.solver = LinearSolver::SimplicialLDLT;
+  EXPECT_THROW(linear_response(net, opt), NumericalError);
+  // CG never enters the null space (Xi is orthogonal to it) and returns the
+  // pseudo-inverse response, here the affine one of a cubic Bravais lattice.
+  opt.solver = LinearSolver::ConjugateGradient;
+  const auto r = linear_response(net, opt);
+  EXPECT_LT(max_rel_diff(r.voigt, affine_tensor_sum(net)), 1e-8);
+}
+
+TEST(LinearResponse, UnderconstrainedNetworkFailsTheMaxwellCountForEverySolver) {
+  const auto net = disordered(40, 2, 0.9);  // about 2.8 contacts per particle
+  LinearResponseOptions opt;
+  opt.rattler_min_contacts = 0;
+  for (const char* s : {"auto", "ldlt", "cg", "cg-ic"}) {
+    opt.solver = linear_solver_from_name(s);
+    EXPECT_THROW(linear_response(net, opt), NumericalError) << s;
+  }
 }
 
 TEST(LinearResponse, FrictionlessSpheresDropDecoupledRotations) {
@@ -339,7 +356,9 @@ TEST(LinearResponse, CgAgreesWithLdlt) {
   const auto net = disordered(40, 3);
   LinearResponseOptions opt;
   opt.rattler_min_contacts = 0;
+  opt.solver = LinearSolver::SimplicialLDLT;
   const auto ldlt = linear_response(net, opt);
+  EXPECT_EQ(ldlt.summary.solver, "ldlt");
   opt.solver = LinearSolver::ConjugateGradient;
   const auto cg = linear_response(net, opt);
   EXPECT_GT(cg.summary.iterations, 1);

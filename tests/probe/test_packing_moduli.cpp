@@ -33,16 +33,18 @@ TEST(PackingModuli, ShippedJammedPacking) {
   EXPECT_LT(std::abs(r.ti.C11 / r.ti.C22 - 1), 0.1);
   EXPECT_LT(std::abs(r.ti.C44 / r.ti.C55 - 1), 0.1);
   EXPECT_LT(std::abs(r.micro.ac), 0.1);
-  // CG gives the same matrix.
-  opt.linear.solver = LinearSolver::ConjugateGradient;
+  EXPECT_EQ(r.response.summary.solver, "cg");  // auto with rotations
+  // LDLT gives the same matrix.
+  opt.linear.solver = LinearSolver::SimplicialLDLT;
   const auto cg = packing_moduli(kShipped, opt);
   EXPECT_LT((cg.voigt - r.voigt).cwiseAbs().maxCoeff(), 1e-9 * r.voigt.cwiseAbs().maxCoeff());
   // Frictionless response of a packing at p = 1e-4: shear modulus far below K
   // (G/K ~ Z - Z_iso near jamming), bulk modulus close to the affine value.
   opt.contacts.alpha_t = 0;
-  opt.linear.solver = LinearSolver::SimplicialLDLT;
+  opt.linear.solver = LinearSolver::Auto;
   const auto fl = packing_moduli(kShipped, opt);
   EXPECT_FALSE(fl.response.summary.rotations);
+  EXPECT_EQ(fl.response.summary.solver, "ldlt");
   EXPECT_LT(fl.ti.C44 / fl.ti.K(), 0.1);
   EXPECT_GT(fl.ti.K(), 0.5 * ka);
   std::printf("N=250: K/E* = %.4f (affine %.4f), C44/E* = %.4f, Eq.6 residual %.4f, xi = %.4f; "

@@ -38,9 +38,14 @@
 //    are deflated by adding a stiffness along them, which leaves H^+ Xi exact
 //    because Xi is orthogonal to them (checked);
 //  - anything else singular (a floppy cluster of several particles, a network
-//    that is not rigid) is detected by the factorisation (pivot below
-//    pivot_tol x the largest) or by the solve residual and throws
-//    NumericalError: no garbage is returned.
+//    that is not rigid) throws NumericalError: a network with fewer independent
+//    constraints than unknowns (Maxwell count: 1 per frictionless point, 3 per
+//    point with tangential stiffness) is refused by every solver; LDLT also
+//    refuses any pivot below pivot_tol x the largest; every solve is checked by
+//    its residual. CG cannot see a floppy mode that passes the count: started
+//    from zero with Xi orthogonal to the null space it converges to the
+//    pseudo-inverse solution, which is the exact C (not garbage), but the
+//    mechanism goes unreported -- use LDLT to certify rigidity.
 #include <array>
 #include <string>
 #include <vector>
@@ -53,16 +58,21 @@
 namespace polyelastic::probe {
 
 enum class LinearSolver {
-  SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks; default
+  /// Default: SimplicialLDLT when only translations are solved for (frictionless
+  /// spheres: near-isostatic, ill-conditioned, cheap to factorise), Jacobi CG
+  /// when rotations are included (well conditioned, 6 dof per particle: the
+  /// factorisation fills in). Measured in bench/RESULTS.md.
+  Auto,
+  SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks
   ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
   ConjugateGradientIC,  ///< CG with an incomplete Cholesky preconditioner (AMD ordering); same caveat
 };
 const char* name(LinearSolver s);
-/// "ldlt" | "cg" | "cg-ic"; throws ConfigError otherwise.
+/// "auto" | "ldlt" | "cg" | "cg-ic"; throws ConfigError otherwise.
 LinearSolver linear_solver_from_name(const std::string& name);
 
 struct LinearResponseOptions {
-  LinearSolver solver = LinearSolver::SimplicialLDLT;
+  LinearSolver solver = LinearSolver::Auto;
   /// Points flagged sliding (at the Coulomb limit) lose their tangential
   /// stiffness when true; by default every contact sticks.
   bool sliding_drops_tangential = false;
