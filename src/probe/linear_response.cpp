@@ -163,10 +163,6 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   const bool rot = net.rotations && (tangential || off_normal);
   sum.rotations = rot;
   const int ndp = rot ? 6 : 3;
-  const LinearSolver solver = opt.solver != LinearSolver::Auto
-                                  ? opt.solver
-                                  : (rot ? LinearSolver::ConjugateGradient : LinearSolver::SimplicialLDLT);
-  sum.solver = name(solver);
 
   // Rattlers: iterative removal by the number of stiff neighbours (pairs).
   const int min_contacts =
@@ -230,6 +226,12 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
       if (!(k == ref && a < 3)) dof[static_cast<std::size_t>(k) * ndp + a] = n++;
   }
   sum.n_dof = n;
+  // Crossover measured in bench/RESULTS.md (see LinearSolver::Auto).
+  const LinearSolver solver =
+      opt.solver != LinearSolver::Auto
+          ? opt.solver
+          : (!rot && n <= 7000 ? LinearSolver::SimplicialLDLT : LinearSolver::ConjugateGradient);
+  sum.solver = name(solver);
 
   // Assembly of H (triplets), Xi (dense, n x 6), A (6 x 6), and each kept
   // particle's own block of H (for the local mechanisms).

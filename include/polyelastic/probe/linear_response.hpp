@@ -58,10 +58,12 @@
 namespace polyelastic::probe {
 
 enum class LinearSolver {
-  /// Default: SimplicialLDLT when only translations are solved for (frictionless
-  /// spheres: near-isostatic, ill-conditioned, cheap to factorise), Jacobi CG
-  /// when rotations are included (well conditioned, 6 dof per particle: the
-  /// factorisation fills in). Measured in bench/RESULTS.md.
+  /// Default: SimplicialLDLT when only translations are solved for and there
+  /// are at most 7000 unknowns (frictionless spheres, N <~ 2300: near-isostatic,
+  /// ill-conditioned, cheap to factorise, and rigidity is certified), Jacobi CG
+  /// otherwise (the factorisation's fill-in grows ~N^2.8, CG ~N^1.4). Measured
+  /// in bench/RESULTS.md: N = 1000 frictionless LDLT 0.1 s vs CG 0.36 s;
+  /// N = 8000 frictionless 35 s vs 5.3 s; frictional N = 1000 1.7 s vs 0.32 s.
   Auto,
   SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks
   ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
