@@ -20,6 +20,7 @@ namespace polyelastic::probe {
 
 const char* name(LinearSolver s) {
   switch (s) {
+    case LinearSolver::Auto: return "auto";
     case LinearSolver::SimplicialLDLT: return "ldlt";
     case LinearSolver::ConjugateGradient: return "cg";
     case LinearSolver::ConjugateGradientIC: return "cg-ic";
@@ -28,10 +29,11 @@ const char* name(LinearSolver s) {
 }
 
 LinearSolver linear_solver_from_name(const std::string& n) {
+  if (n == "auto") return LinearSolver::Auto;
   if (n == "ldlt") return LinearSolver::SimplicialLDLT;
   if (n == "cg") return LinearSolver::ConjugateGradient;
   if (n == "cg-ic") return LinearSolver::ConjugateGradientIC;
-  throw ConfigError("unknown linear solver '" + n + "' (expected ldlt, cg or cg-ic)");
+  throw ConfigError("unknown linear solver '" + n + "' (expected auto, ldlt, cg or cg-ic)");
 }
 
 void LinearResponseOptions::validate() const {
@@ -135,7 +137,6 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   const int np = net.n_particles();
   LinearResponse out;
   LinearResponseSummary& sum = out.summary;
-  sum.solver = name(opt.solver);
   sum.n_particles = np;
 
   // Effective tangential stiffness per point (sliding points may lose it).
@@ -225,6 +226,12 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
       if (!(k == ref && a < 3)) dof[static_cast<std::size_t>(k) * ndp + a] = n++;
   }
   sum.n_dof = n;
+  // Crossover measured in bench/RESULTS.md (see LinearSolver::Auto).
+  const LinearSolver solver =
+      opt.solver != LinearSolver::Auto
+          ? opt.solver
+          : (!rot && n <= 7000 ? LinearSolver::SimplicialLDLT : LinearSolver::ConjugateGradient);
+  sum.solver = name(solver);
 
   // Assembly of H (triplets), Xi (dense, n x 6), A (6 x 6), and each kept
   // particle's own block of H (for the local mechanisms).
@@ -314,6 +321,17 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
   }
 
+  // Maxwell count: fewer independent constraints than unknowns means
+  // mechanisms, whatever the solver.
+  {
+    long long constraints = 0;
+    for (std::size_t c : used) constraints += kt[c] > 0 ? 3 : 1;
+    if (constraints < static_cast<long long>(n) - sum.n_local_modes)
+      throw NumericalError("the contact network is floppy: " + std::to_string(constraints) +
+                           " contact constraints for " +
+                           std::to_string(n - sum.n_local_modes) + " degrees of freedom");
+  }
+
   Eigen::SparseMatrix<double> H(n, n);
   H.setFromTriplets(trip.begin(), trip.end());
   trip.clear();
@@ -327,7 +345,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   if (n == 0 || xi_norm == 0) {
     X.setZero();
     sum.iterations = 0;
-  } else if (opt.solver == LinearSolver::SimplicialLDLT) {
+  } else if (solver == LinearSolver::SimplicialLDLT) {
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(H);
     const Eigen::VectorXd D = ldlt.info() == Eigen::Success ? Eigen::VectorXd(ldlt.vectorD())
                                                              : Eigen::VectorXd();
@@ -348,7 +366,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
     X = ldlt.solve(Xi);
     sum.iterations = 1;
-  } else if (opt.solver == LinearSolver::ConjugateGradient) {
+  } else if (solver == LinearSolver::ConjugateGradient) {
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::DiagonalPreconditioner<double>>
         cg;
