@@ -8,6 +8,7 @@ namespace polyelastic::app {
 
 void add_emt(CLI::App& app);
 void add_fit(CLI::App& app);
+void add_simulate(CLI::App& app);
 
 }  // namespace polyelastic::app
 namespace polyelastic::app { void add_invert(CLI::App& app); }

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   polyelastic::app::add_fit(app);
   polyelastic::app::add_moduli(app);
   polyelastic::app::add_validate(app);
+  polyelastic::app::add_simulate(app);
 
   try {
     app.parse(argc, argv);

@@ -38,9 +38,14 @@
 //    are deflated by adding a stiffness along them, which leaves H^+ Xi exact
 //    because Xi is orthogonal to them (checked);
 //  - anything else singular (a floppy cluster of several particles, a network
-//    that is not rigid) is detected by the factorisation (pivot below
-//    pivot_tol x the largest) or by the solve residual and throws
-//    NumericalError: no garbage is returned.
+//    that is not rigid) throws NumericalError: a network with fewer independent
+//    constraints than unknowns (Maxwell count: 1 per frictionless point, 3 per
+//    point with tangential stiffness) is refused by every solver; LDLT also
+//    refuses any pivot below pivot_tol x the largest; every solve is checked by
+//    its residual. CG cannot see a floppy mode that passes the count: started
+//    from zero with Xi orthogonal to the null space it converges to the
+//    pseudo-inverse solution, which is the exact C (not garbage), but the
+//    mechanism goes unreported -- use LDLT to certify rigidity.
 #include <array>
 #include <string>
 #include <vector>
@@ -53,16 +58,23 @@
 namespace polyelastic::probe {
 
 enum class LinearSolver {
-  SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks; default
+  /// Default: SimplicialLDLT when only translations are solved for and there
+  /// are at most 7000 unknowns (frictionless spheres, N <~ 2300: near-isostatic,
+  /// ill-conditioned, cheap to factorise, and rigidity is certified), Jacobi CG
+  /// otherwise (the factorisation's fill-in grows ~N^2.8, CG ~N^1.4). Measured
+  /// in bench/RESULTS.md: N = 1000 frictionless LDLT 0.1 s vs CG 0.36 s;
+  /// N = 8000 frictionless 35 s vs 5.3 s; frictional N = 1000 1.7 s vs 0.32 s.
+  Auto,
+  SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks
   ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
   ConjugateGradientIC,  ///< CG with an incomplete Cholesky preconditioner (AMD ordering); same caveat
 };
 const char* name(LinearSolver s);
-/// "ldlt" | "cg" | "cg-ic"; throws ConfigError otherwise.
+/// "auto" | "ldlt" | "cg" | "cg-ic"; throws ConfigError otherwise.
 LinearSolver linear_solver_from_name(const std::string& name);
 
 struct LinearResponseOptions {
-  LinearSolver solver = LinearSolver::SimplicialLDLT;
+  LinearSolver solver = LinearSolver::Auto;
   /// Points flagged sliding (at the Coulomb limit) lose their tangential
   /// stiffness when true; by default every contact sticks.
   bool sliding_drops_tangential = false;
