@@ -1,4 +1,6 @@
-// `polyelastic moduli`: elastic moduli of a packing by static linear response.
+// `polyelastic moduli`: elastic moduli of a packing (project snapshot or LAMMPS
+// dump) by static linear response and/or dynamic strain probes.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -8,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "polyelastic/dem/packing.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
 
 namespace polyelastic::app {
@@ -23,23 +26,44 @@ struct ModuliArgs {
   bool sliding = false;
   bool frictional = false;
   bool json = false;
+  double mu = -1;
+  dem::StrainProbeOptions probe;
 };
 
-double json_number(double v) { return std::isfinite(v) ? v : std::nan(""); }
-
-void print_json(const probe::PackingModuli& r) {
-  nlohmann::ordered_json j;
+nlohmann::ordered_json voigt_json(const Voigt6& m) {
   nlohmann::ordered_json v = nlohmann::ordered_json::array();
   for (int a = 0; a < 6; ++a) {
     nlohmann::ordered_json row = nlohmann::ordered_json::array();
-    for (int b = 0; b < 6; ++b) row.push_back(r.voigt(a, b));
+    for (int b = 0; b < 6; ++b) row.push_back(m(a, b));
     v.push_back(row);
   }
-  j["voigt"] = v;
+  return v;
+}
+
+nlohmann::ordered_json ti_json(const TIModuli& t) {
+  return {{"C11", t.C11}, {"C22", t.C22}, {"C12", t.C12}, {"C23", t.C23},
+          {"C44", t.C44}, {"C55", t.C55}, {"K", t.K()}};
+}
+
+// Largest relative difference over the six TI moduli and K.
+double ti_max_rel_diff(const TIModuli& a, const TIModuli& b) {
+  const double x[7] = {a.C11, a.C22, a.C12, a.C23, a.C44, a.C55, a.K()};
+  const double y[7] = {b.C11, b.C22, b.C12, b.C23, b.C44, b.C55, b.K()};
+  double m = 0;
+  for (int k = 0; k < 7; ++k) m = std::max(m, std::abs(x[k] - y[k]) / std::abs(y[k]));
+  return m;
+}
+
+double json_number(double v) { return std::isfinite(v) ? v : std::nan(""); }
+
+void print_json(const dem::MeasuredPacking& mp) {
+  const probe::PackingModuli& r = mp.moduli;
+  const bool only_probe = mp.probe && r.method == "probe";
+  nlohmann::ordered_json j;
+  j["voigt"] = voigt_json(only_probe ? mp.probe->voigt : r.voigt);
   j["voigt_order"] = {"xx", "yy", "zz", "yz", "zx", "xy"};
-  j["ti"] = {{"C11", r.ti.C11}, {"C22", r.ti.C22}, {"C12", r.ti.C12}, {"C23", r.ti.C23},
-             {"C44", r.ti.C44}, {"C55", r.ti.C55}, {"K", r.ti.K()}};
-  j["sym_residual"] = r.sym_residual;
+  j["ti"] = ti_json(only_probe ? mp.probe->ti : r.ti);
+  j["sym_residual"] = only_probe ? mp.probe->sym_residual : r.sym_residual;
   j["phi"] = r.micro.phi;
   j["z"] = r.micro.z;
   j["zc"] = r.micro.zc;
@@ -59,6 +83,14 @@ void print_json(const probe::PackingModuli& r) {
   j["estar"] = r.estar;
   j["mean_diameter"] = r.mean_diameter;
   j["method"] = r.method;
+  j["input"] = mp.snapshot ? "snapshot" : "lammps-dump";
+  if (mp.probe) {
+    const auto& p = *mp.probe;
+    j["probe"] = {{"voigt", voigt_json(p.voigt)}, {"ti", ti_json(p.ti)},
+                  {"sym_residual", p.sym_residual}, {"seconds", p.seconds},
+                  {"steps", p.steps}, {"max_ke_ratio", p.max_ke_ratio}};
+    if (!only_probe) j["probe"]["max_rel_diff_ti"] = ti_max_rel_diff(p.ti, r.ti);
+  }
   const auto& s = r.response.summary;
   j["solver"] = {{"name", s.solver},         {"n_dof", s.n_dof},
                  {"rotations", s.rotations}, {"residual", s.residual},
@@ -72,7 +104,22 @@ void print_json(const probe::PackingModuli& r) {
   std::cout << j.dump(2) << "\n";
 }
 
-void print_text(const probe::PackingModuli& r, const ModuliArgs& a) {
+void print_probe_text(const dem::StrainProbeResult& p, const ModuliArgs& a) {
+  std::printf("\nVoigt stiffness C / E* (dynamic strain probes, increment %g, relaxation %g tau "
+              "with drag %g per tau; %ld steps, %.2f s):\n",
+              a.probe.strain, a.probe.relax_time, a.probe.drag, p.steps, p.seconds);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) std::printf(" %11.6f", p.voigt(i, j));
+    std::printf("\n");
+  }
+  std::printf("  C11 %.6f  C22 %.6f  C12 %.6f  C23 %.6f  C44 %.6f  C55 %.6f  K %.6f\n", p.ti.C11,
+              p.ti.C22, p.ti.C12, p.ti.C23, p.ti.C44, p.ti.C55, p.ti.K());
+  std::printf("  Eq. 6 residual (C22 - C23 - 2 C44)/C44 = %.4f   largest E_kin/E_el left %.2e\n",
+              p.sym_residual, p.max_ke_ratio);
+}
+
+void print_text(const dem::MeasuredPacking& mp, const ModuliArgs& a) {
+  const probe::PackingModuli& r = mp.moduli;
   const auto& m = r.micro;
   std::printf("packing %s: %d spheres, mean diameter d = %.6g, E* = k_n/d = %.6g\n",
               r.source.c_str(), r.n_particles, r.mean_diameter, r.estar);
@@ -81,6 +128,10 @@ void print_text(const probe::PackingModuli& r, const ModuliArgs& a) {
               "(fewer than %d contacts)\n",
               m.z, m.z_nonrattler, m.zc, m.zc_nonrattler, m.n_rattlers, m.rattler_min_contacts);
   std::printf("a_c = %.5f   contacts %zu\n", m.ac, m.pairs.size());
+  if (r.method == "probe") {
+    print_probe_text(*mp.probe, a);
+    return;
+  }
   std::printf("\nVoigt stiffness C / E* (static linear response, k_n = %g, alpha_t = %g; rows and "
               "columns xx yy zz yz zx xy, engineering shear):\n",
               a.kn, a.alpha_t);
@@ -96,6 +147,11 @@ void print_text(const probe::PackingModuli& r, const ModuliArgs& a) {
   std::printf("\nnon-affinity xi (Eq. 30, unit eps_z, %d pairs) = %.4f   (affine field alone %.4f, "
               "non-affine part %.4f)\n",
               na.n_pairs, na.xi, na.xi_affine, na.xi_nonaffine);
+  if (mp.probe) {
+    print_probe_text(*mp.probe, a);
+    std::printf("  largest relative difference probe vs linear over C11..C55, K: %.3e\n",
+                ti_max_rel_diff(mp.probe->ti, r.ti));
+  }
   std::printf("\n%s\nprestress (geometric) stiffness neglected: relative order p/E* = %.1e\n",
               r.response.summary.message.c_str(), r.p_over_estar);
 }
@@ -110,19 +166,32 @@ void add_moduli(CLI::App& app) {
       "full 6x6 Voigt matrix, TI moduli and K over E* = k_n/d, Eq. 6 residual, Phi, Z, Z_c, a_c "
       "and the non-affinity xi (Eq. 30). The prestress stiffness (order p/E*) is neglected.");
   cmd->add_option("--packing", args->packing,
-                  "Packing file: LAMMPS text dump of spheres (ITEM: BOX BOUNDS pp pp pp or "
-                  "triclinic; ITEM: ATOMS id type x y z radius|diameter, any order). Contacts "
-                  "are the overlapping pairs")
+                  "Packing file: a project snapshot (first line 'polyelastic-snapshot'; k_n, "
+                  "alpha_t, mu from its metadata unless --kn/--alpha-t are given) or a LAMMPS "
+                  "text dump of spheres (ITEM: BOX BOUNDS pp pp pp or triclinic; ITEM: ATOMS id "
+                  "type x y z radius|diameter, any order). Contacts are the overlapping pairs")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("--method", args->method,
-                  "linear: static linear response. probe|both (dynamic strain probes) need the "
-                  "DEM engine and are refused in this build")
+                  "linear: static linear response; probe: dynamic strain probes (DEM engine, "
+                  "snapshots only); both: the two, with their largest relative difference")
       ->capture_default_str();
-  cmd->add_option("--kn", args->kn, "Normal contact stiffness k_n (force/length); E* = k_n/d")
+  cmd->add_option("--friction", args->mu,
+                  "Snapshots only: Coulomb friction mu of the contacts (default: the snapshot's "
+                  "metadata). mu > 0 gives every contact k_t = alpha_t k_n and rotations; in a "
+                  "frictionless snapshot all contacts then stick with zero history")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--probe-strain", args->probe.strain, "Probe strain increment (<= 1e-5)")
+      ->capture_default_str();
+  cmd->add_option("--probe-relax-time", args->probe.relax_time,
+                  "Relaxation budget of each probe, in tau = sqrt(m/k_n)")
+      ->capture_default_str();
+  cmd->add_option("--probe-drag", args->probe.drag, "Drag during probe relaxation, per tau")
+      ->capture_default_str();
+  auto* kn_opt = cmd->add_option("--kn", args->kn, "Normal contact stiffness k_n (force/length); E* = k_n/d")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_option("--alpha-t", args->alpha_t,
+  auto* at_opt = cmd->add_option("--alpha-t", args->alpha_t,
                   "Stiffness ratio k_t/k_n of the sticking tangential springs (0: frictionless "
                   "response, rotations dropped)")
       ->check(CLI::Range(0.0, 10.0))
@@ -139,7 +208,7 @@ void add_moduli(CLI::App& app) {
                   "preconditioned CG); see bench/RESULTS.md")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object instead of text");
-  cmd->callback([args]() {
+  cmd->callback([args, kn_opt, at_opt]() {
     probe::PackingModuliOptions opt;
     opt.method = probe::moduli_method_from_name(args->method);
     opt.contacts.kn = args->kn;
@@ -148,7 +217,8 @@ void add_moduli(CLI::App& app) {
     opt.linear.solver = probe::linear_solver_from_name(args->solver);
     opt.linear.keep_all_fields = false;
     opt.sliding = args->sliding;
-    const auto r = probe::packing_moduli(args->packing, opt);
+    const bool override_contacts = kn_opt->count() > 0 || at_opt->count() > 0;
+    const auto r = dem::measure_packing(args->packing, opt, args->probe, override_contacts, args->mu);
     if (args->json)
       print_json(r);
     else

@@ -1,6 +1,8 @@
 // `polyelastic simulate isotropic`: prepare a static isotropic packing with the
 // embedded DEM engine (random gas -> frictionless compaction -> servo-held
-// relaxation); `triaxial` is to be added as a sibling subcommand.
+// relaxation); `polyelastic simulate triaxial`: triaxial compression from
+// such a packing with probe instances (moduli, microstructure) appended to a
+// trajectory CSV.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +14,7 @@
 #include "commands.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
+#include "polyelastic/dem/triaxial.hpp"
 
 namespace polyelastic::app {
 
@@ -121,12 +124,95 @@ void add_isotropic(CLI::App& sim) {
   });
 }
 
+
+void add_triaxial(CLI::App& sim) {
+  auto* cmd = sim.add_subcommand(
+      "triaxial",
+      "Triaxial compression of an isotropic snapshot: friction switched on, constant compressive\n"
+      "eps_dot_z, sigma_xx = sigma_yy = p held by a PI servo; at each probe instance a copy is\n"
+      "relaxed to static (eps_z fixed, lateral p held) and its microstructure and linear-response\n"
+      "moduli are appended to DIR/trajectory.csv (docs/formats.md, Trajectory CSV). The running\n"
+      "state is saved to DIR/snapshot.txt after each instance: the same command again resumes.\n"
+      "Units: d = mean diameter, k_n, rho = 1; E* = k_n/d; tau = sqrt(m/k_n), m = rho pi d^3/6.");
+  auto o = std::make_shared<dem::TriaxialOptions>();
+  auto out = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  auto quiet = std::make_shared<bool>(false);
+  cmd->add_option("--from", o->from, "Isotropic snapshot to start from (simulate isotropic's DIR/snapshot.txt)");
+  cmd->add_option("--friction", o->mu, "Coulomb friction coefficient mu (> 0) of the shear phase")->required();
+  cmd->add_option("--out", *out, "Output directory (created); holding a run: resumed")->required();
+  cmd->add_option("--instances", o->instances,
+                  "Probe instances (>= 2): eps_q = 0, then geometric spacing up to max/5, then linear")
+      ->capture_default_str();
+  cmd->add_option("--max-strain", o->max_strain, "Deviatoric strain eps_q = eps_z - eps_x of the last instance")
+      ->capture_default_str();
+  cmd->add_option("--inertial-number", o->inertial_number,
+                  "Bound on I = eps_dot_z d sqrt(rho/p); eps_dot_z = 0.9 x bound x sqrt(p/rho)/d")
+      ->capture_default_str();
+  cmd->add_option("--pressure", o->pressure, "Lateral stress p/E* (default: the snapshot's target)");
+  cmd->add_option("--alpha-t", o->alpha_t, "k_t/k_n in [0, 1] (default: the snapshot's)");
+  cmd->add_option("--servo-time", o->servo_time, "Lateral servo time T, in tau (gain 1/(M T), M = 0.1 E*)")
+      ->capture_default_str();
+  cmd->add_option("--servo-integral-time", o->servo_integral_time, "Servo integral time T_i, in tau")
+      ->capture_default_str();
+  cmd->add_option("--relax-drag", o->relax.drag, "Drag while relaxing an instance to static, per tau")
+      ->capture_default_str();
+  cmd->add_option("--relax-max-time", o->relax.max_time,
+                  "Longest relaxation of an instance, in tau (then measured anyway; stderr says so)")
+      ->capture_default_str();
+  cmd->add_option("--unbalanced-tol", o->relax.unbalanced_tol,
+                  "Static criterion: mean |F_i| / mean |f_c| below this")->capture_default_str();
+  cmd->add_option("--ke-tol", o->relax.ke_tol, "Static criterion: E_kin / E_elastic below this")
+      ->capture_default_str();
+  cmd->add_flag("--sliding", o->sliding,
+                "Linear response: contacts at the Coulomb limit have no tangential stiffness "
+                "(default: all contacts stick)");
+  cmd->add_option("--threads", o->engine.threads, "OpenMP threads")->capture_default_str();
+  cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
+  cmd->add_flag("--quiet", *quiet, "No progress on stderr");
+  cmd->callback([=]() {
+    o->validate();
+    std::filesystem::create_directories(*out);
+    o->out_dir = *out;
+    if (!*quiet)
+      o->progress = [](const TrajectoryRow* row, const std::string& line) {
+        if (row) std::fprintf(stderr, "\r%-150s\n", line.c_str());
+        else std::fprintf(stderr, "\r%-150s", line.c_str());
+        std::fflush(stderr);
+      };
+    const dem::TriaxialSummary s = dem::run_triaxial(*o);
+    if (!*quiet) std::fprintf(stderr, "\n");
+    std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
+    std::printf("instances     %d of %d (%d present when started)\n", s.instances_done, o->instances,
+                s.resumed_from);
+    std::printf("eps_dot_z     %.4e per tau at p/E* = %.4e\n", s.eps_rate, s.p_lateral);
+    std::printf("steps         %lld, %.1f s wall\n", static_cast<long long>(s.steps), s.wall_seconds);
+    std::printf("wrote         %s, %s\n", s.trajectory_path.c_str(), s.snapshot_path.c_str());
+    if (*json) {
+      nlohmann::json j;
+      j["status"] = dem::to_string(s.status);
+      j["message"] = s.message;
+      j["instances_done"] = s.instances_done;
+      j["resumed_from"] = s.resumed_from;
+      j["eps_rate_per_tau"] = s.eps_rate;
+      j["p_over_estar"] = s.p_lateral;
+      j["steps"] = s.steps;
+      j["wall_seconds"] = s.wall_seconds;
+      j["trajectory"] = s.trajectory_path;
+      j["snapshot"] = s.snapshot_path;
+      std::printf("%s\n", j.dump().c_str());
+    }
+    if (s.status == dem::RunStatus::Failed) throw NumericalError(s.message);
+  });
+}
+
 }  // namespace
 
 void add_simulate(CLI::App& app) {
   auto* sim = app.add_subcommand("simulate", "Prepare packings with the embedded DEM engine");
   sim->require_subcommand(1);
   add_isotropic(*sim);
+  add_triaxial(*sim);
 }
 
 }  // namespace polyelastic::app

@@ -6,3 +6,6 @@ find_package(OpenMP QUIET)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(polyelastic_dem PUBLIC OpenMP::OpenMP_CXX)
 endif()
+# Triaxial protocol, dynamic strain probes and packing moduli (branch triaxial).
+target_sources(polyelastic_dem PRIVATE triaxial.cpp strain_probe.cpp packing.cpp)
+target_link_libraries(polyelastic_dem PUBLIC polyelastic::probe polyelastic::model)

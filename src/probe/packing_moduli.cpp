@@ -12,10 +12,6 @@ ModuliMethod moduli_method_from_name(const std::string& n) {
 }
 
 void PackingModuliOptions::validate() const {
-  if (method != ModuliMethod::Linear)
-    throw ConfigError(
-        "--method probe|both: the dynamic strain probes need the DEM engine, which is not "
-        "part of this build yet; use --method linear");
   contacts.validate();
   linear.validate();
 }
@@ -23,12 +19,26 @@ void PackingModuliOptions::validate() const {
 PackingModuli packing_moduli(const std::string& path, const PackingModuliOptions& opt) {
   opt.validate();
   const io::SpherePacking packing = io::read_lammps_dump(path);
+  if (opt.method != ModuliMethod::Linear)
+    throw InputError(path, 0,
+                     "--method probe|both runs the DEM engine on a project snapshot "
+                     "(polyelastic-snapshot); a LAMMPS dump has no velocities or contact history: "
+                     "use --method linear");
   if (opt.sliding)
     throw InputError(path, 0,
                      "--sliding needs the sliding state of each contact, which a LAMMPS sphere "
                      "dump does not carry (every contact is taken as sticking)");
   if (packing.size() == 0) throw InputError(path, 0, "the packing has no particle");
   const ContactNetwork net = io::sphere_network(packing, opt.contacts);
+  PackingModuliOptions o = opt;
+  o.sliding = false;
+  return network_moduli(net, packing.size(), path, o);
+}
+
+PackingModuli network_moduli(const ContactNetwork& net, int n_particles, const std::string& path,
+                             const PackingModuliOptions& opt) {
+  opt.contacts.validate();
+  opt.linear.validate();
   if (net.points.empty())
     throw InputError(path, 0,
                      "no two spheres overlap: the packing has no contact, hence no elastic "
@@ -36,7 +46,7 @@ PackingModuli packing_moduli(const std::string& path, const PackingModuliOptions
 
   PackingModuli out;
   out.source = path;
-  out.n_particles = packing.size();
+  out.n_particles = n_particles;
   out.mean_diameter = net.mean_diameter;
   out.estar = opt.contacts.kn / net.mean_diameter;
   out.micro = analyze(net);

@@ -2,3 +2,4 @@ polyelastic_test(dem
   SOURCES test_contact_law.cpp test_engine.cpp test_neighbor_list.cpp test_snapshot.cpp
           test_isotropic.cpp
   DEPS polyelastic::dem)
+polyelastic_test(triaxial SOURCES test_triaxial.cpp DEPS polyelastic::dem)

@@ -56,8 +56,8 @@ TEST(PackingModuli, RejectsWhatItCannotDo) {
   opt.method = ModuliMethod::Probe;
   try {
     packing_moduli(kShipped, opt);
-    ADD_FAILURE() << "probe method accepted";
-  } catch (const ConfigError& e) {
+    ADD_FAILURE() << "probe method accepted for a LAMMPS dump";
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("DEM engine"), std::string::npos);
   }
   opt.method = moduli_method_from_name("linear");

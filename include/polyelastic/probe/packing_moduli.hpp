@@ -16,8 +16,9 @@ enum class ModuliMethod { Linear, Probe, Both };
 ModuliMethod moduli_method_from_name(const std::string& name);
 
 struct PackingModuliOptions {
-  /// Only Linear is available; Probe and Both need the DEM engine and are
-  /// rejected by validate() with a ConfigError saying so.
+  /// Probe and Both need the DEM engine and a project snapshot (dem::
+  /// measure_packing); packing_moduli() itself measures the linear response
+  /// only and refuses them for a LAMMPS dump (InputError).
   ModuliMethod method = ModuliMethod::Linear;
   io::SphereNetworkOptions contacts;  ///< k_n, alpha_t, frictional (rattler rule)
   LinearResponseOptions linear;
@@ -47,5 +48,11 @@ struct PackingModuli {
 /// Throws InputError for unreadable input or a packing without contacts,
 /// ConfigError for invalid options, NumericalError for a singular network.
 PackingModuli packing_moduli(const std::string& path, const PackingModuliOptions& opt);
+
+/// The same measurement for a contact network already built (e.g. by the DEM
+/// engine from a snapshot); `source` names it in messages. opt.sliding uses
+/// the networks' sliding flags.
+PackingModuli network_moduli(const ContactNetwork& net, int n_particles, const std::string& source,
+                             const PackingModuliOptions& opt);
 
 }  // namespace polyelastic::probe

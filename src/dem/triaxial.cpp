@@ -1,0 +1,384 @@
+#include "polyelastic/dem/triaxial.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/elasticity/voigt.hpp"
+#include "polyelastic/micro/microstructure.hpp"
+
+namespace polyelastic::dem {
+
+void RelaxOptions::validate() const {
+  if (!(drag >= 0) || !std::isfinite(drag)) throw ConfigError("relaxation drag must be >= 0");
+  if (!(ke_tol > 0) || !(unbalanced_tol > 0) || !(stress_tol > 0))
+    throw ConfigError("relaxation tolerances must be positive");
+  if (!(check_interval > 0) || !(max_time >= check_interval))
+    throw ConfigError("relaxation check interval must be positive and below the maximum time");
+  if (stable_checks < 1) throw ConfigError("relaxation stable_checks must be >= 1");
+}
+
+LateralServo::LateralServo(double p, double modulus, double time, double integral_time,
+                           double max_rate)
+    : p_(p), gain_(1.0 / (modulus * time)), ti_(integral_time), max_rate_(max_rate) {}
+
+Eigen::Matrix3d LateralServo::update(const Eigen::Matrix3d& s, double axial_rate, double dt) {
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  for (int k = 0; k < 2; ++k) {
+    const double e = gain_ * (s(k, k) - p_);
+    // Anti-windup: the integral only moves while the output is not saturated.
+    const double out = e + integral_[k];
+    if (std::abs(out) < max_rate_) integral_[k] += e * dt / ti_;
+    L(k, k) = std::clamp(e + integral_[k], -max_rate_, max_rate_);
+  }
+  L(2, 2) = -axial_rate;
+  return L;
+}
+
+void TriaxialOptions::validate() const {
+  if (!(mu > 0) || !std::isfinite(mu)) throw ConfigError("--friction must be positive");
+  if (alpha_t > 1) throw ConfigError("--alpha-t must be in [0, 1]");
+  if (!(pressure < 0.01)) throw ConfigError("--pressure must be below 1e-2 E* (rigid-particle regime)");
+  if (instances < 2) throw ConfigError("--instances must be >= 2");
+  if (!(max_strain > 0) || max_strain > 1) throw ConfigError("--max-strain must be in (0, 1]");
+  if (!(inertial_number > 0) || inertial_number > 0.1)
+    throw ConfigError("--inertial-number must be in (0, 0.1] (quasi-static: paper < 1e-3)");
+  if (!(rate_fraction > 0) || rate_fraction > 1) throw ConfigError("rate_fraction must be in (0, 1]");
+  if (!(servo_modulus > 0) || !(servo_time > 0) || !(servo_integral_time > 0))
+    throw ConfigError("servo modulus, time and integral time must be positive");
+  if (!(loading_drag >= 0)) throw ConfigError("loading drag must be >= 0");
+  if (shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
+  relax.validate();
+  linear.validate();
+}
+
+std::vector<double> instance_strains(int n, double max_strain) {
+  std::vector<double> t{0.0};
+  const int n_geo = (n - 1) / 2, n_lin = n - 1 - n_geo;
+  const double lo = max_strain / 300, mid = max_strain / 5;
+  for (int k = 0; k < n_geo; ++k)
+    t.push_back(n_geo == 1 ? mid : lo * std::pow(mid / lo, double(k) / (n_geo - 1)));
+  const double start = n_geo > 0 ? mid : 0.0;
+  for (int k = 1; k <= n_lin; ++k) t.push_back(start + (max_strain - start) * k / n_lin);
+  return t;
+}
+
+namespace {
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+double meta_or(const std::map<std::string, std::string>& m, const std::string& k, double def) {
+  auto it = m.find(k);
+  if (it == m.end()) return def;
+  try {
+    return std::stod(it->second);
+  } catch (...) {
+    throw ConfigError("snapshot metadata '" + k + "' is not a number: " + it->second);
+  }
+}
+
+// Compressive-positive logarithmic strains of the cell against h0 (diagonal).
+Eigen::Vector3d cell_strain(const PeriodicCell& c, const Eigen::Vector3d& h0) {
+  Eigen::Vector3d e;
+  for (int k = 0; k < 3; ++k) e[k] = -std::log(c.h()(k, k) / h0[k]);
+  return e;
+}
+
+struct StressState {
+  double p = 0, q = 0;
+};
+StressState stress_state(const Eigen::Matrix3d& s) {
+  // Paper: q = (sigma_1 - sigma_2) / 3, axis 1 = z, sigma_2 the lateral mean.
+  return {s.trace() / 3.0, (s(2, 2) - 0.5 * (s(0, 0) + s(1, 1))) / 3.0};
+}
+
+}  // namespace
+
+bool load_triaxial(Engine& eng, LateralServo& servo, double axial_rate, std::int64_t steps) {
+  const std::int64_t chunk = 10;
+  for (std::int64_t s = 0; s < steps; s += chunk) {
+    const std::int64_t n = std::min(chunk, steps - s);
+    eng.set_velocity_gradient(servo.update(eng.stress() / eng.estar(), axial_rate, n * eng.dt()));
+    eng.run(n);
+    if (eng.failed()) return false;
+  }
+  return true;
+}
+
+bool relax_to_static(Engine& eng, double p_lateral, const RelaxOptions& opt,
+                     const TriaxialOptions& so, double* time_tau) {
+  const double tau = eng.time_unit(), dt = eng.dt();
+  const std::int64_t chunk = 10;
+  const std::int64_t per_check =
+      std::max<std::int64_t>(chunk, std::llround(opt.check_interval * tau / dt) / chunk * chunk);
+  const std::int64_t max_steps = std::llround(opt.max_time * tau / dt);
+  LateralServo servo(p_lateral, so.servo_modulus, so.servo_time * tau, so.servo_integral_time * tau,
+                     1e-4 / tau);
+  const bool held = p_lateral > 0;
+  if (!held) eng.set_velocity_gradient(Eigen::Matrix3d::Zero());
+  int stable = 0, last_nc = -1;
+  bool ok = false;
+  std::int64_t s = 0;
+  for (; s < max_steps && !ok;) {
+    if (held) eng.set_velocity_gradient(servo.update(eng.stress() / eng.estar(), 0.0, chunk * dt));
+    eng.run(chunk);
+    s += chunk;
+    if (eng.failed()) throw NumericalError("relaxation failed: " + eng.failure());
+    if (s % per_check != 0) continue;
+    const int nc = eng.n_contacts();
+    stable = nc == last_nc ? stable + 1 : 0;
+    last_nc = nc;
+    const double el = eng.elastic_energy();
+    bool st = el > 0 && eng.kinetic_energy() / el < opt.ke_tol &&
+              eng.unbalanced_force_ratio() < opt.unbalanced_tol && stable >= opt.stable_checks;
+    if (held) {
+      const Eigen::Matrix3d sig = eng.stress() / eng.estar();
+      st = st && std::abs(sig(0, 0) / p_lateral - 1) < opt.stress_tol &&
+           std::abs(sig(1, 1) / p_lateral - 1) < opt.stress_tol;
+    }
+    ok = st;
+  }
+  eng.set_velocity_gradient(Eigen::Matrix3d::Zero());
+  if (time_tau) *time_tau = s * dt / tau;
+  return ok;
+}
+
+TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
+  opt.validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto wall = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  TriaxialSummary sum;
+  const bool write = !opt.out_dir.empty();
+  const std::string traj_path = write ? opt.out_dir + "/trajectory.csv" : "";
+  const std::string snap_path = write ? opt.out_dir + "/snapshot.txt" : "";
+  sum.trajectory_path = traj_path;
+  sum.snapshot_path = snap_path;
+
+  // Start or resume.
+  Snapshot snap;
+  int next = 0;
+  bool resumed = false;
+  if (write && std::filesystem::exists(snap_path)) {
+    snap = read_snapshot(snap_path);
+    auto it = snap.metadata.find("protocol");
+    if (it == snap.metadata.end() || it->second != "triaxial")
+      throw ConfigError(snap_path + " exists but is not a triaxial snapshot: use an empty --out");
+    const int done = static_cast<int>(meta_or(snap.metadata, "instances_done", -1));
+    if (std::abs(meta_or(snap.metadata, "mu", -1) - opt.mu) > 1e-12 ||
+        static_cast<int>(meta_or(snap.metadata, "instances", -1)) != opt.instances ||
+        std::abs(meta_or(snap.metadata, "max_strain", -1) - opt.max_strain) > 1e-12)
+      throw ConfigError(snap_path +
+                        ": the run there has other --friction/--instances/--max-strain; resume "
+                        "it with the same options or use another --out");
+    int rows = 0;
+    if (std::filesystem::exists(traj_path)) rows = static_cast<int>(read_trajectory(traj_path).rows.size());
+    if (rows < done)
+      throw InputError(traj_path, 0,
+                       "has " + std::to_string(rows) + " rows but the snapshot says " +
+                           std::to_string(done) + " instances were finished");
+    // A row appended just before a kill, whose snapshot was not written: keep
+    // it and go on from the older state to the next instance.
+    next = rows;
+    resumed = true;
+  } else {
+    if (write && std::filesystem::exists(traj_path))
+      throw ConfigError(traj_path + " exists without a triaxial snapshot beside it: use an empty --out");
+    if (opt.from.empty()) throw ConfigError("--from: an isotropic snapshot is required");
+    snap = read_snapshot(opt.from);
+  }
+  sum.resumed_from = next;
+  const auto& md = snap.metadata;
+
+  EngineOptions eo = opt.engine;
+  eo.kn = meta_or(md, "kn", eo.kn);
+  eo.alpha_t = opt.alpha_t >= 0 ? opt.alpha_t : meta_or(md, "alpha_t", eo.alpha_t);
+  eo.mu = opt.mu;
+  eo.restitution = meta_or(md, "restitution", eo.restitution);
+  eo.tangential_damping = meta_or(md, "tangential_damping", eo.tangential_damping);
+  eo.density = meta_or(md, "density", eo.density);
+  eo.drag = opt.loading_drag;
+  eo.dt_fraction = meta_or(md, "dt_tau", eo.dt_fraction);
+  Engine eng(snap.scene, eo);
+  const double tau = eng.time_unit(), estar = eng.estar();
+  const double d = eo.kn / estar;  // mean diameter
+
+  Eigen::Vector3d h0;
+  double p_lat;
+  if (resumed) {
+    h0 = {meta_or(md, "h0_xx", 0), meta_or(md, "h0_yy", 0), meta_or(md, "h0_zz", 0)};
+    p_lat = meta_or(md, "p_lateral", 0);
+  } else {
+    const Eigen::Matrix3d h = snap.scene.cell.h();
+    if (!(h - Eigen::Matrix3d(h.diagonal().asDiagonal())).isZero(1e-12 * h.norm()))
+      throw InputError(opt.from, 0, "the cell is not rectangular: triaxial compression needs an axis-aligned cell");
+    h0 = h.diagonal();
+    p_lat = opt.pressure > 0 ? opt.pressure
+                             : meta_or(md, "p_over_estar_target", eng.pressure() / estar);
+  }
+  if (!(p_lat > 0)) throw ConfigError("lateral pressure must be positive");
+  // I = eps_dot d sqrt(rho / p) <= bound at p >= p_lateral (code units: rate per code time).
+  const double rate = opt.rate_fraction * opt.inertial_number * std::sqrt(p_lat * estar / eo.density) / d;
+  sum.eps_rate = rate * tau;
+  sum.p_lateral = p_lat;
+  LateralServo servo(p_lat, opt.servo_modulus, opt.servo_time * tau, opt.servo_integral_time * tau,
+                     20 * rate);
+  if (resumed) {
+    servo.set_integral(0, meta_or(md, "servo_integral_x", 0));
+    servo.set_integral(1, meta_or(md, "servo_integral_y", 0));
+  }
+
+  const std::vector<double> targets = instance_strains(opt.instances, opt.max_strain);
+  std::map<std::string, std::string> tmeta = {
+      {"shape", opt.shape},
+      {"alpha_t", num(eo.alpha_t)},
+      {"k_n", num(eo.kn)},
+      {"d_definition", "mean sphere diameter"},
+      {"p_over_estar", num(p_lat)},
+      {"seed", md.count("seed") ? md.at("seed") : "unknown"},
+      {"mu", num(opt.mu)},
+      {"version", "polyelastic 0.1.0"},
+      {"protocol", "triaxial: imposed eps_dot_z, sigma_xx = sigma_yy = p (PI servo); probes relaxed at fixed eps_z, lateral p held"},
+      {"eps_rate_per_tau", num(rate * tau)},
+      {"inertial_number_bound", num(opt.inertial_number)},
+      {"moduli", std::string("static linear response, ") +
+                     (opt.sliding ? "sliding contacts without k_t" : "all contacts sticking") +
+                     ", prestress neglected"},
+      {"z_zc_rattlers", "non-rattlers (fewer than 2 force-bearing contacts, iterated)"},
+      {"strain", "logarithmic, compressive positive; eps_q = eps_z - (eps_x + eps_y)/2"},
+      {"source", opt.from.empty() ? "resumed" : opt.from}};
+
+  auto save = [&](int done) {
+    if (!write) return;
+    Snapshot s;
+    s.scene = eng.scene();
+    s.metadata = {{"protocol", "triaxial"},
+                  {"instances_done", std::to_string(done)},
+                  {"instances", std::to_string(opt.instances)},
+                  {"max_strain", num(opt.max_strain)},
+                  {"mu", num(opt.mu)},
+                  {"kn", num(eo.kn)},
+                  {"alpha_t", num(eo.alpha_t)},
+                  {"restitution", num(eo.restitution)},
+                  {"tangential_damping", num(eo.tangential_damping)},
+                  {"density", num(eo.density)},
+                  {"dt_tau", num(eo.dt_fraction)},
+                  {"p_lateral", num(p_lat)},
+                  {"p_over_estar_target", num(p_lat)},
+                  {"h0_xx", num(h0[0])},
+                  {"h0_yy", num(h0[1])},
+                  {"h0_zz", num(h0[2])},
+                  {"servo_integral_x", num(servo.integral(0))},
+                  {"servo_integral_y", num(servo.integral(1))},
+                  {"eps_rate_per_tau", num(rate * tau)},
+                  {"seed", md.count("seed") ? md.at("seed") : "unknown"},
+                  {"source", opt.from.empty() ? (md.count("source") ? md.at("source") : "") : opt.from}};
+    write_snapshot(snap_path, s);
+  };
+
+  auto measure = [&](int k) {
+    EngineOptions ro = eo;
+    ro.drag = opt.relax.drag;
+    Engine copy(eng.scene(), ro);
+    double trelax = 0;
+    const bool ok = relax_to_static(copy, p_lat, opt.relax, opt, &trelax);
+    const ContactNetwork net = copy.contact_network();
+    const Microstructure m = analyze(net);
+    probe::LinearResponseOptions lin = opt.linear;
+    if (lin.rattler_min_contacts < 0) lin.rattler_min_contacts = m.rattler_min_contacts;
+    lin.sliding_drops_tangential = opt.sliding;
+    lin.keep_all_fields = false;
+    const probe::LinearResponse r = probe::linear_response(net, lin);
+    const Voigt6 c = r.voigt / estar;
+    const TIModuli ti = ti_entries(c);
+    const Eigen::Vector3d e = cell_strain(copy.cell(), h0);
+    const StressState ss = stress_state(copy.stress() / estar);
+    TrajectoryRow row;
+    row.eps_z = e[2];
+    row.eps_q = e[2] - 0.5 * (e[0] + e[1]);
+    row.p_over_estar = ss.p;
+    row.q_over_p = ss.q / ss.p;
+    row.phi = m.phi;
+    row.z = m.z_nonrattler;
+    row.zc = m.zc_nonrattler;
+    row.n_simple = m.n_simple;
+    row.n_double = m.n_double;
+    row.n_triple = m.n_triple;
+    row.n_particles = m.n_particles;
+    row.n_rattlers = m.n_rattlers;
+    row.ac = m.ac;
+    row.C11 = ti.C11; row.C22 = ti.C22; row.C12 = ti.C12;
+    row.C23 = ti.C23; row.C44 = ti.C44; row.C55 = ti.C55;
+    row.K = ti.K();
+    row.sym_residual = ti.sym_residual();
+    row.xi = r.nonaffinity.xi;
+    // Of the loading at this instance (k = 0: the rate about to be imposed).
+    row.inertial_number = rate * d * std::sqrt(eo.density / (eng.pressure()));
+    row.method = "static";
+    if (write) append_trajectory_row(traj_path, tmeta, row);
+    sum.rows.push_back(row);
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "instance %d/%d  eps_q %.4g  q/p %.4f  phi %.4f  Zc %.3f  ac %.4f  K %.4g  "
+                  "C11 %.4g  I %.2e  relax %.0f tau%s",
+                  k + 1, opt.instances, row.eps_q, row.q_over_p, row.phi, row.zc, row.ac, row.K,
+                  row.C11, row.inertial_number, trelax, ok ? "" : " (NOT static: max time)");
+    if (opt.progress) opt.progress(&row, line);
+  };
+
+  const std::int64_t chunk = 10;
+  double last_status = 0;
+  const double eps_start = [&] {
+    const Eigen::Vector3d e = cell_strain(eng.cell(), h0);
+    return e[2] - 0.5 * (e[0] + e[1]);
+  }();
+  int measured = 0;
+  while (next < opt.instances && (opt.stop_after < 0 || measured < opt.stop_after)) {
+    const Eigen::Vector3d e = cell_strain(eng.cell(), h0);
+    const double eq = e[2] - 0.5 * (e[0] + e[1]);
+    if (eq >= targets[next] - 1e-15) {
+      measure(next);
+      ++next;
+      ++measured;
+      save(next);
+      continue;
+    }
+    if (!load_triaxial(eng, servo, rate, chunk)) {
+      sum.status = RunStatus::Failed;
+      sum.message = eng.failure() + "; resume from the last snapshot";
+      break;
+    }
+    if (opt.progress && wall() - last_status > opt.progress_interval) {
+      last_status = wall();
+      const StressState ss = stress_state(eng.stress() / estar);
+      const double frac = (eq - eps_start) / std::max(1e-12, opt.max_strain - eps_start);
+      const double eta = frac > 1e-6 ? wall() * (1 - frac) / frac : NAN;
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "eps_q %.5f  eps_z %.5f  q/p %.4f  p/E* %.4e  sxx/p-1 %+.1e  syy/p-1 %+.1e  "
+                    "next instance %d  ETA %.0f s",
+                    eq, e[2], ss.q / ss.p, ss.p, eng.stress()(0, 0) / estar / p_lat - 1,
+                    eng.stress()(1, 1) / estar / p_lat - 1, next + 1, eta);
+      opt.progress(nullptr, line);
+    }
+  }
+  sum.instances_done = next;
+  sum.steps = eng.steps();
+  if (sum.status != RunStatus::Failed) {
+    sum.status = next >= opt.instances ? RunStatus::Converged : RunStatus::NotConverged;
+    sum.message = next >= opt.instances ? "all instances measured" : "stopped early";
+  }
+  sum.wall_seconds = wall();
+  return sum;
+}
+
+}  // namespace polyelastic::dem

@@ -1,0 +1,236 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <unistd.h>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/protocol.hpp"
+#include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/dem/strain_probe.hpp"
+#include "polyelastic/dem/triaxial.hpp"
+#include "polyelastic/model/trajectory.hpp"
+#include "polyelastic/probe/linear_response.hpp"
+
+using namespace polyelastic;
+using namespace polyelastic::dem;
+
+namespace {
+
+// FCC crystal of n^3 cubic cells of side a, equal spheres of diameter 1 with
+// nearest-neighbour distance a / sqrt(2) = 1 - overlap.
+Scene fcc(int n, double overlap) {
+  const double a = std::sqrt(2.0) * (1.0 - overlap);
+  Scene s;
+  s.cell = PeriodicCell::cubic(n * a);
+  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k)
+        for (const auto& b : basis)
+          s.particles.add(a * Eigen::Vector3d(i + b[0] + 0.25, j + b[1] + 0.25, k + b[2] + 0.25), 0.5, 1.0);
+  return s;
+}
+
+// Affine stiffness of central springs k_n from the contact sum, in Voigt
+// order: C_abcd = (1/V) sum_c k_n l^2 n_a n_b n_c n_d (exact for a Bravais
+// lattice, whose particles are centres of inversion and so move affinely).
+Voigt6 contact_sum_stiffness(const Engine& e) {
+  static const int ia[6] = {0, 1, 2, 1, 2, 0}, ib[6] = {0, 1, 2, 2, 0, 1};
+  const ContactNetwork net = e.contact_network();
+  Voigt6 c = Voigt6::Zero();
+  for (const ContactPoint& p : net.points) {
+    const Eigen::Vector3d& l = p.branch;
+    const Eigen::Vector3d n = l.normalized();
+    for (int r = 0; r < 6; ++r)
+      for (int q = 0; q < 6; ++q)
+        c(r, q) += p.kn * l.squaredNorm() * n[ia[r]] * n[ib[r]] * n[ia[q]] * n[ib[q]];
+  }
+  return c / net.cell.volume();
+}
+
+}  // namespace
+
+// Issue 4: the lateral stress servo against a closed form. Under imposed
+// eps_zz with sigma_xx = sigma_yy held, a TI (here cubic) elastic body has
+// lateral strain eps_xx = -C12 / (C22 + C23) eps_zz and axial stress
+// increment (C11 - 2 C12^2 / (C22 + C23)) eps_zz (paper Eq. 4, third line,
+// axis 1 = z). The C_ij are taken from the contact sum of the crystal.
+TEST(TriaxialServo, FccCrystalFollowsTheClosedFormLateralStrain) {
+  EngineOptions eo;
+  eo.mu = 0;
+  eo.drag = 0.05;
+  Engine eng(fcc(3, 5e-4), eo);
+  const Voigt6 C = contact_sum_stiffness(eng) / eng.estar();
+  // axis 1 = z (Voigt 2), axes 2, 3 = x, y.
+  const double C11 = C(2, 2), C12 = C(2, 0), C22 = C(0, 0), C23 = C(0, 1);
+  EXPECT_NEAR(C12 / (C22 + C23), 1.0 / 3.0, 1e-3);  // FCC central springs: Cauchy, C12 = C23 = C22/2
+  const double tau = eng.time_unit();
+  const Eigen::Matrix3d s0 = eng.stress() / eng.estar();
+  const double p = s0(0, 0);
+  const Eigen::Vector3d h0 = eng.cell().h().diagonal();
+  LateralServo servo(p, 0.1, 20 * tau, 200 * tau, 1e-4 / tau);
+  const double rate = 1e-5 / tau, eps_target = 1e-3;
+  const auto steps = static_cast<std::int64_t>(std::llround(eps_target / rate / eng.dt()));
+  ASSERT_TRUE(load_triaxial(eng, servo, rate, steps));
+  ASSERT_TRUE(load_triaxial(eng, servo, 0.0, 20000));  // axial strain held: servo settles
+  const Eigen::Vector3d h = eng.cell().h().diagonal();
+  const double ez = -std::log(h[2] / h0[2]), ex = -std::log(h[0] / h0[0]), ey = -std::log(h[1] / h0[1]);
+  const Eigen::Matrix3d s = eng.stress() / eng.estar();
+  EXPECT_NEAR(ez, eps_target, 1e-3 * eps_target);
+  EXPECT_NEAR(s(0, 0) / p, 1.0, 1e-4);
+  EXPECT_NEAR(s(1, 1) / p, 1.0, 1e-4);
+  const double ex_expected = -C12 / (C22 + C23) * ez;
+  EXPECT_NEAR(ex / ex_expected, 1.0, 1e-2) << "ex " << ex << " expected " << ex_expected;
+  EXPECT_NEAR(ey / ex_expected, 1.0, 1e-2);
+  const double dsz_expected = (C11 - 2 * C12 * C12 / (C22 + C23)) * ez;
+  EXPECT_NEAR((s(2, 2) - s0(2, 2)) / dsz_expected, 1.0, 1e-2);
+  std::printf("FCC: eps_z %.4e  eps_x %.6e (closed form %.6e)  d sigma_zz %.6e (closed form %.6e)\n",
+              ez, ex, ex_expected, s(2, 2) - s0(2, 2), dsz_expected);
+}
+
+TEST(Triaxial, InstanceSpacingResolvesSmallStrainsAndEndsAtMax) {
+  const std::vector<double> t = instance_strains(16, 0.3);
+  ASSERT_EQ(t.size(), 16u);
+  EXPECT_EQ(t[0], 0.0);
+  EXPECT_NEAR(t[1], 1e-3, 1e-15);
+  EXPECT_NEAR(t.back(), 0.3, 1e-15);
+  for (std::size_t k = 1; k < t.size(); ++k) EXPECT_GT(t[k], t[k - 1]);
+  EXPECT_LT(t[4], 0.01);  // four instances below 1 % strain
+}
+
+TEST(Triaxial, RejectsBadRequests) {
+  int line = 0;
+  auto bad = [&line](auto f) {
+    TriaxialOptions o;
+    f(o);
+    ++line;
+    EXPECT_THROW(o.validate(), ConfigError) << "request " << line;
+  };
+  bad([](TriaxialOptions& o) { o.mu = 0; });
+  bad([](TriaxialOptions& o) { o.instances = 1; });
+  bad([](TriaxialOptions& o) { o.max_strain = 0; });
+  bad([](TriaxialOptions& o) { o.inertial_number = 0.5; });
+  bad([](TriaxialOptions& o) { o.relax.max_time = 0; });
+  bad([](TriaxialOptions& o) { o.shape = "cube"; });
+  StrainProbeOptions sp;
+  sp.strain = 1e-4;
+  EXPECT_THROW(sp.validate(), ConfigError);
+}
+
+namespace {
+
+// A jammed frictionless packing of 216 spheres at p/E* = 1e-4 (isotropic
+// protocol, shortened rates), made once for the tests below.
+const std::string& small_packing() {
+  static const std::string path = [] {
+    const std::string dir = ::testing::TempDir() + "/triaxial_iso_" + std::to_string(::getpid());
+    std::filesystem::create_directories(dir);
+    IsotropicOptions o;
+    o.n_particles = 216;
+    o.seed = 3;
+    o.pressure = 1e-4;
+    o.out_dir = dir;
+    const IsotropicSummary s = run_isotropic(o);
+    EXPECT_EQ(s.status, RunStatus::Converged) << s.message;
+    return s.snapshot_path;
+  }();
+  return path;
+}
+
+double max_rel_diff(const TIModuli& a, const TIModuli& b) {
+  const double x[7] = {a.C11, a.C22, a.C12, a.C23, a.C44, a.C55, a.K()};
+  const double y[7] = {b.C11, b.C22, b.C12, b.C23, b.C44, b.C55, b.K()};
+  double m = 0;
+  for (int k = 0; k < 7; ++k) m = std::max(m, std::abs(x[k] - y[k]) / std::abs(y[k]));
+  return m;
+}
+
+}  // namespace
+
+// Issue 4 acceptance: linear response and dynamic probes agree within 2 % on
+// every TI modulus of a jammed frictional packing; Eq. 6 residual < 1 % at the
+// isotropic state. Friction is switched on in the frictionless-made packing,
+// so every contact sticks with zero tangential history (the assumption of the
+// linear response); the probes include the prestress stiffness (order
+// p / E* = 1e-4 relative) which the linear response neglects.
+TEST(StrainProbe, AgreesWithLinearResponseOnAJammedFrictionalPacking) {
+  const Snapshot snap = read_snapshot(small_packing());
+  EngineOptions eo;
+  eo.mu = 0.3;
+  const Engine eng(snap.scene, eo);
+  const ContactNetwork net = eng.contact_network();
+  const probe::LinearResponse lr = probe::linear_response(net);
+  const Voigt6 cl = lr.voigt / eng.estar();
+  const TIModuli tl = ti_entries(cl);
+  StrainProbeOptions po;
+  const StrainProbeResult pr = strain_probe_moduli(snap.scene, eo, po);
+  std::printf("linear: C11 %.5f C22 %.5f C12 %.5f C23 %.5f C44 %.5f C55 %.5f K %.5f  Eq6 %.4f\n",
+              tl.C11, tl.C22, tl.C12, tl.C23, tl.C44, tl.C55, tl.K(), tl.sym_residual());
+  std::printf("probe:  C11 %.5f C22 %.5f C12 %.5f C23 %.5f C44 %.5f C55 %.5f K %.5f  Eq6 %.4f  "
+              "(%.2f s, Ek/Ee %.1e)\n",
+              pr.ti.C11, pr.ti.C22, pr.ti.C12, pr.ti.C23, pr.ti.C44, pr.ti.C55, pr.ti.K(),
+              pr.sym_residual, pr.seconds, pr.max_ke_ratio);
+  EXPECT_LT(max_rel_diff(pr.ti, tl), 0.02);
+  // Eq. 6 at the isotropic state, (C22 - C23 - 2 C44) / C44 with axis 1 taken
+  // along each of x, y, z in turn and the entries averaged over the three
+  // (a cubic average: it does not imply Eq. 6, which is the isotropy
+  // condition C_aaaa - C_aabb = 2 C_abab; it only reduces sampling noise).
+  auto eq6_cubic = [](const Voigt6& c) {
+    const double caaaa = (c(0, 0) + c(1, 1) + c(2, 2)) / 3;
+    const double caabb = (c(0, 1) + c(1, 2) + c(0, 2)) / 3;
+    const double cabab = (c(3, 3) + c(4, 4) + c(5, 5)) / 3;
+    return (caaaa - caabb - 2 * cabab) / cabab;
+  };
+  std::printf("Eq. 6 residual: linear %.4f (z axis %.4f), probe %.4f (z axis %.4f)\n", eq6_cubic(cl),
+              tl.sym_residual(), eq6_cubic(pr.voigt), pr.sym_residual);
+  EXPECT_LT(std::abs(eq6_cubic(cl)), 0.01);
+  EXPECT_LT(std::abs(eq6_cubic(pr.voigt)), 0.01);
+}
+
+// The triaxial protocol writes its rows as it goes and a stopped run started
+// again continues to the same rows as an uninterrupted one.
+TEST(Triaxial, StoppedRunResumesToTheSameRows) {
+  const std::string base = ::testing::TempDir() + "/triaxial_run_" + std::to_string(::getpid());
+  std::filesystem::remove_all(base);
+  TriaxialOptions o;
+  o.from = small_packing();
+  o.mu = 0.3;
+  o.instances = 3;
+  o.max_strain = 0.003;
+  o.inertial_number = 1e-2;  // a fast test; the physics runs use 1e-3
+  o.relax.max_time = 500;
+  o.out_dir = base + "/a";
+  std::filesystem::create_directories(o.out_dir);
+  const TriaxialSummary full = run_triaxial(o);
+  ASSERT_EQ(full.instances_done, 3) << full.message;
+  o.out_dir = base + "/b";
+  std::filesystem::create_directories(o.out_dir);
+  o.stop_after = 2;
+  const TriaxialSummary first = run_triaxial(o);
+  EXPECT_EQ(first.instances_done, 2);
+  EXPECT_EQ(read_trajectory(o.out_dir + "/trajectory.csv").rows.size(), 2u);
+  o.stop_after = -1;
+  o.from.clear();  // resuming needs only the directory
+  const TriaxialSummary second = run_triaxial(o);
+  EXPECT_EQ(second.resumed_from, 2);
+  const Trajectory ta = read_trajectory(base + "/a/trajectory.csv");
+  const Trajectory tb = read_trajectory(base + "/b/trajectory.csv");
+  ASSERT_EQ(ta.rows.size(), 3u);
+  ASSERT_EQ(tb.rows.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_DOUBLE_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q);
+    EXPECT_DOUBLE_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p);
+    EXPECT_DOUBLE_EQ(ta.rows[k].C11, tb.rows[k].C11);
+  }
+  EXPECT_EQ(ta.meta("mu").value_or(""), "0.29999999999999999");
+  EXPECT_TRUE(ta.meta("shape").has_value());
+  // Under axial compression q/p rises from ~0 and the lateral stress is held.
+  EXPECT_LT(std::abs(ta.rows[0].q_over_p), 0.02);
+  EXPECT_GT(ta.rows[2].q_over_p, ta.rows[0].q_over_p + 0.02);
+  EXPECT_GT(ta.rows[2].eps_q, 0.003 - 1e-4);
+  for (const auto& r : ta.rows) EXPECT_LE(r.inertial_number, 1e-2);
+  std::filesystem::remove_all(base);
+}
