@@ -3,3 +3,6 @@ add_executable(bench_invert bench_invert.cpp)
 target_link_libraries(bench_invert PRIVATE polyelastic::inverse benchmark::benchmark GSL::gsl polyelastic_warnings)
 add_executable(bench_linear_response bench_linear_response.cpp)
 target_link_libraries(bench_linear_response PRIVATE polyelastic::probe polyelastic::io benchmark::benchmark polyelastic_warnings)
+# dem: peer comparison driver for bench/bench_vs_lammps.sh (plain executable).
+add_executable(dem_scene dem_scene.cpp)
+target_link_libraries(dem_scene PRIVATE polyelastic::dem polyelastic_warnings)
