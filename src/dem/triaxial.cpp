@@ -297,7 +297,27 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     if (lin.rattler_min_contacts < 0) lin.rattler_min_contacts = m.rattler_min_contacts;
     lin.sliding_drops_tangential = opt.sliding;
     lin.keep_all_fields = false;
-    const probe::LinearResponse r = probe::linear_response(net, lin);
+    // A frictional network may hold a floppy cluster (e.g. particles with two
+    // or three contacts arranged as a mechanism) that the rule "fewer than 2
+    // contacts" leaves in; the factorisation then reports a zero pivot.
+    // Retry with the stricter rules 3 and 4 (= d + 1), and say so in the
+    // method column; the microstructure columns keep the rule of micro::analyze.
+    std::string method = "static";
+    probe::LinearResponse r;
+    for (;;) {
+      try {
+        r = probe::linear_response(net, lin);
+        break;
+      } catch (const NumericalError& err) {
+        if (lin.rattler_min_contacts >= 4) throw;
+        ++lin.rattler_min_contacts;
+        method = "static(rattlers<" + std::to_string(lin.rattler_min_contacts) + ")";
+        if (opt.progress)
+          opt.progress(nullptr, std::string("instance ") + std::to_string(k + 1) + ": " + err.what() +
+                                    "; retrying with rattlers = fewer than " +
+                                    std::to_string(lin.rattler_min_contacts) + " contacts\n");
+      }
+    }
     const Voigt6 c = r.voigt / estar;
     const TIModuli ti = ti_entries(c);
     const Eigen::Vector3d e = cell_strain(copy.cell(), h0);
@@ -323,7 +343,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     row.xi = r.nonaffinity.xi;
     // Of the loading at this instance (k = 0: the rate about to be imposed).
     row.inertial_number = rate * d * std::sqrt(eo.density / (eng.pressure()));
-    row.method = "static";
+    row.method = method;
     if (write) append_trajectory_row(traj_path, tmeta, row);
     sum.rows.push_back(row);
     char line[400];
