@@ -22,7 +22,10 @@
 namespace polyelastic::dem {
 
 struct StrainProbeOptions {
-  double strain = 1e-6;       ///< increment delta (<= 1e-5: the linear regime of paper Sect. 4)
+  /// Increment delta (<= 1e-5, paper Sect. 4). Default 1e-7: at p/E* = 1e-4 (N = 1000, mu = 0.3
+  /// sticking) the probes differ from the linear response by 0.4 % at 1e-7, 1.8 % at 1e-6 and
+  /// 16 % at 1e-5 (contacts open and close: overlaps are only ~p/E* d), bench/RESULTS.md.
+  double strain = 1e-7;
   int ramp_steps = 20;        ///< the increment is applied over this many steps
   double drag = 0.1;          ///< viscous drag during the relaxation, per tau
   double relax_time = 1000.0; ///< relaxation budget after the ramp, in tau
