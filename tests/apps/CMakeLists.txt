@@ -3,3 +3,6 @@ polyelastic_test(app_emt SOURCES test_cmd_emt.cpp
   DEPS polyelastic::elasticity nlohmann_json::nlohmann_json)
 target_compile_definitions(test_app_emt PRIVATE POLYELASTIC_EXE="$<TARGET_FILE:polyelastic>")
 add_dependencies(test_app_emt polyelastic)
+polyelastic_test(app_triaxial SOURCES test_cmd_triaxial.cpp DEPS polyelastic::model nlohmann_json::nlohmann_json)
+target_compile_definitions(test_app_triaxial PRIVATE POLYELASTIC_EXE="$<TARGET_FILE:polyelastic>")
+add_dependencies(test_app_triaxial polyelastic)

@@ -1,0 +1,77 @@
+// `polyelastic simulate triaxial` and `polyelastic moduli --packing SNAPSHOT`:
+// runs the built executable on a small packing (exit status, files, JSON names).
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "polyelastic/model/trajectory.hpp"
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = "'" + std::string(POLYELASTIC_EXE) + "' " + args + " 2>/dev/null";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t k;
+  while ((k = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, k);
+  const int w = pclose(p);
+  r.status = WIFEXITED(w) ? WEXITSTATUS(w) : -1;
+  return r;
+}
+
+nlohmann::json last_json_line(const std::string& out) {
+  const auto b = out.rfind("\n{");
+  return nlohmann::json::parse(b == std::string::npos ? out : out.substr(b + 1));
+}
+
+}  // namespace
+
+TEST(AppTriaxial, RunsResumesAndItsSnapshotIsMeasurable) {
+  const std::string dir = ::testing::TempDir() + "/app_triaxial_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  Result r = run("simulate isotropic --particles 64 --pressure 1e-3 --seed 4 --quiet --out " + dir + "/iso");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const std::string tri = "simulate triaxial --from " + dir + "/iso/snapshot.txt --friction 0.3 --instances 3 "
+                          "--max-strain 0.002 --inertial-number 1e-2 --quiet --json --out " + dir + "/tri";
+  r = run(tri);
+  ASSERT_EQ(r.status, 0) << r.out;
+  nlohmann::json j = last_json_line(r.out);
+  EXPECT_EQ(j["instances_done"], 3);
+  const polyelastic::Trajectory t = polyelastic::read_trajectory(dir + "/tri/trajectory.csv");
+  ASSERT_EQ(t.rows.size(), 3u);
+  for (const char* k : {"shape", "alpha_t", "k_n", "d_definition", "p_over_estar", "seed", "mu", "version"})
+    EXPECT_TRUE(t.meta(k).has_value()) << k;
+  // The same command again: nothing left to do, nothing lost.
+  r = run(tri);
+  ASSERT_EQ(r.status, 0) << r.out;
+  j = last_json_line(r.out);
+  EXPECT_EQ(j["resumed_from"], 3);
+  EXPECT_EQ(polyelastic::read_trajectory(dir + "/tri/trajectory.csv").rows.size(), 3u);
+
+  r = run("moduli --packing " + dir + "/tri/snapshot.txt --method both --probe-relax-time 50 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  j = nlohmann::json::parse(r.out);
+  for (const char* k : {"voigt", "ti", "sym_residual", "phi", "z", "zc", "ac", "xi", "n_contacts", "method", "probe"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["method"], "both");
+  EXPECT_EQ(j["input"], "snapshot");
+  EXPECT_EQ(j["voigt"].size(), 6u);
+  // A file that is neither a snapshot nor a LAMMPS dump: input error, exit 2.
+  r = run("moduli --packing " + std::string(POLYELASTIC_SOURCE_DIR) + "/tests/dem/CMakeLists.txt --json");
+  EXPECT_EQ(r.status, 2);
+  std::filesystem::remove_all(dir);
+}
