@@ -29,12 +29,13 @@ Eigen::MatrixXd line_regression_operator(const std::vector<double>& t, const cha
   Eigen::MatrixXd X(n, 2);
   for (Eigen::Index i = 0; i < n; ++i) X.row(i) << 1.0, t[static_cast<std::size_t>(i)];
   const Eigen::Matrix2d XtX = X.transpose() * X;
-  const Eigen::FullPivLU<Eigen::Matrix2d> lu(XtX);
-  // A spread of t that is zero (or at rounding level) leaves the slope undetermined.
-  if (lu.rank() < 2 || std::abs(XtX.determinant()) <= 1e-12 * XtX(0, 0) * XtX(1, 1))
+  // A spread of t that is zero (or at rounding level) leaves the slope
+  // undetermined; otherwise the 2 x 2 closed-form inverse is exact. (No LU
+  // object: GCC 12 -O3 warns -Wmaybe-uninitialized inside Eigen's FullPivLU.)
+  if (!(std::abs(XtX.determinant()) > 1e-12 * XtX(0, 0) * XtX(1, 1)))
     throw NumericalError(std::string("two-stage fit: all selected rows have the same ") + what +
                          "; the slope is not identifiable");
-  return lu.inverse() * X.transpose();
+  return XtX.inverse() * X.transpose();
 }
 
 }  // namespace
