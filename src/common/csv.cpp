@@ -12,8 +12,6 @@
 
 namespace polyelastic {
 
-namespace {
-
 std::string trim(const std::string& s) {
   const char* ws = " \t\r\n";
   const auto b = s.find_first_not_of(ws);
@@ -21,6 +19,8 @@ std::string trim(const std::string& s) {
   const auto e = s.find_last_not_of(ws);
   return s.substr(b, e - b + 1);
 }
+
+namespace {
 
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> out;

@@ -12,13 +12,6 @@ namespace polyelastic {
 
 namespace {
 
-std::string trim(const std::string& s) {
-  const char* ws = " \t\r\n";
-  const auto b = s.find_first_not_of(ws);
-  if (b == std::string::npos) return {};
-  return s.substr(b, s.find_last_not_of(ws) - b + 1);
-}
-
 // read_csv does not keep the header's line number; it is the first line that
 // is neither blank nor a '#' comment.
 std::size_t header_line(const std::string& text) {

@@ -35,6 +35,9 @@ CsvTable read_csv(const std::string& path);
 /// Same, from text already in memory (path used for messages only).
 CsvTable parse_csv(const std::string& text, const std::string& path);
 
+/// Removes leading and trailing blanks (space, tab, CR, LF).
+std::string trim(const std::string& s);
+
 /// Parses a finite double; throws InputError(file, line, "...") otherwise.
 double parse_number(const std::string& text, const std::string& file, std::size_t line,
                     const std::string& what);
