@@ -1,21 +1,21 @@
+# One executable; each subcommand lives in its own cmd_<name>.cpp and calls one
+# library function (see commands.hpp).
 add_executable(polyelastic
   polyelastic.cpp
   cmd_emt.cpp
-  cmd_simulate.cpp)
+  cmd_fit.cpp
+  cmd_invert.cpp
+  cmd_moduli.cpp
+  cmd_simulate.cpp
+  cmd_validate.cpp)
 target_link_libraries(polyelastic PRIVATE
   polyelastic::elasticity
   polyelastic::model
+  polyelastic::fit
+  polyelastic::inverse
+  polyelastic::probe
   polyelastic::dem
+  polyelastic::campaign
   nlohmann_json::nlohmann_json
   CLI11::CLI11
   polyelastic_warnings)
-target_sources(polyelastic PRIVATE cmd_invert.cpp)
-target_link_libraries(polyelastic PRIVATE polyelastic::inverse)
-# fit: trajectories -> calibration (polyelastic::fit)
-target_sources(polyelastic PRIVATE cmd_fit.cpp)
-target_link_libraries(polyelastic PRIVATE polyelastic::fit)
-target_sources(polyelastic PRIVATE cmd_moduli.cpp)
-target_link_libraries(polyelastic PRIVATE polyelastic::probe nlohmann_json::nlohmann_json)
-# validate: calibration x trajectories -> errors and coverage (polyelastic::campaign)
-target_sources(polyelastic PRIVATE cmd_validate.cpp)
-target_link_libraries(polyelastic PRIVATE polyelastic::campaign)

@@ -6,11 +6,11 @@
 
 namespace polyelastic::app {
 
-void add_emt(CLI::App& app);
-void add_fit(CLI::App& app);
-void add_simulate(CLI::App& app);
+void add_emt(CLI::App& app);       // cmd_emt.cpp: Table 1 EMT row, Eqs. 20-22
+void add_fit(CLI::App& app);       // cmd_fit.cpp: trajectories -> calibration
+void add_invert(CLI::App& app);    // cmd_invert.cpp: measured C_ij -> (Z_c, a_c)
+void add_moduli(CLI::App& app);    // cmd_moduli.cpp: packing -> 6x6 stiffness
+void add_simulate(CLI::App& app);  // cmd_simulate.cpp: isotropic / triaxial DEM
+void add_validate(CLI::App& app);  // cmd_validate.cpp: calibration x trajectories
 
 }  // namespace polyelastic::app
-namespace polyelastic::app { void add_invert(CLI::App& app); }
-namespace polyelastic::app { void add_moduli(CLI::App& app); }
-namespace polyelastic::app { void add_validate(CLI::App& app); }

@@ -7,6 +7,8 @@ function(polyelastic_test name)
   target_link_libraries(test_${name} PRIVATE ${ARG_DEPS} GTest::gtest_main polyelastic_warnings)
   target_compile_definitions(test_${name} PRIVATE
     POLYELASTIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # tests/support: helpers shared by several test binaries (support/run_exe.hpp).
+  target_include_directories(test_${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

@@ -2,7 +2,6 @@
 // what it prints (Table 1 EMT value row, JSON, option errors).
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
@@ -12,29 +11,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support/run_exe.hpp"
+
 #include "polyelastic/elasticity/emt.hpp"
 
 using namespace polyelastic;
 
 namespace {
 
-struct Result {
-  int status = -1;  // exit code
-  std::string out;  // stdout only
-};
+using Result = polyelastic::test::ExeResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = "'" + std::string(POLYELASTIC_EXE) + "' " + args + " 2>/dev/null";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t k;
-  while ((k = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, k);
-  const int w = pclose(p);
-  r.status = WIFEXITED(w) ? WEXITSTATUS(w) : -1;
-  return r;
-}
+Result run(const std::string& args) { return polyelastic::test::run_exe(args); }
 
 // The 14 numbers of the line labelled "EMT (value)", or none.
 std::vector<double> value_row(const std::string& out) {

@@ -2,7 +2,6 @@
 // runs the built executable on a small packing (exit status, files, JSON names).
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -11,27 +10,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support/run_exe.hpp"
+
 #include "polyelastic/model/trajectory.hpp"
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out;
-};
+using Result = polyelastic::test::ExeResult;
 
-Result run(const std::string& args) {
-  const std::string cmd = "'" + std::string(POLYELASTIC_EXE) + "' " + args + " 2>/dev/null";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t k;
-  while ((k = std::fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, k);
-  const int w = pclose(p);
-  r.status = WIFEXITED(w) ? WEXITSTATUS(w) : -1;
-  return r;
-}
+Result run(const std::string& args) { return polyelastic::test::run_exe(args); }
 
 nlohmann::json last_json_line(const std::string& out) {
   const auto b = out.rfind("\n{");

@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/run_exe.hpp"
+
 #include "../fit/synthetic.hpp"
 #include "polyelastic/campaign/validate.hpp"
 #include "polyelastic/common/error.hpp"
@@ -189,9 +191,8 @@ struct CmdResult {
 };
 
 CmdResult run(const std::string& args) {
-  const std::string o = tmp("stdout.txt"), e = tmp("stderr.txt");
-  const int status = std::system((kExe + " validate " + args + " > " + o + " 2> " + e).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
+  const auto r = polyelastic::test::run_exe("validate " + args);
+  return {r.status, r.out, r.err};
 }
 
 TEST(ValidateCli, FitThenValidateHeldOut) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polyelastic/inverse/output.hpp"
+#include "support/run_exe.hpp"
 #include "test_support.hpp"
 
 using namespace polyelastic;
@@ -42,9 +43,8 @@ struct CmdResult {
 };
 
 CmdResult run(const std::string& args) {
-  const std::string o = tmp("stdout.txt"), e = tmp("stderr.txt");
-  const int status = std::system((kExe + " invert " + args + " > " + o + " 2> " + e).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(o), slurp(e)};
+  const auto r = polyelastic::test::run_exe("invert " + args);
+  return {r.status, r.out, r.err};
 }
 
 std::vector<std::string> split(const std::string& line, char sep) {
