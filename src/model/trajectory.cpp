@@ -16,6 +16,39 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// The trajectory format as one table: name, kind and field of every column,
+// in file order (DESIGN.md "File formats"). Reading, writing and checking a
+// row all walk this table, so a column is added in one place.
+enum class Kind { Real, Optional, Count, Text };
+struct Column {
+  const char* name;
+  Kind kind;
+  double TrajectoryRow::*real = nullptr;  // Real, Optional
+  long TrajectoryRow::*count = nullptr;   // Count
+};
+constexpr Column real(const char* n, double TrajectoryRow::*f) { return {n, Kind::Real, f, nullptr}; }
+constexpr Column optional(const char* n, double TrajectoryRow::*f) { return {n, Kind::Optional, f, nullptr}; }
+constexpr Column count(const char* n, long TrajectoryRow::*f) { return {n, Kind::Count, nullptr, f}; }
+
+using R = TrajectoryRow;
+const Column kColumns[] = {
+    real("eps_q", &R::eps_q),         real("eps_z", &R::eps_z),
+    real("q_over_p", &R::q_over_p),   real("p_over_estar", &R::p_over_estar),
+    real("phi", &R::phi),             real("z", &R::z),
+    real("zc", &R::zc),               count("n_simple", &R::n_simple),
+    count("n_double", &R::n_double),  count("n_triple", &R::n_triple),
+    count("n_particles", &R::n_particles), count("n_rattlers", &R::n_rattlers),
+    real("ac", &R::ac),               real("C11", &R::C11),
+    real("C22", &R::C22),             real("C12", &R::C12),
+    real("C23", &R::C23),             real("C44", &R::C44),
+    real("C55", &R::C55),             real("K", &R::K),
+    real("sym_residual", &R::sym_residual),
+    // xi and the inertial number may be left empty: they are only computed
+    // when asked (DESIGN.md, "a scene carries only what it needs").
+    optional("xi", &R::xi),           optional("inertial_number", &R::inertial_number),
+    {"method", Kind::Text},
+};
+
 // Line of the header row (first line that is neither blank nor '#'), so that a
 // missing column can be reported where the reader looked for it.
 std::size_t header_line(const std::string& text) {
@@ -52,12 +85,6 @@ long count_cell(const CsvTable& t, std::size_t r, const char* col) {
   return static_cast<long>(v);
 }
 
-// xi and the inertial number may be left empty: they are only computed when
-// asked (DESIGN.md, "a scene carries only what it needs").
-double optional_cell(const CsvTable& t, std::size_t r, const char* col) {
-  const auto v = t.optional_number(r, col);
-  return v ? *v : kNaN;
-}
 
 void check_text(const std::string& s, const std::string& what, bool allow_comma) {
   for (char c : s)
@@ -69,14 +96,12 @@ void check_text(const std::string& s, const std::string& what, bool allow_comma)
 // A row is checked before it is written, so that no file ever holds a row the
 // reader would reject.
 void check_row(const TrajectoryRow& row) {
-  const double required[] = {row.eps_q, row.eps_z, row.q_over_p, row.p_over_estar, row.phi,
-                             row.z,     row.zc,    row.ac,       row.C11,          row.C22,
-                             row.C12,   row.C23,   row.C44,      row.C55,          row.K,
-                             row.sym_residual};
-  for (double v : required)
-    if (!std::isfinite(v)) throw NumericalError("trajectory row has a non-finite value; not written");
-  if (std::isinf(row.xi) || std::isinf(row.inertial_number))
-    throw NumericalError("trajectory row has an infinite xi or inertial number; not written");
+  for (const Column& c : kColumns) {
+    if (c.kind == Kind::Real && !std::isfinite(row.*c.real))
+      throw NumericalError(std::string("trajectory row: column '") + c.name + "' is not finite; not written");
+    if (c.kind == Kind::Optional && std::isinf(row.*c.real))
+      throw NumericalError(std::string("trajectory row: column '") + c.name + "' is infinite; not written");
+  }
   if (row.n_simple < 0 || row.n_double < 0 || row.n_triple < 0 || row.n_particles <= 0 ||
       row.n_rattlers < 0)
     throw NumericalError("trajectory row has a negative count or no particles; not written");
@@ -106,24 +131,27 @@ std::string metadata_text(std::map<std::string, std::string> metadata) {
 }
 
 std::string row_text(const TrajectoryRow& r) {
-  const std::string cells[] = {
-      fmt(r.eps_q), fmt(r.eps_z), fmt(r.q_over_p), fmt(r.p_over_estar), fmt(r.phi), fmt(r.z),
-      fmt(r.zc), std::to_string(r.n_simple), std::to_string(r.n_double),
-      std::to_string(r.n_triple), std::to_string(r.n_particles), std::to_string(r.n_rattlers),
-      fmt(r.ac), fmt(r.C11), fmt(r.C22), fmt(r.C12), fmt(r.C23), fmt(r.C44), fmt(r.C55),
-      fmt(r.K), fmt(r.sym_residual), fmt(r.xi), fmt(r.inertial_number), r.method};
   std::string s;
-  for (const auto& c : cells) s += (s.empty() ? "" : ",") + c;
+  for (const Column& c : kColumns) {
+    if (!s.empty()) s += ',';
+    switch (c.kind) {
+      case Kind::Real:
+      case Kind::Optional: s += fmt(r.*c.real); break;
+      case Kind::Count: s += std::to_string(r.*c.count); break;
+      case Kind::Text: s += r.method; break;
+    }
+  }
   return s + "\n";
 }
 
 }  // namespace
 
 const std::vector<std::string>& trajectory_columns() {
-  static const std::vector<std::string> cols = {
-      "eps_q", "eps_z", "q_over_p", "p_over_estar", "phi", "z", "zc", "n_simple",
-      "n_double", "n_triple", "n_particles", "n_rattlers", "ac", "C11", "C22", "C12",
-      "C23", "C44", "C55", "K", "sym_residual", "xi", "inertial_number", "method"};
+  static const std::vector<std::string> cols = [] {
+    std::vector<std::string> v;
+    for (const Column& c : kColumns) v.emplace_back(c.name);
+    return v;
+  }();
   return cols;
 }
 
@@ -162,30 +190,18 @@ Trajectory parse_trajectory(const std::string& text, const std::string& path) {
   for (std::size_t r = 0; r < t.rows.size(); ++r) {
     const std::size_t line = t.row_line[r];
     TrajectoryRow row;
-    row.eps_q = t.number(r, "eps_q");
-    row.eps_z = t.number(r, "eps_z");
-    row.q_over_p = t.number(r, "q_over_p");
-    row.p_over_estar = t.number(r, "p_over_estar");
-    row.phi = t.number(r, "phi");
-    row.z = t.number(r, "z");
-    row.zc = t.number(r, "zc");
-    row.n_simple = count_cell(t, r, "n_simple");
-    row.n_double = count_cell(t, r, "n_double");
-    row.n_triple = count_cell(t, r, "n_triple");
-    row.n_particles = count_cell(t, r, "n_particles");
-    row.n_rattlers = count_cell(t, r, "n_rattlers");
-    row.ac = t.number(r, "ac");
-    row.C11 = t.number(r, "C11");
-    row.C22 = t.number(r, "C22");
-    row.C12 = t.number(r, "C12");
-    row.C23 = t.number(r, "C23");
-    row.C44 = t.number(r, "C44");
-    row.C55 = t.number(r, "C55");
-    row.K = t.number(r, "K");
-    row.sym_residual = t.number(r, "sym_residual");
-    row.xi = optional_cell(t, r, "xi");
-    row.inertial_number = optional_cell(t, r, "inertial_number");
-    row.method = t.cell(r, "method");
+    for (const Column& c : kColumns) {
+      switch (c.kind) {
+        case Kind::Real: row.*c.real = t.number(r, c.name); break;
+        case Kind::Optional: {
+          const auto v = t.optional_number(r, c.name);
+          row.*c.real = v ? *v : kNaN;
+          break;
+        }
+        case Kind::Count: row.*c.count = count_cell(t, r, c.name); break;
+        case Kind::Text: row.method = t.cell(r, c.name); break;
+      }
+    }
     if (row.n_particles == 0) throw InputError(path, line, "column 'n_particles': must be > 0");
     if (!(row.phi > 0 && row.phi < 1))
       throw InputError(path, line, "column 'phi': " + t.cell(r, "phi") + " is not in (0, 1)");
