@@ -103,6 +103,7 @@ CsvTable parse_csv(const std::string& text, const std::string& path) {
           throw InputError(path, lineno, "duplicate column '" + c + "' in header");
       }
       t.header = std::move(cells);
+      t.header_line = lineno;
       continue;
     }
     if (cells.size() != t.header.size())

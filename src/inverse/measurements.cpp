@@ -10,24 +10,6 @@
 
 namespace polyelastic {
 
-namespace {
-
-// read_csv does not keep the header's line number; it is the first line that
-// is neither blank nor a '#' comment.
-std::size_t header_line(const std::string& text) {
-  std::istringstream in(text);
-  std::string raw;
-  std::size_t n = 0;
-  while (std::getline(in, raw)) {
-    ++n;
-    const std::string t = trim(raw);
-    if (!t.empty() && t[0] != '#') return n;
-  }
-  return 0;
-}
-
-}  // namespace
-
 const std::vector<std::string>& measurement_columns() {
   static const std::vector<std::string> cols = [] {
     std::vector<std::string> c{"id"};
@@ -47,7 +29,7 @@ const std::vector<std::string>& measurement_columns() {
 
 std::vector<Measurement> parse_measurements(const std::string& text, const std::string& path) {
   const CsvTable t = parse_csv(text, path);  // empty file, ragged rows, duplicate columns
-  const std::size_t hline = header_line(text);
+  const std::size_t hline = t.header_line;
   const auto& known = measurement_columns();
   for (const auto& h : t.header) {
     bool ok = false;

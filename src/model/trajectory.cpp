@@ -49,20 +49,6 @@ const Column kColumns[] = {
     {"method", Kind::Text},
 };
 
-// Line of the header row (first line that is neither blank nor '#'), so that a
-// missing column can be reported where the reader looked for it.
-std::size_t header_line(const std::string& text) {
-  std::istringstream in(text);
-  std::string raw;
-  std::size_t n = 0;
-  while (std::getline(in, raw)) {
-    ++n;
-    const auto b = raw.find_first_not_of(" \t\r");
-    if (b == std::string::npos || raw[b] == '#') continue;
-    return n;
-  }
-  return 0;
-}
 
 // The shortest of %.15g, %.16g, %.17g that reads back to the same double:
 // write -> read is lossless (17 digits always are) and files stay readable.
@@ -174,7 +160,7 @@ std::string Trajectory::where(std::size_t i) const {
 
 Trajectory parse_trajectory(const std::string& text, const std::string& path) {
   const CsvTable t = parse_csv(text, path);
-  const std::size_t hline = header_line(text);
+  const std::size_t hline = t.header_line;
   for (const auto& c : trajectory_columns())
     if (!t.has_column(c)) throw InputError(path, hline, "missing column '" + c + "'");
   if (t.rows.empty()) throw InputError(path, hline, "no data rows after the header");

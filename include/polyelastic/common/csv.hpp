@@ -14,6 +14,7 @@ struct CsvTable {
   std::string path;                               ///< as given, for messages
   std::map<std::string, std::string> metadata;    ///< from '#' lines with a key
   std::vector<std::string> header;                ///< column names, trimmed
+  std::size_t header_line = 0;                    ///< 1-based line of the header (for messages)
   std::vector<std::vector<std::string>> rows;     ///< cells, trimmed
   std::vector<std::size_t> row_line;              ///< 1-based line of each row
 
