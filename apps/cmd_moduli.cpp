@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "polyelastic/dem/packing.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
+#include "polyelastic/probe/ti_probes.hpp"
 
 namespace polyelastic::app {
 
@@ -27,6 +28,7 @@ struct ModuliArgs {
   bool frictional = false;
   bool json = false;
   double mu = -1;
+  std::string scheme = "components";
   dem::StrainProbeOptions probe;
 };
 
@@ -64,6 +66,10 @@ void print_json(const dem::MeasuredPacking& mp) {
   j["voigt_order"] = {"xx", "yy", "zz", "yz", "zx", "xy"};
   j["ti"] = ti_json(only_probe ? mp.probe->ti : r.ti);
   j["sym_residual"] = only_probe ? mp.probe->sym_residual : r.sym_residual;
+  if (!only_probe || mp.probe->scheme == dem::ProbeScheme::PerComponent) {
+    const auto ax = probe::sym_residual_axes(only_probe ? mp.probe->voigt : r.voigt);
+    j["sym_residual_axes"] = {ax[0], ax[1], ax[2]};
+  }
   j["phi"] = r.micro.phi;
   j["z"] = r.micro.z;
   j["zc"] = r.micro.zc;
@@ -71,10 +77,13 @@ void print_json(const dem::MeasuredPacking& mp) {
   j["zc_nonrattler"] = r.micro.zc_nonrattler;
   j["ac"] = r.micro.ac;
   const auto& na = r.response.nonaffinity;
-  j["xi"] = json_number(na.xi);
+  j["xi"] = json_number(na.xi);  // docs/moduli.md: sd of the non-affine contact strain / eps_z
+  j["xi_literal"] = json_number(na.xi_literal);
   j["xi_affine"] = json_number(na.xi_affine);
   j["xi_nonaffine"] = json_number(na.xi_nonaffine);
   j["xi_mean"] = json_number(na.mean);  // <delta eps_z> for eps_z = 1
+  j["xi_max_deviation"] = json_number(na.max_deviation);
+  j["xi_top_percent_share"] = json_number(na.top_percent_share);
   j["n_contacts"] = r.micro.pairs.size();
   j["n_particles"] = r.n_particles;
   j["n_rattlers"] = r.micro.n_rattlers;
@@ -86,10 +95,23 @@ void print_json(const dem::MeasuredPacking& mp) {
   j["input"] = mp.snapshot ? "snapshot" : "lammps-dump";
   if (mp.probe) {
     const auto& p = *mp.probe;
-    j["probe"] = {{"voigt", voigt_json(p.voigt)}, {"ti", ti_json(p.ti)},
-                  {"sym_residual", p.sym_residual}, {"seconds", p.seconds},
-                  {"steps", p.steps}, {"max_ke_ratio", p.max_ke_ratio}};
-    if (!only_probe) j["probe"]["max_rel_diff_ti"] = ti_max_rel_diff(p.ti, r.ti);
+    j["probe"] = {{"scheme", dem::name(p.scheme)}, {"voigt", voigt_json(p.voigt)},
+                  {"ti", ti_json(p.ti)}, {"sym_residual", p.sym_residual},
+                  {"seconds", p.seconds}, {"steps", p.steps}, {"max_ke_ratio", p.max_ke_ratio}};
+    if (p.scheme == dem::ProbeScheme::AxialPaper) {
+      j["probe"]["lsq_residual"] = p.lsq_residual;
+      j["probe"]["max_held_stress"] = p.max_held_stress;
+    }
+    if (!only_probe) {
+      j["probe"]["max_rel_diff_ti"] = ti_max_rel_diff(p.ti, r.ti);
+      // The paper's scheme measures combinations of the full matrix: compare
+      // it also with the same scheme applied to the linear response.
+      if (p.scheme == dem::ProbeScheme::AxialPaper) {
+        const TIModuli lin = probe::ti_axial_probes_of(r.voigt).ti;
+        j["probe"]["linear_same_scheme"] = ti_json(lin);
+        j["probe"]["max_rel_diff_same_scheme"] = ti_max_rel_diff(p.ti, lin);
+      }
+    }
   }
   const auto& s = r.response.summary;
   j["solver"] = {{"name", s.solver},         {"n_dof", s.n_dof},
@@ -105,12 +127,20 @@ void print_json(const dem::MeasuredPacking& mp) {
 }
 
 void print_probe_text(const dem::StrainProbeResult& p, const ModuliArgs& a) {
-  std::printf("\nVoigt stiffness C / E* (dynamic strain probes, increment %g, relaxation %g tau "
-              "with drag %g per tau; %ld steps, %.2f s):\n",
-              a.probe.strain, a.probe.relax_time, a.probe.drag, p.steps, p.seconds);
-  for (int i = 0; i < 6; ++i) {
-    for (int j = 0; j < 6; ++j) std::printf(" %11.6f", p.voigt(i, j));
-    std::printf("\n");
+  if (p.scheme == dem::ProbeScheme::AxialPaper) {
+    std::printf("\nTI moduli / E* (the paper's two stress-controlled probes, Eqs. 4-5: increment %g, "
+                "relaxation %g tau with drag %g per tau, servo M %g E* T %g tau; %ld steps, %.2f s; "
+                "least-squares residual %.2e, held stresses left %.2e of the axial):\n",
+                a.probe.strain, a.probe.relax_time, a.probe.drag, a.probe.servo_modulus,
+                a.probe.servo_time, p.steps, p.seconds, p.lsq_residual, p.max_held_stress);
+  } else {
+    std::printf("\nVoigt stiffness C / E* (dynamic strain probes, increment %g, relaxation %g tau "
+                "with drag %g per tau; %ld steps, %.2f s):\n",
+                a.probe.strain, a.probe.relax_time, a.probe.drag, p.steps, p.seconds);
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 6; ++j) std::printf(" %11.6f", p.voigt(i, j));
+      std::printf("\n");
+    }
   }
   std::printf("  C11 %.6f  C22 %.6f  C12 %.6f  C23 %.6f  C44 %.6f  C55 %.6f  K %.6f\n", p.ti.C11,
               p.ti.C22, p.ti.C12, p.ti.C23, p.ti.C44, p.ti.C55, p.ti.K());
@@ -142,15 +172,24 @@ void print_text(const dem::MeasuredPacking& mp, const ModuliArgs& a) {
   std::printf("\nTI moduli about z over E* (axis 1 = z):\n");
   std::printf("  C11 %.6f  C22 %.6f  C12 %.6f  C23 %.6f  C44 %.6f  C55 %.6f  K %.6f\n", r.ti.C11,
               r.ti.C22, r.ti.C12, r.ti.C23, r.ti.C44, r.ti.C55, r.ti.K());
-  std::printf("  Eq. 6 residual (C22 - C23 - 2 C44)/C44 = %.4f\n", r.sym_residual);
+  const auto ax = probe::sym_residual_axes(r.voigt);
+  std::printf("  Eq. 6 residual (C22 - C23 - 2 C44)/C44 = %.4f   (with axis 1 along x, y, z: %.4f "
+              "%.4f %.4f)\n",
+              r.sym_residual, ax[0], ax[1], ax[2]);
   const auto& na = r.response.nonaffinity;
-  std::printf("\nnon-affinity xi (Eq. 30, unit eps_z, %d pairs) = %.4f   (affine field alone %.4f, "
-              "non-affine part %.4f)\n",
-              na.n_pairs, na.xi, na.xi_affine, na.xi_nonaffine);
+  std::printf("\nnon-affinity xi (Eq. 30 as sd of the non-affine contact strain over the imposed "
+              "eps_z, docs/moduli.md; %d pairs) = %.4f\n  (Eq. 30 read literally %.4f, of which "
+              "the affine field alone gives %.4f; largest pair deviation %.3g, top 1 %% of pairs "
+              "carry %.2f of the variance)\n",
+              na.n_pairs, na.xi, na.xi_literal, na.xi_affine, na.max_deviation,
+              na.top_percent_share);
   if (mp.probe) {
     print_probe_text(*mp.probe, a);
     std::printf("  largest relative difference probe vs linear over C11..C55, K: %.3e\n",
                 ti_max_rel_diff(mp.probe->ti, r.ti));
+    if (mp.probe->scheme == dem::ProbeScheme::AxialPaper)
+      std::printf("  (vs the same Eqs. 4-5 scheme applied to the linear-response matrix: %.3e)\n",
+                  ti_max_rel_diff(mp.probe->ti, probe::ti_axial_probes_of(r.voigt).ti));
   }
   std::printf("\n%s\nprestress (geometric) stiffness neglected: relative order p/E* = %.1e\n",
               r.response.summary.message.c_str(), r.p_over_estar);
@@ -181,7 +220,20 @@ void add_moduli(CLI::App& app) {
                   "metadata). mu > 0 gives every contact k_t = alpha_t k_n and rotations; in a "
                   "frictionless snapshot all contacts then stick with zero history")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--probe-scheme", args->scheme,
+                  "components: six probes at fixed cell, one per Voigt strain (the full 6x6 "
+                  "matrix, 7 runs); paper: the paper's two stress-controlled probes of Eqs. 4-5 "
+                  "(axial z with sigma_xx, sigma_yy held plus a zx shear; axial x with sigma_zz, "
+                  "sigma_yy held plus an xy shear; 4 runs), giving the six TI moduli")
+      ->capture_default_str();
   cmd->add_option("--probe-strain", args->probe.strain, "Probe strain increment (<= 1e-5)")
+      ->capture_default_str();
+  cmd->add_option("--probe-servo-modulus", args->probe.servo_modulus,
+                  "--probe-scheme paper: servo modulus M of the held stresses, in E*")
+      ->capture_default_str();
+  cmd->add_option("--probe-servo-time", args->probe.servo_time,
+                  "--probe-scheme paper: servo time T of the held stresses, in tau "
+                  "(L_kk = d sigma_kk / (M T))")
       ->capture_default_str();
   cmd->add_option("--probe-relax-time", args->probe.relax_time,
                   "Relaxation budget of each probe, in tau = sqrt(m/k_n)")
@@ -212,6 +264,7 @@ void add_moduli(CLI::App& app) {
   cmd->callback([args, kn_opt, at_opt]() {
     probe::PackingModuliOptions opt;
     opt.method = probe::moduli_method_from_name(args->method);
+    args->probe.scheme = dem::probe_scheme_from_name(args->scheme);
     opt.contacts.kn = args->kn;
     opt.contacts.alpha_t = args->alpha_t;
     opt.contacts.frictional = args->frictional;

@@ -346,12 +346,16 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     row.method = method;
     if (write) append_trajectory_row(traj_path, tmeta, row);
     sum.rows.push_back(row);
-    char line[400];
+    char line[600];
+    const probe::Nonaffinity& na = r.nonaffinity;
     std::snprintf(line, sizeof line,
                   "instance %d/%d  eps_q %.4g  q/p %.4f  phi %.4f  Zc %.3f  ac %.4f  K %.4g  "
-                  "C11 %.4g  I %.2e  relax %.0f tau%s",
+                  "C11 %.4g  xi %.3g (literal %.3g, <de> %.3g, max dev %.3g, top 1%% share %.2f)  "
+                  "solver %s %d it  I %.2e  relax %.0f tau%s",
                   k + 1, opt.instances, row.eps_q, row.q_over_p, row.phi, row.zc, row.ac, row.K,
-                  row.C11, row.inertial_number, trelax, ok ? "" : " (NOT static: max time)");
+                  row.C11, na.xi, na.xi_literal, na.mean, na.max_deviation, na.top_percent_share,
+                  r.summary.solver.c_str(), r.summary.iterations, row.inertial_number, trelax,
+                  ok ? "" : " (NOT static: max time)");
     if (opt.progress) opt.progress(&row, line);
   };
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
@@ -425,6 +426,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   {
     const Eigen::MatrixXd& T = out.translations[kZZ];
     std::set<std::pair<int, int>> seen;
+    std::vector<double> na_all;
     double s1 = 0, s2 = 0, a1 = 0, a2 = 0, n1 = 0, n2 = 0;
     int cnt = 0;
     for (std::size_t c : used) {
@@ -441,17 +443,32 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
       a2 += aff * aff;
       n1 += na;
       n2 += na * na;
+      na_all.push_back(na);
       ++cnt;
     }
     Nonaffinity& xi = out.nonaffinity;
     xi.n_pairs = cnt;
     const double mean = s1 / cnt, amean = a1 / cnt, nmean = n1 / cnt;
     xi.mean = mean;
+    xi.mean_affine = amean;
     auto sd = [](double m2, double m) { return std::sqrt(std::max(m2 - m * m, 0.0)); };
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    xi.xi = mean > 0 ? sd(s2 / cnt, mean) / mean : nan;
+    const double nsd = sd(n2 / cnt, nmean);
+    xi.xi = nsd;  // over the imposed strain eps_z = 1
+    xi.xi_literal = mean > 0 ? sd(s2 / cnt, mean) / mean : nan;
     xi.xi_affine = amean > 0 ? sd(a2 / cnt, amean) / amean : nan;
-    xi.xi_nonaffine = mean > 0 ? sd(n2 / cnt, nmean) / mean : nan;
+    xi.xi_nonaffine = mean > 0 ? nsd / mean : nan;
+    std::vector<double> dev2(na_all.size());
+    for (std::size_t k = 0; k < na_all.size(); ++k) dev2[k] = (na_all[k] - nmean) * (na_all[k] - nmean);
+    std::sort(dev2.begin(), dev2.end(), std::greater<double>());
+    const std::size_t top = std::max<std::size_t>(1, (dev2.size() + 99) / 100);
+    double total = 0, top_sum = 0;
+    for (std::size_t k = 0; k < dev2.size(); ++k) {
+      total += dev2[k];
+      if (k < top) top_sum += dev2[k];
+    }
+    xi.max_deviation = dev2.empty() ? 0.0 : std::sqrt(dev2.front());
+    xi.top_percent_share = total > 0 ? top_sum / total : 0.0;
   }
 
   sum.status = LinearResponseStatus::Ok;

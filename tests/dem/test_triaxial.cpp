@@ -51,18 +51,43 @@ Voigt6 contact_sum_stiffness(const Engine& e) {
   return c / net.cell.volume();
 }
 
+// Exact stress of an affinely deformed crystal (a Bravais lattice: every
+// particle is a centre of inversion and follows the cell exactly, at any
+// strain) with normal springs f = k_n (r_i + r_j - |l|): the contact sum over
+// the pairs of the reference network, each branch mapped by the stretch
+// diag(s), compressive positive.
+Eigen::Matrix3d affine_stress(const ContactNetwork& net, const Eigen::Vector3d& s) {
+  Eigen::Matrix3d sig = Eigen::Matrix3d::Zero();
+  for (const ContactPoint& p : net.points) {
+    const Eigen::Vector3d l = s.asDiagonal() * p.branch;
+    const double sum_radii = p.branch.norm() + p.overlap;
+    const double f = std::max(0.0, p.kn * (sum_radii - l.norm()));
+    sig += f * l * l.transpose() / l.norm();
+  }
+  return sig / (net.cell.volume() * s.prod());
+}
+
 }  // namespace
 
 // Issue 4: the lateral stress servo against a closed form. Under imposed
 // eps_zz with sigma_xx = sigma_yy held, a TI (here cubic) elastic body has
 // lateral strain eps_xx = -C12 / (C22 + C23) eps_zz and axial stress
 // increment (C11 - 2 C12^2 / (C22 + C23)) eps_zz (paper Eq. 4, third line,
-// axis 1 = z). The C_ij are taken from the contact sum of the crystal.
+// axis 1 = z). That linear closed form, with the C_ij of the contact sum,
+// neglects the prestress (the f / l terms, relative order p / C = 1.4e-3 / 0.94
+// here) and the geometric nonlinearity of the finite strain (order eps = 1e-3):
+// the servo run differs from it by 0.13 % (eps_x) and 0.55 % (sigma_zz), which
+// is what the two neglected terms give (0.30 % + 0.25 % on sigma_zz, from the
+// exact solution below at eps -> 0 and at 1e-3). The exact solution of the
+// same problem, the affine crystal deformed by diag(s_x, s_x, exp(-eps_z))
+// with s_x such that sigma_xx keeps its initial value, is the reference the
+// servo is held to.
 TEST(TriaxialServo, FccCrystalFollowsTheClosedFormLateralStrain) {
   EngineOptions eo;
   eo.mu = 0;
   eo.drag = 0.05;
   Engine eng(fcc(3, 5e-4), eo);
+  const ContactNetwork net0 = eng.contact_network();
   const Voigt6 C = contact_sum_stiffness(eng) / eng.estar();
   // axis 1 = z (Voigt 2), axes 2, 3 = x, y.
   const double C11 = C(2, 2), C12 = C(2, 0), C22 = C(0, 0), C23 = C(0, 1);
@@ -82,13 +107,32 @@ TEST(TriaxialServo, FccCrystalFollowsTheClosedFormLateralStrain) {
   EXPECT_NEAR(ez, eps_target, 1e-3 * eps_target);
   EXPECT_NEAR(s(0, 0) / p, 1.0, 1e-4);
   EXPECT_NEAR(s(1, 1) / p, 1.0, 1e-4);
-  const double ex_expected = -C12 / (C22 + C23) * ez;
-  EXPECT_NEAR(ex / ex_expected, 1.0, 1e-2) << "ex " << ex << " expected " << ex_expected;
-  EXPECT_NEAR(ey / ex_expected, 1.0, 1e-2);
-  const double dsz_expected = (C11 - 2 * C12 * C12 / (C22 + C23)) * ez;
-  EXPECT_NEAR((s(2, 2) - s0(2, 2)) / dsz_expected, 1.0, 1e-2);
-  std::printf("FCC: eps_z %.4e  eps_x %.6e (closed form %.6e)  d sigma_zz %.6e (closed form %.6e)\n",
-              ez, ex, ex_expected, s(2, 2) - s0(2, 2), dsz_expected);
+  // Exact: bisection on s_x for sigma_xx(s_x, s_x, exp(-ez)) = sigma_xx(1, 1, 1).
+  const Eigen::Matrix3d sig_exact0 = affine_stress(net0, Eigen::Vector3d::Ones());
+  const double sz = std::exp(-ez), p_exact = sig_exact0(0, 0);
+  EXPECT_NEAR(p_exact / eng.estar() / p, 1.0, 1e-9);
+  double lo = 1.0, hi = 1.0 + 10 * eps_target;
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (affine_stress(net0, Eigen::Vector3d(mid, mid, sz))(0, 0) > p_exact ? lo : hi) = mid;
+  }
+  const double sx = 0.5 * (lo + hi);
+  const double ex_exact = -std::log(sx);
+  const double dsz_exact =
+      (affine_stress(net0, Eigen::Vector3d(sx, sx, sz))(2, 2) - sig_exact0(2, 2)) / eng.estar();
+  const double ex_linear = -C12 / (C22 + C23) * ez;
+  const double dsz_linear = (C11 - 2 * C12 * C12 / (C22 + C23)) * ez;
+  std::printf("FCC: eps_z %.6e  eps_x %.6e (exact %.6e, linear closed form %.6e)  d sigma_zz %.6e "
+              "(exact %.6e, linear %.6e)\n",
+              ez, ex, ex_exact, ex_linear, s(2, 2) - s0(2, 2), dsz_exact, dsz_linear);
+  // The servo holds the exact solution to the accuracy of its stress tolerance
+  // (|sigma_xx / p - 1| < 1e-4 is 1.4e-7 E*, 1.5e-4 of d sigma_zz).
+  EXPECT_NEAR(ex / ex_exact, 1.0, 1e-3);
+  EXPECT_NEAR(ey / ex_exact, 1.0, 1e-3);
+  EXPECT_NEAR((s(2, 2) - s0(2, 2)) / dsz_exact, 1.0, 1e-3);
+  // And the linear closed form to its own order (p / C + eps ~ 3e-3).
+  EXPECT_NEAR(ex / ex_linear, 1.0, 1e-2);
+  EXPECT_NEAR((s(2, 2) - s0(2, 2)) / dsz_linear, 1.0, 1e-2);
 }
 
 TEST(Triaxial, InstanceSpacingResolvesSmallStrainsAndEndsAtMax) {
@@ -193,6 +237,52 @@ TEST(StrainProbe, AgreesWithLinearResponseOnAJammedFrictionalPacking) {
   // two methods agree on it.
   EXPECT_NEAR(eq6_cubic(pr.voigt), eq6_cubic(cl), 0.01);
   EXPECT_NEAR(pr.sym_residual, tl.sym_residual(), 0.01);
+}
+
+// Issue 4 acceptance, the paper's own probe scheme (Eqs. 4-5): two
+// stress-controlled axial probes (z with sigma_xx, sigma_yy held plus a zx
+// shear; x with sigma_zz, sigma_yy held plus an xy shear) on the same jammed
+// frictional packing. The scheme reads combinations of the full stiffness
+// (lateral strains relax under held stresses), so it is compared both with
+// the TI entries of the linear-response matrix and with the same scheme
+// applied to that matrix (probe::ti_axial_probes_of), which isolates the
+// dynamic measurement from the packing's departure from TI symmetry.
+TEST(StrainProbe, PaperSchemeAgreesWithLinearResponseOnAJammedFrictionalPacking) {
+  const Snapshot snap = read_snapshot(small_packing());
+  EngineOptions eo;
+  eo.mu = 0.3;
+  const Engine eng(snap.scene, eo);
+  const probe::LinearResponse lr = probe::linear_response(eng.contact_network());
+  const Voigt6 cl = lr.voigt / eng.estar();
+  const TIModuli entries = ti_entries(cl);
+  const TIModuli same = probe::ti_axial_probes_of(cl).ti;
+  StrainProbeOptions po;
+  po.scheme = ProbeScheme::AxialPaper;
+  const StrainProbeResult pr = strain_probe_moduli(snap.scene, eo, po);
+  auto show = [](const char* what, const TIModuli& t) {
+    std::printf("%-22s C11 %.5f C22 %.5f C12 %.5f C23 %.5f C44 %.5f C55 %.5f K %.5f  Eq6 %+.4f\n",
+                what, t.C11, t.C22, t.C12, t.C23, t.C44, t.C55, t.K(), t.sym_residual());
+  };
+  show("linear, TI entries:", entries);
+  show("linear, Eqs. 4-5:", same);
+  show("probe, Eqs. 4-5:", pr.ti);
+  std::printf("probe: %.2f s, %ld steps, lsq residual %.2e, held stress left %.2e, Ek/Ee %.1e\n",
+              pr.seconds, pr.steps, pr.lsq_residual, pr.max_held_stress, pr.max_ke_ratio);
+  std::printf("max rel diff: probe vs same scheme %.4f, probe vs TI entries %.4f\n",
+              max_rel_diff(pr.ti, same), max_rel_diff(pr.ti, entries));
+  EXPECT_EQ(pr.scheme, ProbeScheme::AxialPaper);
+  EXPECT_LT(pr.max_held_stress, 0.01);  // the servo held the lateral stresses
+  EXPECT_LT(max_rel_diff(pr.ti, same), 0.02);
+  // Against the TI entries the scheme differs by what the packing lacks of TI
+  // symmetry, not by measurement error. Measured on this N = 216 packing
+  // (Eq. 6 residual -0.11 about z): 0.18, on C23 (0.0995 against the entry
+  // 0.1212); C12 12.5 %, C44 and C55 4 %, K 4 %; the probe and the linear
+  // response carry the same difference (probe vs same scheme 0.13 %). The
+  // scheme is exact for a TI medium (tests/probe/test_ti_probes.cpp), and the
+  // difference is a finite-size property (docs/moduli.md). What is asserted
+  // here is that it is the scheme's, not the dynamics': the probe's distance
+  // to the TI entries equals the linear response's own to within 2 %.
+  EXPECT_NEAR(max_rel_diff(pr.ti, entries), max_rel_diff(same, entries), 0.02);
 }
 
 // The triaxial protocol writes its rows as it goes and a stopped run started

@@ -254,14 +254,17 @@ TEST(LinearResponse, FccWithTangentialSpringsAndRotationsIsAffine) {
   EXPECT_NEAR(r.ti.C11, r.ti.C22, 1e-12);
   EXPECT_NEAR(r.ti.C44, r.ti.C55, 1e-12);
   EXPECT_NEAR(r.sym_residual, (expected(0, 0) - expected(0, 1) - 2 * expected(5, 5)) / expected(5, 5), 1e-9);
-  // Eq. 30: no non-affine part; xi equals its affine value over the bonds.
+  // Eq. 30: no non-affine part, so the reported xi vanishes; the literal
+  // formula equals its affine value over the bonds.
+  EXPECT_NEAR(r.nonaffinity.xi, 0.0, 1e-10);
   EXPECT_NEAR(r.nonaffinity.xi_nonaffine, 0.0, 1e-10);
-  EXPECT_NEAR(r.nonaffinity.xi, r.nonaffinity.xi_affine, 1e-10);
+  EXPECT_NEAR(r.nonaffinity.xi_literal, r.nonaffinity.xi_affine, 1e-10);
   // Per sphere: 6 bonds with |n_z| = 1/sqrt2 (4 of them) or 0 (2): mean sqrt2/3,
-  // mean square 1/3, xi = sqrt(1/3 - 2/9) / (sqrt2/3) = 1/sqrt2.
+  // mean square 1/3, literal xi = sqrt(1/3 - 2/9) / (sqrt2/3) = 1/sqrt2.
   EXPECT_EQ(r.nonaffinity.n_pairs, 108 * 6);
   EXPECT_NEAR(r.nonaffinity.mean, std::sqrt(2.0) / 3, 1e-12);
-  EXPECT_NEAR(r.nonaffinity.xi, 1 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(r.nonaffinity.mean_affine, std::sqrt(2.0) / 3, 1e-12);
+  EXPECT_NEAR(r.nonaffinity.xi_literal, 1 / std::sqrt(2.0), 1e-12);
 }
 
 TEST(LinearResponse, SimpleCubicTranslationsOnly) {
@@ -345,11 +348,16 @@ TEST(LinearResponse, DisorderedMatchesDenseFiniteDifferenceMinimisation) {
   EXPECT_GT(qmax, 1e-2);
   EXPECT_LT(dmax / qmax, 1e-7);
   EXPECT_GT(r.nonaffinity.xi_nonaffine, 0.01);
+  // The reported xi is the non-affine spread over the imposed strain: the
+  // literal denominator times xi_nonaffine.
+  EXPECT_NEAR(r.nonaffinity.xi, r.nonaffinity.xi_nonaffine * r.nonaffinity.mean, 1e-12);
+  EXPECT_GT(r.nonaffinity.top_percent_share, 0.0);
+  EXPECT_LE(r.nonaffinity.top_percent_share, 1.0);
   std::printf("disordered N=30: |C - C_dense|/|C| = %.2e, |C - C_affine|/|C| = %.3f, field diff %.2e, "
-              "xi = %.4f (affine %.4f, non-affine %.4f), %d local modes, %s\n",
+              "xi = %.4f (literal %.4f, affine %.4f, non-affine %.4f), %d local modes, %s\n",
               max_rel_diff(r.voigt, ref.C), max_rel_diff(r.voigt, affine), dmax / qmax,
-              r.nonaffinity.xi, r.nonaffinity.xi_affine, r.nonaffinity.xi_nonaffine,
-              r.summary.n_local_modes, r.summary.message.c_str());
+              r.nonaffinity.xi, r.nonaffinity.xi_literal, r.nonaffinity.xi_affine,
+              r.nonaffinity.xi_nonaffine, r.summary.n_local_modes, r.summary.message.c_str());
 }
 
 TEST(LinearResponse, CgAgreesWithLdlt) {

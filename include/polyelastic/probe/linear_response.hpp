@@ -123,21 +123,39 @@ struct LinearResponseSummary {
 };
 
 /// Non-affinity of paper Eq. 30 for the unit compressive strain eps_z = 1
-/// (DESIGN.md: compressive strain positive): for every particle pair alpha in
-/// contact, delta eps_z = (delta r_z^i - delta r_z^j) / l, delta r the total
-/// (affine + non-affine) displacement of the centres, l the branch length;
-/// xi = sqrt(<de^2> - <de>^2) / <de> over the pairs. Eq. 30 does not fix which
-/// particle of a pair is i: each pair is ordered so that the centre of j lies
-/// above that of i (l_z >= 0), the only choice for which <de> is the mean
-/// affine value rather than zero. Then the affine field alone gives
-/// de = |n_z| and a non-zero xi (0.577 for isotropic contacts), reported as
-/// xi_affine; xi_nonaffine uses only the non-affine part of delta r in the
-/// numerator (same denominator) and vanishes for an affine response.
+/// (DESIGN.md: compressive strain positive). For every particle pair alpha in
+/// contact, delta eps_z = (delta r_z^i - delta r_z^j) / l, delta r the
+/// displacement of the centres, l the branch length; each pair is ordered so
+/// that the centre of j lies above that of i (l_z >= 0; Eq. 30 does not fix
+/// the order, and only this one makes <delta eps_z> the mean affine value
+/// rather than zero). delta eps_z = a + n: affine part a = |n_z| eps_z and
+/// non-affine part n from the relaxation field.
+///
+/// Eq. 30 read literally, sd(a + n) / <a + n>, is NOT a level of non-affinity:
+/// the affine field alone gives sd(|n_z|) / <|n_z|> = 0.577 for isotropic
+/// contacts (1/sqrt 2 for FCC), it grows with the fabric anisotropy by
+/// geometry alone, and its denominator <a + n> can come close to zero. The
+/// paper's statements fix the reading: its "<delta eps_z> is simply equal to
+/// the mean affine [strain] imposed" makes the denominator the imposed strain,
+/// and its xi ~ 0.2 at the isotropic state is below the affine floor of the
+/// literal formula, so the numerator is the spread of the non-affine part.
+/// Hence (docs/moduli.md):
+///     xi = sqrt(<n^2> - <n>^2) / eps_z,
+/// zero for an affine response. Measured: 0.24-0.25 on jammed N = 1000
+/// packings with sticking contacts (paper: ~0.2).
 struct Nonaffinity {
-  double xi = 0;
-  double xi_affine = 0;
-  double xi_nonaffine = 0;
-  double mean = 0;   ///< <delta eps_z>
+  double xi = 0;            ///< reported: sd of the non-affine contact strain / imposed strain
+  double xi_literal = 0;    ///< Eq. 30 as printed: sd(a + n) / <a + n>
+  double xi_affine = 0;     ///< the literal formula on the affine field alone: sd(a) / <a>
+  double xi_nonaffine = 0;  ///< sd(n) / <a + n> (the literal denominator)
+  double mean = 0;          ///< <delta eps_z> = <a + n>
+  double mean_affine = 0;   ///< <a> = <|n_z|>
+  /// Outlier diagnostics of the non-affine part: the largest |n - <n>| over
+  /// the pairs, and the share of sum (n - <n>)^2 carried by the 1 % pairs with
+  /// the largest |n - <n>| (0.01 to ~0.1 for a spread-out field; close to 1
+  /// when a few pairs of a near-mechanism carry the spread).
+  double max_deviation = 0;
+  double top_percent_share = 0;
   int n_pairs = 0;
 };
 
