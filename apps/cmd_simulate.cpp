@@ -3,6 +3,7 @@
 // relaxation); `polyelastic simulate triaxial`: triaxial compression from
 // such a packing with probe instances (moduli, microstructure) appended to a
 // trajectory CSV.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -31,7 +32,14 @@ void add_isotropic(CLI::App& sim) {
   auto out = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
-  cmd->add_option("--shape", *shape, "Particle shape (only 'sphere' so far)")->capture_default_str();
+  cmd->add_option("--shape", *shape,
+                  "Particle shape: sphere, a polyhedron of data/shapes (tetrahedron, cube, octahedron, "
+                  "dodecahedron, icosahedron) or a vertex file (docs/formats.md, Shape files)")
+      ->capture_default_str();
+  auto* rounding_opt = cmd->add_option("--rounding", o->rounding,
+                  "Polyhedra: rounding radius r_s of the sphero-polyhedron, in units of the equal-volume "
+                  "diameter d, in (0, 0.2] (the core is shrunk so that the volume stays that of the shape)")
+      ->capture_default_str();
   cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
@@ -41,7 +49,9 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--alpha-t", o->engine.alpha_t, "Stiffness ratio k_t/k_n in [0, 1]")->capture_default_str();
   cmd->add_option("--restitution", o->engine.restitution, "Normal restitution coefficient in (0, 1]")
       ->capture_default_str();
-  cmd->add_option("--dt", o->engine.dt_fraction, "Time step in tau (rejected above the stability limit)")
+  auto* dt_opt = cmd->add_option("--dt", o->engine.dt_fraction,
+                  "Time step in tau (rejected above the stability limit; polyhedra: default "
+                  "min(0.1, 0.9 x limit))")
       ->capture_default_str();
   cmd->add_option("--drag", o->engine.drag, "Weak global drag on velocities, per tau (>= 0)")
       ->capture_default_str();
@@ -49,7 +59,9 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--polydispersity", o->polydispersity,
                   "Radius spread w: radii uniform in [(1-w)/2, (1+w)/2] d, in [0, 0.9]")
       ->capture_default_str();
-  cmd->add_option("--phi-gas", o->phi_gas, "Solid fraction of the initial gas, in (0, 0.35]")->capture_default_str();
+  auto* phi_gas_opt = cmd->add_option("--phi-gas", o->phi_gas,
+                  "Solid fraction of the initial gas, in (0, 0.35] (polyhedra: default 0.2, bounding "
+                  "spheres at most 0.35)")->capture_default_str();
   cmd->add_option("--phi-fast", o->phi_fast, "Solid fraction reached by the fast compression")
       ->capture_default_str();
   cmd->add_option("--fast-rate", o->fast_rate, "Fast compression strain rate per axis, per tau")
@@ -69,7 +81,15 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
   cmd->callback([=]() {
-    if (*shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
+    o->shape = *shape;
+    const bool poly = *shape != "sphere";
+    if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
+    if (poly && phi_gas_opt->count() == 0) o->phi_gas = 0.2;
+    if (poly && dt_opt->count() == 0) {
+      if (!(o->rounding > 0) || o->rounding > 0.2)
+        throw ConfigError("--rounding r_s must be in (0, 0.2] d for polyhedra");
+      o->engine.dt_fraction = std::min(o->engine.dt_fraction, 0.9 * dem::polyhedron_dt_limit_tau(*shape, o->rounding, o->engine));
+    }
     o->servo.max_rate = o->slow_rate;
     o->validate();  // before creating anything
     std::filesystem::create_directories(*out);
@@ -93,6 +113,14 @@ void add_isotropic(CLI::App& sim) {
     std::printf("rattlers      %d of %d (fewer than %d force-bearing contacts, iterated)\n",
                 m.n_rattlers, m.n_particles, m.rattler_min_contacts);
     std::printf("a_c           %.4f\n", m.ac);
+    if (poly) {
+      const int np = m.n_simple + m.n_double + m.n_triple;
+      std::printf("shape         %s, rounding r_s = %.4g d\n", shape->c_str(), o->rounding);
+      std::printf("contacts      simple %d  double %d  triple %d  (fractions %.3f / %.3f / %.3f; paper, "
+                  "dodecahedra: 0.50 / 0.36 / 0.14); %d points; Z_c (all particles) %.4f\n",
+                  m.n_simple, m.n_double, m.n_triple, np ? double(m.n_simple) / np : 0.0,
+                  np ? double(m.n_double) / np : 0.0, np ? double(m.n_triple) / np : 0.0, m.n_points, m.zc);
+    }
     std::printf("steps         %lld (dt = %.4g tau, t = %.6g tau), %.2f s wall\n",
                 static_cast<long long>(s.steps), s.dt, s.time, s.wall_seconds);
     std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
@@ -118,6 +146,12 @@ void add_isotropic(CLI::App& sim) {
       j["ke_ratio"] = s.ke_ratio;
       j["unbalanced"] = s.unbalanced;
       j["seed"] = o->seed;
+      j["shape"] = *shape;
+      j["rounding"] = poly ? o->rounding : 0.0;
+      j["n_simple"] = m.n_simple;
+      j["n_double"] = m.n_double;
+      j["n_triple"] = m.n_triple;
+      j["n_points"] = m.n_points;
       j["snapshot"] = s.snapshot_path;
       std::printf("%s\n", j.dump().c_str());
     }

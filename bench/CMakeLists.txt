@@ -10,3 +10,6 @@ target_compile_definitions(bench_polyhedron_contact PRIVATE POLYELASTIC_SOURCE_D
 # dem: peer comparison driver for bench/bench_vs_lammps.sh (plain executable).
 add_executable(dem_scene dem_scene.cpp)
 target_link_libraries(dem_scene PRIVATE polyelastic::dem polyelastic_warnings)
+# dem, polyhedral scenes: throughput and narrow-phase share (bench/bench_poly_engine.sh).
+add_executable(poly_engine_scene poly_engine_scene.cpp)
+target_link_libraries(poly_engine_scene PRIVATE polyelastic::dem polyelastic_warnings)

@@ -9,3 +9,4 @@ endif()
 # Triaxial protocol, dynamic strain probes and packing moduli (branch triaxial).
 target_sources(polyelastic_dem PRIVATE triaxial.cpp strain_probe.cpp packing.cpp)
 target_link_libraries(polyelastic_dem PUBLIC polyelastic::probe polyelastic::model)
+target_sources(polyelastic_dem PRIVATE detection.cpp)

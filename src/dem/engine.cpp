@@ -39,6 +39,49 @@ double critical_time_step(const EngineOptions& opt, double min_mass) {
   return 2.0 / std::sqrt(omega2);
 }
 
+double critical_time_step_polyhedron(const EngineOptions& opt, double mass, double min_inertia,
+                                     double bounding_radius) {
+  const double kmax = opt.mu > 0 ? std::max(opt.kn, opt.alpha_t * opt.kn) : opt.kn;
+  const double inv_m = 1.0 / mass + bounding_radius * bounding_radius / min_inertia;
+  const double omega2 = 2.0 * kMaxPointsPerPolyhedron * kmax * inv_m;
+  return 2.0 / std::sqrt(omega2);
+}
+
+namespace {
+
+struct ShapeData {
+  SpheroPolyhedron sp;
+  Eigen::Vector3d inertia;  // principal moments per unit density
+};
+
+// The particle's inertia is taken as that of the sharp shape of the same
+// volume (PreserveVolume keeps the volume exactly); the rounded particle's
+// differs by O(r_s / d). It enters the dynamics only, never a static state.
+ShapeData load_shape(const std::string& shape, double rounding) {
+  const ConvexPolyhedron s = shape_by_name(shape).normalized();
+  ShapeData d;
+  d.sp = make_sphero_polyhedron(s, rounding, SpheroSizing::PreserveVolume);
+  const Eigen::Matrix3d I = s.inertia();
+  const double off = std::abs(I(0, 1)) + std::abs(I(0, 2)) + std::abs(I(1, 2));
+  if (off > 1e-9 * I.trace())
+    throw ConfigError("shape '" + shape + "': inertia not diagonal in the normalized frame");
+  d.inertia = I.diagonal();
+  return d;
+}
+
+}  // namespace
+
+SpheroPolyhedron scene_polyhedron(const std::string& shape, double rounding) {
+  return load_shape(shape, rounding).sp;
+}
+
+double polyhedron_dt_limit_tau(const std::string& shape, double rounding, const EngineOptions& opt) {
+  const ShapeData d = load_shape(shape, rounding);
+  const double m = opt.density * d.sp.volume;
+  const double tau = std::sqrt(m / opt.kn);  // equal-volume diameter 1: m = rho pi/6
+  return critical_time_step_polyhedron(opt, m, opt.density * d.inertia.minCoeff(), d.sp.bounding_radius) / tau;
+}
+
 Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::move(scene)) {
   opt_.validate();
   SphereParticles& p = scene_.particles;
@@ -48,24 +91,71 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
       static_cast<int>(p.w.size()) != 3 * n || static_cast<int>(p.mass.size()) != n)
     throw ConfigError("particle arrays have inconsistent sizes");
   double dsum = 0, mmin = INFINITY;
-  for (int i = 0; i < n; ++i) {
-    if (!(p.radius[i] > 0) || !std::isfinite(p.radius[i]))
-      throw ConfigError("particle " + std::to_string(i) + " has a non-positive radius");
-    p.mass[i] = opt_.density * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
-    dsum += 2 * p.radius[i];
-    mmin = std::min(mmin, p.mass[i]);
+  if (scene_.polyhedral()) {
+    if (!(scene_.rounding > 0) || !std::isfinite(scene_.rounding))
+      throw ConfigError("polyhedral scene: rounding radius r_s must be positive");
+    ShapeData sd = load_shape(scene_.shape, scene_.rounding);
+    poly_ = std::make_shared<const SpheroPolyhedron>(std::move(sd.sp));
+    inertia_body_ = opt_.density * sd.inertia;
+    isotropic_inertia_ = inertia_body_.maxCoeff() - inertia_body_.minCoeff() <= 1e-9 * inertia_body_.maxCoeff();
+    const double m = opt_.density * poly_->volume;
+    for (int i = 0; i < n; ++i) {
+      p.radius[i] = poly_->bounding_radius;
+      p.mass[i] = m;
+    }
+    dsum = n * std::cbrt(6.0 * poly_->volume / M_PI);
+    mmin = m;
+    if (p.q.empty()) {
+      p.q.assign(4 * n, 0.0);
+      for (int i = 0; i < n; ++i) p.q[4 * i] = 1.0;
+    }
+    if (static_cast<int>(p.q.size()) != 4 * n) throw ConfigError("orientation array has the wrong size");
+    for (int i = 0; i < n; ++i) {
+      Eigen::Quaterniond qi(p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]);
+      if (!std::isfinite(qi.norm()) || !(qi.norm() > 0.5))
+        throw NumericalError("particle " + std::to_string(i) + " has an invalid orientation quaternion");
+      qi.normalize();
+      p.q[4 * i] = qi.w(); p.q[4 * i + 1] = qi.x(); p.q[4 * i + 2] = qi.y(); p.q[4 * i + 3] = qi.z();
+    }
+    if (p.angmom.empty()) {
+      // L = R I R^T w from the given angular velocities.
+      p.angmom.assign(3 * n, 0.0);
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Matrix3d R =
+            Eigen::Quaterniond(p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]).toRotationMatrix();
+        const Eigen::Vector3d w(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]);
+        const Eigen::Vector3d Lw = R * (inertia_body_.asDiagonal() * (R.transpose() * w));
+        for (int k = 0; k < 3; ++k) p.angmom[3 * i + k] = Lw[k];
+      }
+    }
+    if (static_cast<int>(p.angmom.size()) != 3 * n) throw ConfigError("angular momentum array has the wrong size");
+    for (double x : p.angmom) if (!std::isfinite(x)) throw NumericalError("scene has a non-finite angular momentum");
+  } else {
+    p.q.clear();
+    p.angmom.clear();
+    for (int i = 0; i < n; ++i) {
+      if (!(p.radius[i] > 0) || !std::isfinite(p.radius[i]))
+        throw ConfigError("particle " + std::to_string(i) + " has a non-positive radius");
+      p.mass[i] = opt_.density * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
+      dsum += 2 * p.radius[i];
+      mmin = std::min(mmin, p.mass[i]);
+    }
   }
   for (double q : p.x) if (!std::isfinite(q)) throw NumericalError("scene has a non-finite position");
   for (double q : p.v) if (!std::isfinite(q)) throw NumericalError("scene has a non-finite velocity");
   mean_diameter_ = dsum / n;
   tau_ = std::sqrt(opt_.density * M_PI / 6.0 * std::pow(mean_diameter_, 3) / opt_.kn);
   dt_ = opt_.dt_fraction * tau_;
-  const double dtc = critical_time_step(opt_, mmin);
+  const double dtc = poly_ ? critical_time_step_polyhedron(opt_, mmin, inertia_body_.minCoeff(),
+                                                             poly_->bounding_radius)
+                            : critical_time_step(opt_, mmin);
   if (dt_ > dtc) {
     char buf[256];
     std::snprintf(buf, sizeof buf,
-                  "time step %.4g tau is above the stability limit %.4g tau (2/omega_max over 12 "
-                  "contacts of the lightest particle)",
+                  poly_ ? "time step %.4g tau is above the stability limit %.4g tau (2/omega_max over "
+                          "40 contact points with lever arms of the polyhedron)"
+                        : "time step %.4g tau is above the stability limit %.4g tau (2/omega_max over 12 "
+                          "contacts of the lightest particle)",
                   opt_.dt_fraction, dtc / tau_);
     throw ConfigError(buf);
   }
@@ -83,8 +173,9 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   inv_inertia_.resize(n);
   for (int i = 0; i < n; ++i) {
     inv_mass_[i] = 1.0 / p.mass[i];
-    inv_inertia_[i] = 1.0 / (0.4 * p.mass[i] * p.radius[i] * p.radius[i]);
+    inv_inertia_[i] = poly_ ? 1.0 / inertia_body_.maxCoeff() : 1.0 / (0.4 * p.mass[i] * p.radius[i] * p.radius[i]);
   }
+  if (poly_) update_angular_velocities();
   f_.assign(3 * n, 0.0);
   t_.assign(3 * n, 0.0);
   if (opt_.threads > 1) {
@@ -95,7 +186,30 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   NeighborList::shift_table(scene_.cell, shift_);
   rebuild();
   if (failed()) throw ConfigError("cannot build the neighbour list: " + failure_);
-  if (frictional_) {
+  if (frictional_ && poly_) {
+    for (const ContactRecord& c : scene_.contacts) {
+      if (c.i < 0 || c.j < 0 || c.i >= n || c.j >= n || c.i == c.j)
+        throw ConfigError("contact record with invalid particle indices");
+      const int k = nlist_.find(std::min(c.i, c.j), std::max(c.i, c.j));
+      if (k < 0) continue;
+      PointHistory h;
+      h.key = c.feature;
+      double sgn = 1.0;
+      if (c.i > c.j) {
+        // Seen from the other particle: swap the roles of A and B in the key.
+        FeaturePair fp;
+        fp.type_a = static_cast<FeatureType>((c.feature >> 62) & 3);
+        fp.type_b = static_cast<FeatureType>((c.feature >> 60) & 3);
+        fp.index_a = static_cast<int>((c.feature >> 30) & 0x3fffffff);
+        fp.index_b = static_cast<int>(c.feature & 0x3fffffff);
+        h.key = fp.swapped().key();
+        sgn = -1.0;
+      }
+      h.xi = V3(sgn * c.history[0], sgn * c.history[1], sgn * c.history[2]);
+      h.r = V3(NAN, NAN, NAN);
+      pstate_[k].points.push_back(h);
+    }
+  } else if (frictional_) {
     for (const ContactRecord& c : scene_.contacts) {
       if (c.i < 0 || c.j < 0 || c.i >= n || c.j >= n || c.i == c.j)
         throw ConfigError("contact record with invalid particle indices");
@@ -111,15 +225,30 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   // The evaluation at the current (full-step) velocities may cap sliding
   // contacts differently: keep the stored history as it is.
   const std::vector<V3> saved_history = history_;
+  std::vector<PolyPairState> saved_pstate;
+  if (poly_ && frictional_) saved_pstate = pstate_;
   law_.dt = 0;
   compute_forces(true);
   law_.dt = dt_;
   history_ = saved_history;
+  if (poly_ && frictional_) {
+    // Keep the stored springs, but with the contact positions of this state.
+    for (std::size_t k = 0; k < pstate_.size(); ++k) {
+      auto& now = pstate_[k].points;
+      for (auto& h : saved_pstate[k].points)
+        for (const auto& c : now)
+          if (c.key == h.key) h.r = c.r;
+      now = saved_pstate[k].points;
+    }
+  }
+  if (poly_ && acc_.cores_intersect > 0)
+    throw NumericalError("initial state: the cores of particles " + std::to_string(acc_.bad_i) + " and " +
+                         std::to_string(acc_.bad_j) + " intersect (overlap above 2 r_s)");
   if (!std::isfinite(acc_.sum_fn)) throw NumericalError("initial contact forces are not finite");
   if (scene_.force.size() == f_.size() && scene_.torque.size() == t_.size()) {
     for (double q : scene_.force) if (!std::isfinite(q)) throw NumericalError("scene has a non-finite force");
     f_ = scene_.force;
-    if (frictional_) t_ = scene_.torque;
+    if (frictional_ || poly_) t_ = scene_.torque;
   }
   scene_.force.clear();
   scene_.torque.clear();
@@ -139,17 +268,35 @@ void Engine::rebuild() {
   // Keep the keys of the pairs that carry history, to carry it over.
   std::vector<int> old_start, old_j;
   std::vector<V3> old_h;
-  if (frictional_ && nlist_.n_pairs() > 0) {
+  std::vector<PolyPairState> old_p;
+  const bool carry = (frictional_ || poly_) && nlist_.n_pairs() > 0;
+  if (carry) {
     old_start.assign(nlist_.start(), nlist_.start() + n + 1);
     old_j.assign(nlist_.neighbor(), nlist_.neighbor() + nlist_.n_pairs());
-    old_h.swap(history_);
+    if (poly_) old_p.swap(pstate_);
+    else old_h.swap(history_);
   }
   wrap_positions(scene_.cell, p.x.data(), n);
   if (!nlist_.build(scene_.cell, p.x.data(), p.radius.data(), n, opt_.skin)) {
     failure_ = nlist_.error();
     return;
   }
-  if (frictional_) {
+  if (poly_) {
+    // Separation caches and point histories follow their pairs.
+    pstate_.assign(nlist_.n_pairs(), PolyPairState{});
+    if (!old_p.empty()) {
+      const int* ns = nlist_.start();
+      const int* nj = nlist_.neighbor();
+      for (int i = 0; i < n; ++i) {
+        int a = old_start[i], b = ns[i];
+        while (a < old_start[i + 1] && b < ns[i + 1]) {
+          if (old_j[a] < nj[b]) ++a;
+          else if (old_j[a] > nj[b]) ++b;
+          else pstate_[b++] = std::move(old_p[a++]);
+        }
+      }
+    }
+  } else if (frictional_) {
     history_.assign(nlist_.n_pairs(), V3{});
     if (!old_h.empty()) {
       // Both lists are sorted by j within each row: merge row by row. The key
@@ -240,7 +387,62 @@ void Engine::compute_forces_with() {
 #endif
 }
 
+template <class Law, bool kDiag>
+void Engine::compute_poly_forces_with() {
+  const int n = n_particles();
+  const PairLoopInput in = loop_input();
+  const double* q = scene_.particles.q.data();
+  std::fill(f_.begin(), f_.end(), 0.0);
+  std::fill(t_.begin(), t_.end(), 0.0);
+  const int T = opt_.threads;
+  if (kDiag) acc_ = PairAccum{};
+  acc_.max_overlap = 0;
+  acc_.cores_intersect = 0;
+  acc_.bad_i = acc_.bad_j = -1;
+  if (T == 1) {
+    polyhedron_pair_loop<Law, kDiag>(in, q, *poly_, 0, n, pstate_.data(), f_.data(), t_.data(), acc_);
+    return;
+  }
+#ifdef _OPENMP
+  std::vector<PairAccum> accs(T);
+#pragma omp parallel num_threads(T)
+  {
+    const int id = omp_get_thread_num();
+    double* f = id == 0 ? f_.data() : fbuf_[id - 1].data();
+    double* t = id == 0 ? t_.data() : tbuf_[id - 1].data();
+    if (id > 0) {
+      std::fill(fbuf_[id - 1].begin(), fbuf_[id - 1].end(), 0.0);
+      std::fill(tbuf_[id - 1].begin(), tbuf_[id - 1].end(), 0.0);
+    }
+    polyhedron_pair_loop<Law, kDiag>(in, q, *poly_, chunk_[id], chunk_[id + 1], pstate_.data(), f, t, accs[id]);
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (int k = 0; k < 3 * n; ++k) {
+      for (int b = 0; b < T - 1; ++b) f_[k] += fbuf_[b][k];
+      for (int b = 0; b < T - 1; ++b) t_[k] += tbuf_[b][k];
+    }
+  }
+  PairAccum sum;
+  for (const auto& a : accs) sum.add(a);
+  if (kDiag) acc_ = sum;
+  acc_.max_overlap = sum.max_overlap;
+  acc_.cores_intersect = sum.cores_intersect;
+  acc_.bad_i = sum.bad_i;
+  acc_.bad_j = sum.bad_j;
+#endif
+}
+
 void Engine::compute_forces(bool diagnostics) {
+  if (poly_) {
+    if (frictional_) {
+      if (diagnostics) compute_poly_forces_with<FrictionalLinear, true>();
+      else compute_poly_forces_with<FrictionalLinear, false>();
+    } else {
+      if (diagnostics) compute_poly_forces_with<FrictionlessLinear, true>();
+      else compute_poly_forces_with<FrictionlessLinear, false>();
+    }
+    return;
+  }
   if (frictional_) {
     if (diagnostics) compute_forces_with<FrictionalLinear, true>();
     else compute_forces_with<FrictionalLinear, false>();
@@ -261,7 +463,12 @@ void Engine::kick(double h, double c) {
     v[3 * i + 1] = c * v[3 * i + 1] + a * f[3 * i + 1];
     v[3 * i + 2] = c * v[3 * i + 2] + a * f[3 * i + 2];
   }
-  if (frictional_) {
+  if (poly_) {
+    double* L = p.angmom.data();
+    const double* t = t_.data();
+    for (int k = 0; k < 3 * n; ++k) L[k] = c * L[k] + h * t[k];
+    update_angular_velocities();
+  } else if (frictional_) {
     double* w = p.w.data();
     const double* t = t_.data();
     for (int i = 0; i < n; ++i) {
@@ -273,11 +480,71 @@ void Engine::kick(double h, double c) {
   }
 }
 
+void Engine::update_angular_velocities() {
+  SphereParticles& p = scene_.particles;
+  const int n = p.size();
+  const double* L = p.angmom.data();
+  double* w = p.w.data();
+  if (isotropic_inertia_) {
+    const double a = 1.0 / inertia_body_[0];
+    for (int k = 0; k < 3 * n; ++k) w[k] = a * L[k];
+    return;
+  }
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Quaterniond qi(p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]);
+    const Eigen::Vector3d Lw(L[3 * i], L[3 * i + 1], L[3 * i + 2]);
+    const Eigen::Vector3d pib = qi.conjugate() * Lw;
+    const Eigen::Vector3d wb = pib.cwiseQuotient(inertia_body_);
+    const Eigen::Vector3d ww = qi * wb;
+    for (int k = 0; k < 3; ++k) w[3 * i + k] = ww[k];
+  }
+}
+
+// Free rotation over a step h (between the two torque kicks, which change the
+// world-frame angular momentum L only). Symmetric splitting of the rigid-rotor
+// Hamiltonian T = sum_k pi_k^2 / (2 I_k) (pi = R^T L, body frame) into its
+// three principal-axis terms, each solved exactly (rotation about body axis k
+// by h pi_k / I_k, with pi rotating the other way), composed as
+// R1(h/2) R2(h/2) R3(h) R2(h/2) R1(h/2): the NO_SQUISH / Dullweber-Leimkuhler-
+// McLachlan scheme. It is symplectic and time-reversible, keeps |q| = 1 and
+// L exactly, and conserves the rotational energy up to a bounded O(h^2) error
+// for asymmetric bodies. For an isotropic inertia (every regular solid) the
+// terms commute and the rotation is one exact rotation by h L / I.
+void Engine::rotate(double h) {
+  SphereParticles& p = scene_.particles;
+  const int n = p.size();
+  const double* L = p.angmom.data();
+  for (int i = 0; i < n; ++i) {
+    Eigen::Quaterniond qi(p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]);
+    const Eigen::Vector3d Lw(L[3 * i], L[3 * i + 1], L[3 * i + 2]);
+    if (isotropic_inertia_) {
+      const Eigen::Vector3d wb = qi.conjugate() * Lw / inertia_body_[0];
+      const double ang = h * wb.norm();
+      if (ang > 0) qi = qi * Eigen::Quaterniond(Eigen::AngleAxisd(ang, wb / wb.norm()));
+    } else {
+      Eigen::Vector3d pib = qi.conjugate() * Lw;
+      static const int axis[5] = {0, 1, 2, 1, 0};
+      static const double frac[5] = {0.5, 0.5, 1.0, 0.5, 0.5};
+      for (int s = 0; s < 5; ++s) {
+        const int k = axis[s];
+        const double ang = frac[s] * h * pib[k] / inertia_body_[k];
+        const Eigen::AngleAxisd rot(ang, Eigen::Vector3d::Unit(k));
+        qi = qi * Eigen::Quaterniond(rot);
+        pib = rot.inverse() * pib;
+      }
+    }
+    qi.normalize();
+    p.q[4 * i] = qi.w(); p.q[4 * i + 1] = qi.x(); p.q[4 * i + 2] = qi.y(); p.q[4 * i + 3] = qi.z();
+  }
+  update_angular_velocities();
+}
+
 void Engine::drift() {
   SphereParticles& p = scene_.particles;
   const int n = p.size();
   double* x = p.x.data();
   const double* v = p.v.data();
+  if (poly_) rotate(dt_);
   if (!deforming_) {
     for (int k = 0; k < 3 * n; ++k) x[k] += dt_ * v[k];
     return;
@@ -316,6 +583,17 @@ void Engine::run(std::int64_t nsteps) {
     else kick(h, c);
     scene_.time += dt_;
     ++scene_.steps;
+    if (acc_.cores_intersect > 0) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "cores intersect at step %lld: %d polyhedron pair(s), e.g. particles %d and %d, "
+                    "overlap above 2 r_s = %.4g d (time step too large or rounding r_s too small "
+                    "for this loading)",
+                    static_cast<long long>(scene_.steps), acc_.cores_intersect, acc_.bad_i, acc_.bad_j,
+                    2 * scene_.rounding);
+      failure_ = buf;
+      return;
+    }
     if (acc_.max_overlap >= opt_.max_overlap * mean_diameter_ || (last && !std::isfinite(acc_.sum_fn))) {
       char buf[256];
       std::snprintf(buf, sizeof buf,
@@ -348,6 +626,7 @@ Eigen::Matrix3d Engine::stress() const {
 }
 
 double Engine::solid_fraction() const {
+  if (poly_) return n_particles() * poly_->volume / scene_.cell.volume();
   double vs = 0;
   for (double r : scene_.particles.radius) vs += 4.0 / 3.0 * M_PI * r * r * r;
   return vs / scene_.cell.volume();
@@ -359,9 +638,23 @@ double Engine::kinetic_energy() const {
   for (int i = 0; i < p.size(); ++i) {
     const V3 v = V3::load(&p.v[3 * i]);
     e += 0.5 * p.mass[i] * norm2(v);
-    if (frictional_) e += 0.5 / inv_inertia_[i] * norm2(V3::load(&p.w[3 * i]));
+    if (poly_) e += 0.5 * dot(V3::load(&p.angmom[3 * i]), V3::load(&p.w[3 * i]));  // L.w / 2
+    else if (frictional_) e += 0.5 / inv_inertia_[i] * norm2(V3::load(&p.w[3 * i]));
   }
   return e;
+}
+
+Eigen::Vector3d Engine::angular_momentum() const {
+  const SphereParticles& p = scene_.particles;
+  Eigen::Vector3d J = Eigen::Vector3d::Zero();
+  for (int i = 0; i < p.size(); ++i) {
+    const Eigen::Vector3d x(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
+    const Eigen::Vector3d v(p.v[3 * i], p.v[3 * i + 1], p.v[3 * i + 2]);
+    J += p.mass[i] * x.cross(v);
+    if (poly_) J += Eigen::Vector3d(p.angmom[3 * i], p.angmom[3 * i + 1], p.angmom[3 * i + 2]);
+    else if (frictional_) J += Eigen::Vector3d(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]) / inv_inertia_[i];
+  }
+  return J;
 }
 
 double Engine::unbalanced_force_ratio() const {
@@ -405,11 +698,67 @@ void visit_contacts(const PairLoopInput& in0, int n, const V3* history, Visit&& 
 
 Eigen::Vector3d E(const V3& v) { return {v.x, v.y, v.z}; }
 
+// The same for polyhedral scenes: every contact point of every list pair,
+// with the history handed over as in the pair loop (xi_stored: the spring
+// before the law's dt = 0 evaluation, what a resumed run continues from).
+template <class Law, class Visit>
+void visit_poly_contacts(const PairLoopInput& in0, const double* q, const SpheroPolyhedron& shape, int n,
+                         const std::vector<PolyPairState>& state, Visit&& visit) {
+  PairLoopInput in = in0;
+  in.law.dt = 0;
+  std::vector<ContactGeometry> pts;
+  std::vector<V3> xis;
+  std::vector<char> claimed;
+  for (int i = 0; i < n; ++i) {
+    const V3 xi = V3::load(in.x + 3 * i);
+    Pose pi;
+    pi.orientation = Eigen::Quaterniond(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
+    for (int k = in.start[i]; k < in.start[i + 1]; ++k) {
+      const int j = in.neighbor[k];
+      const V3 l = V3::load(in.x + 3 * j) - xi + in.shift[in.image[k]];
+      Pose pj;
+      pj.position = E(l);
+      pj.orientation = Eigen::Quaterniond(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
+      pts.clear();
+      detect(shape, pi, shape, pj, pts, nullptr);
+      const int m = static_cast<int>(pts.size());
+      if (m == 0) continue;
+      xis.assign(m, V3{});
+      if constexpr (Law::kHistory) {
+        claimed.resize(state[k].points.size() + 1);
+        match_histories(state[k].points, pts.data(), m, xis.data(), claimed.data());
+      }
+      const V3 vaff = V3::load(in.v + 3 * j) - V3::load(in.v + 3 * i) + matvec(in.L, l);
+      const V3 wi = V3::load(in.w + 3 * i), wj = V3::load(in.w + 3 * j);
+      const double mi = in.mass[i], mj = in.mass[j];
+      for (int c = 0; c < m; ++c) {
+        const ContactGeometry& g = pts[c];
+        const V3 vrel = vaff + cross(wj, g.rj) - cross(wi, g.ri);
+        typename Law::History h{};
+        if constexpr (Law::kHistory) h = xis[c];
+        const ContactResult r = Law::force({g.n, g.overlap, vrel, std::sqrt(mi * mj / (mi + mj))}, in.law, h);
+        V3 xi_out{};
+        if constexpr (Law::kHistory) xi_out = h;
+        visit(i, j, k, l, g, r, xi_out, xis[c]);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 double Engine::elastic_energy() const {
   double e = 0;
   const double kt = law_.kt;
+  if (poly_) {
+    auto addp = [&](int, int, int, const V3&, const ContactGeometry& g, const ContactResult&, const V3& xi,
+                    const V3&) { e += 0.5 * law_.kn * g.overlap * g.overlap + 0.5 * kt * norm2(xi); };
+    if (frictional_)
+      visit_poly_contacts<FrictionalLinear>(loop_input(), scene_.particles.q.data(), *poly_, n_particles(), pstate_, addp);
+    else
+      visit_poly_contacts<FrictionlessLinear>(loop_input(), scene_.particles.q.data(), *poly_, n_particles(), pstate_, addp);
+    return e;
+  }
   auto add = [&](int, int, int, const V3&, const ContactGeometry& g, const ContactResult&,
                  const V3& xi) { e += 0.5 * law_.kn * g.overlap * g.overlap + 0.5 * kt * norm2(xi); };
   if (frictional_) visit_contacts<FrictionalLinear>(loop_input(), n_particles(), history_.data(), add);
@@ -426,9 +775,9 @@ ContactNetwork Engine::contact_network() const {
   net.volumes.resize(n);
   for (int i = 0; i < n; ++i) {
     net.positions[i] = scene_.cell.wrap(Eigen::Vector3d(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]));
-    net.volumes[i] = 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
+    net.volumes[i] = poly_ ? poly_->volume : 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
   }
-  net.rotations = frictional_;
+  net.rotations = frictional_ || poly_;
   net.frictional = frictional_;
   net.mean_diameter = mean_diameter_;
   auto add = [&](int i, int j, int, const V3& l, const ContactGeometry& g,
@@ -447,6 +796,15 @@ ContactNetwork Engine::contact_network() const {
     c.sliding = r.sliding;
     net.points.push_back(c);
   };
+  if (poly_) {
+    auto addp = [&](int i, int j, int k, const V3& l, const ContactGeometry& g, const ContactResult& r,
+                    const V3& xi, const V3&) { add(i, j, k, l, g, r, xi); };
+    if (frictional_)
+      visit_poly_contacts<FrictionalLinear>(loop_input(), p.q.data(), *poly_, n, pstate_, addp);
+    else
+      visit_poly_contacts<FrictionlessLinear>(loop_input(), p.q.data(), *poly_, n, pstate_, addp);
+    return net;
+  }
   if (frictional_) visit_contacts<FrictionalLinear>(loop_input(), n, history_.data(), add);
   else visit_contacts<FrictionlessLinear>(loop_input(), n, nullptr, add);
   return net;
@@ -469,6 +827,23 @@ Scene Engine::scene() const {
     c.force = E(r.force);
     s.contacts.push_back(c);
   };
+  if (poly_) {
+    auto addp = [&](int i, int j, int, const V3&, const ContactGeometry& g, const ContactResult& r, const V3&,
+                    const V3& stored) {
+      ContactRecord c;
+      c.i = i;
+      c.j = j;
+      c.feature = g.feature;
+      if (frictional_) c.history = E(stored);
+      c.force = E(r.force);
+      s.contacts.push_back(c);
+    };
+    if (frictional_)
+      visit_poly_contacts<FrictionalLinear>(loop_input(), s.particles.q.data(), *poly_, n_particles(), pstate_, addp);
+    else
+      visit_poly_contacts<FrictionlessLinear>(loop_input(), s.particles.q.data(), *poly_, n_particles(), pstate_, addp);
+    return s;
+  }
   if (frictional_) visit_contacts<FrictionalLinear>(loop_input(), n_particles(), history_.data(), add);
   else visit_contacts<FrictionlessLinear>(loop_input(), n_particles(), nullptr, add);
   return s;

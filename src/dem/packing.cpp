@@ -46,6 +46,7 @@ MeasuredPacking measure_packing(const std::string& path, const probe::PackingMod
   eo.restitution = meta("restitution", eo.restitution);
   eo.tangential_damping = meta("tangential_damping", eo.tangential_damping);
   eo.density = meta("density", eo.density);
+  eo.dt_fraction = meta("dt_tau", eo.dt_fraction);
   const Engine eng(snap.scene, eo);
   ContactNetwork net = eng.contact_network();
   probe::PackingModuliOptions o = opt;

@@ -105,6 +105,42 @@ Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density
   return sorted;
 }
 
+Scene random_polyhedra_gas(int n, double phi, const std::string& shape, double rounding,
+                           std::uint64_t seed, double density) {
+  const SpheroPolyhedron sp = scene_polyhedron(shape, rounding);
+  const double db = 2 * sp.bounding_radius;
+  const double phi_b = phi * db * db * db * M_PI / 6.0 / sp.volume;
+  if (!(phi > 0) || phi_b > 0.35) {
+    char b[200];
+    std::snprintf(b, sizeof b,
+                  "gas solid fraction %.4g puts the bounding spheres of '%s' at %.3g > 0.35: use "
+                  "at most %.4g",
+                  phi, shape.c_str(), phi_b, 0.35 * phi / phi_b);
+    throw ConfigError(b);
+  }
+  Scene sc = random_gas(n, phi_b, 0.0, seed, density);
+  const double s = db;  // unit-diameter spheres -> bounding spheres
+  for (double& x : sc.particles.x) x *= s;
+  sc.cell = PeriodicCell(s * sc.cell.h());
+  sc.shape = shape;
+  sc.rounding = rounding;
+  SphereParticles& p = sc.particles;
+  std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  p.q.resize(4 * n);
+  p.angmom.assign(3 * n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    // A normalized 4-vector of Gaussians is uniform on SO(3).
+    double g[4], nn = 0;
+    for (double& x : g) x = gauss(rng), nn += x * x;
+    nn = std::sqrt(nn);
+    for (int k = 0; k < 4; ++k) p.q[4 * i + k] = g[k] / nn;
+    p.radius[i] = sp.bounding_radius;
+    p.mass[i] = density * sp.volume;
+  }
+  return sc;
+}
+
 EngineOptions IsotropicOptions::default_engine() {
   EngineOptions e;
   e.mu = 0.0;
@@ -139,6 +175,31 @@ void IsotropicOptions::validate() const {
     throw ConfigError("relaxation tolerances must be positive");
   if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
+  const bool poly = !(shape.empty() || shape == "sphere");
+  if (poly) {
+    if (!(rounding > 0) || rounding > 0.2)
+      throw ConfigError("--rounding r_s must be in (0, 0.2] d for polyhedra");
+    if (polydispersity != 0) throw ConfigError("polyhedral scenes are monodisperse: --polydispersity must be 0");
+    const double limit = polyhedron_dt_limit_tau(shape, rounding, engine);
+    if (engine.dt_fraction > limit)
+      throw ConfigError("time step " + std::to_string(engine.dt_fraction) + " tau is above the stability limit " +
+                        std::to_string(limit) + " tau of '" + shape + "' (40 contact points with lever arms)");
+    const SpheroPolyhedron sp = scene_polyhedron(shape, rounding);
+    const double db = 2 * sp.bounding_radius;
+    const double phi_b = phi_gas * db * db * db * M_PI / 6.0 / sp.volume;
+    if (phi_b > 0.35)
+      throw ConfigError("--phi-gas " + std::to_string(phi_gas) + " puts the bounding spheres of '" + shape +
+                        "' at " + std::to_string(phi_b) + " > 0.35: use at most " +
+                        std::to_string(0.35 * phi_gas / phi_b));
+    const double L = std::cbrt(n_particles * sp.volume / 0.75);
+    if (!(2 * sp.bounding_radius + engine.skin < 0.5 * L))
+      throw ConfigError("too few particles (" + std::to_string(n_particles) +
+                        ") for a periodic cell of polyhedra: the cell would become narrower than "
+                        "twice the interaction range 2 R_b + skin");
+    engine.validate();
+    servo.validate();
+    return;
+  }
   engine.validate();
   servo.validate();
   {
@@ -200,8 +261,10 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   opt.validate();
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;
-  Engine eng(random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed,
-                        opt.engine.density),
+  const bool poly = !(opt.shape.empty() || opt.shape == "sphere");
+  Engine eng(poly ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
+                                         opt.engine.density)
+                  : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density),
              opt.engine);
   const double tau = eng.time_unit(), dt = eng.dt();
   sum.dt = dt / tau;
@@ -284,6 +347,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       return std::string(b);
     };
     snap.metadata = {{"protocol", "isotropic"},
+                     {"shape", poly ? opt.shape : "sphere"},
+                     {"rounding", num(poly ? opt.rounding : 0.0)},
                      {"status", to_string(sum.status)},
                      {"seed", std::to_string(opt.seed)},
                      {"p_over_estar_target", num(opt.pressure)},

@@ -1,6 +1,8 @@
 #include "polyelastic/dem/snapshot.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -24,9 +26,21 @@ void put(std::string& s, double v) {
 std::string format_snapshot(const Snapshot& snap) {
   const Scene& sc = snap.scene;
   const SphereParticles& p = sc.particles;
-  std::string s = "polyelastic-snapshot " + std::to_string(kSnapshotVersion) + "\n";
+  const bool poly = sc.polyhedral();
+  if (poly && (sc.shape.find_first_of(" \t\n") != std::string::npos))
+    throw ConfigError("snapshot: the shape name or path '" + sc.shape + "' contains white space");
+  if (poly && (static_cast<int>(p.q.size()) != 4 * p.size() || static_cast<int>(p.angmom.size()) != 3 * p.size()))
+    throw ConfigError("snapshot: polyhedral scene without orientations / angular momenta");
+  // Sphere scenes keep version 1 byte for byte; polyhedral scenes are version 2.
+  std::string s = "polyelastic-snapshot " + std::to_string(poly ? kSnapshotVersionPolyhedra : kSnapshotVersion) + "\n";
   for (const auto& [k, v] : snap.metadata) s += "# " + k + ": " + v + "\n";
-  s += "shape sphere\n";
+  if (poly) {
+    s += "shape polyhedron " + sc.shape;
+    put(s, sc.rounding);
+    s += "\n";
+  } else {
+    s += "shape sphere\n";
+  }
   s += "time";
   put(s, sc.time);
   s += "\nsteps " + std::to_string(sc.steps) + "\ncell";
@@ -44,6 +58,10 @@ std::string format_snapshot(const Snapshot& snap) {
     for (int k = 0; k < 3; ++k) put(s, p.w[3 * i + k]);
     for (int k = 0; k < 3; ++k) put(s, sc.force.empty() ? 0.0 : sc.force[3 * i + k]);
     for (int k = 0; k < 3; ++k) put(s, sc.torque.empty() ? 0.0 : sc.torque[3 * i + k]);
+    if (poly) {
+      for (int k = 0; k < 4; ++k) put(s, p.q[4 * i + k]);
+      for (int k = 0; k < 3; ++k) put(s, p.angmom[3 * i + k]);
+    }
     s += "\n";
   }
   s += "contacts " + std::to_string(sc.contacts.size()) + "\n";
@@ -123,12 +141,25 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   r.next(nullptr, "the header line");
   if (r.tok.size() != 2 || r.tok[0] != "polyelastic-snapshot")
     r.fail("not a polyelastic snapshot (first line must be 'polyelastic-snapshot <version>')");
-  if (r.integer(1, "version") != kSnapshotVersion)
-    r.fail("unsupported snapshot version " + r.tok[1] + " (this build reads version " +
-           std::to_string(kSnapshotVersion) + ")");
+  const long long version = r.integer(1, "version");
+  if (version != kSnapshotVersion && version != kSnapshotVersionPolyhedra)
+    r.fail("unsupported snapshot version " + r.tok[1] + " (this build reads versions " +
+           std::to_string(kSnapshotVersion) + " and " + std::to_string(kSnapshotVersionPolyhedra) + ")");
   r.next(&snap.metadata, "'shape'");
-  r.keyword("shape", 1);
-  if (r.tok[1] != "sphere") r.fail("unsupported shape '" + r.tok[1] + "' (only sphere)");
+  bool poly = false;
+  if (!r.tok.empty() && r.tok[0] == "shape" && r.tok.size() >= 2 && r.tok[1] == "polyhedron") {
+    if (version < kSnapshotVersionPolyhedra) r.fail("polyhedral shapes need snapshot version 2");
+    r.keyword("shape", 3);
+    poly = true;
+    sc.shape = r.tok[2];
+    sc.rounding = r.num(3, "rounding radius");
+    if (!(sc.rounding > 0)) r.fail("rounding radius must be positive");
+  } else {
+    r.keyword("shape", 1);
+    if (r.tok[1] != "sphere")
+      r.fail("unsupported shape '" + r.tok[1] + "' (expected 'sphere' or 'polyhedron NAME ROUNDING')");
+    sc.shape = "sphere";
+  }
   r.next(&snap.metadata, "'time'");
   r.keyword("time", 1);
   sc.time = r.num(1, "time");
@@ -154,12 +185,19 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   if (n < 1 || n > 100000000) r.fail("particle count out of range");
   SphereParticles& p = sc.particles;
   p.resize(static_cast<int>(n));
+  if (poly) {
+    p.q.assign(4 * n, 0.0);
+    p.angmom.assign(3 * n, 0.0);
+  }
   sc.force.assign(3 * n, 0.0);
   sc.torque.assign(3 * n, 0.0);
   for (long long i = 0; i < n; ++i) {
     r.next(nullptr, "a particle line");
-    if (r.tok.size() != 17)
+    if (!poly && r.tok.size() != 17)
       r.fail("a particle line has 17 fields: id radius x y z vx vy vz wx wy wz fx fy fz tx ty tz");
+    if (poly && r.tok.size() != 24)
+      r.fail("a polyhedron line has 24 fields: id radius x y z vx vy vz wx wy wz fx fy fz tx ty tz "
+             "qw qx qy qz Lx Ly Lz");
     if (r.integer(0, "particle id") != i) r.fail("particle ids must be 0, 1, 2, ... in order");
     p.radius[i] = r.num(1, "radius");
     if (!(p.radius[i] > 0)) r.fail("radius must be positive");
@@ -169,6 +207,15 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
       p.w[3 * i + k] = r.num(8 + k, "angular velocity");
       sc.force[3 * i + k] = r.num(11 + k, "force");
       sc.torque[3 * i + k] = r.num(14 + k, "torque");
+    }
+    if (poly) {
+      double qn = 0;
+      for (int k = 0; k < 4; ++k) {
+        p.q[4 * i + k] = r.num(17 + k, "orientation quaternion");
+        qn += p.q[4 * i + k] * p.q[4 * i + k];
+      }
+      if (std::abs(std::sqrt(qn) - 1) > 1e-6) r.fail("orientation quaternion is not of unit norm");
+      for (int k = 0; k < 3; ++k) p.angmom[3 * i + k] = r.num(21 + k, "angular momentum");
     }
   }
   r.next(nullptr, "'contacts'");
@@ -182,11 +229,17 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
     ContactRecord& rec = sc.contacts[c];
     rec.i = static_cast<int>(r.integer(0, "i"));
     rec.j = static_cast<int>(r.integer(1, "j"));
-    const long long f = r.integer(2, "feature");
     if (rec.i < 0 || rec.j < 0 || rec.i >= n || rec.j >= n || rec.i == rec.j)
       r.fail("contact particle indices out of range");
-    if (f < 0) r.fail("feature must be >= 0");
-    rec.feature = static_cast<std::uint32_t>(f);
+    {
+      const std::string& t = r.tok[2];
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long f = std::strtoull(t.c_str(), &end, 10);
+      if (t.empty() || t[0] == '-' || *end != '\0' || errno == ERANGE)
+        r.fail("feature must be an unsigned 64-bit integer: '" + t + "'");
+      rec.feature = static_cast<std::uint64_t>(f);
+    }
     for (int k = 0; k < 3; ++k) {
       rec.history[k] = r.num(3 + k, "tangential history");
       rec.force[k] = r.num(6 + k, "contact force");
@@ -199,7 +252,8 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   double rho = 1.0;
   if (auto it = snap.metadata.find("density"); it != snap.metadata.end())
     rho = parse_number(it->second, path, 0, "density");
-  for (int i = 0; i < p.size(); ++i) p.mass[i] = rho * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
+  if (!poly)
+    for (int i = 0; i < p.size(); ++i) p.mass[i] = rho * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
   return snap;
 }
 

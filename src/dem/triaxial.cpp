@@ -51,7 +51,6 @@ void TriaxialOptions::validate() const {
   if (!(servo_modulus > 0) || !(servo_time > 0) || !(servo_integral_time > 0))
     throw ConfigError("servo modulus, time and integral time must be positive");
   if (!(loading_drag >= 0)) throw ConfigError("loading drag must be >= 0");
-  if (shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
   relax.validate();
   linear.validate();
 }
@@ -239,10 +238,11 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
 
   const std::vector<double> targets = instance_strains(opt.instances, opt.max_strain);
   std::map<std::string, std::string> tmeta = {
-      {"shape", opt.shape},
+      {"shape", snap.scene.polyhedral() ? snap.scene.shape : std::string("sphere")},
       {"alpha_t", num(eo.alpha_t)},
       {"k_n", num(eo.kn)},
-      {"d_definition", "mean sphere diameter"},
+      {"d_definition", snap.scene.polyhedral() ? "equal-volume sphere diameter"
+                                               : "mean sphere diameter"},
       {"p_over_estar", num(p_lat)},
       {"seed", md.count("seed") ? md.at("seed") : "unknown"},
       {"mu", num(opt.mu)},

@@ -3,3 +3,5 @@ polyelastic_test(dem
           test_isotropic.cpp
   DEPS polyelastic::dem)
 polyelastic_test(triaxial SOURCES test_triaxial.cpp DEPS polyelastic::dem)
+# Polyhedral scenes of the engine (issue 5).
+polyelastic_test(dem_polyhedra SOURCES test_polyhedra.cpp DEPS polyelastic::dem)

@@ -6,8 +6,10 @@
 // (vertex-face, edge-edge), each with its own feature key so that the
 // tangential history of every point persists on its own.
 #include <cstdint>
+#include <vector>
 
 #include "polyelastic/dem/vec3.hpp"
+#include "polyelastic/geometry/polyhedron_contact.hpp"
 
 namespace polyelastic::dem {
 
@@ -20,7 +22,7 @@ struct ContactGeometry {
   V3 n;                  ///< unit normal from i to j
   double overlap = 0;    ///< > 0 in contact
   V3 ri, rj;             ///< lever arms: centre of i (resp. j) to the contact point
-  std::uint32_t feature = 0;  ///< sub-element pair key (0 for spheres)
+  std::uint64_t feature = 0;  ///< sub-element pair key: 0 for spheres, FeaturePair::key() for polyhedra
 };
 
 /// Sphere-sphere: contact when |l| < R_i + R_j. The contact point is placed in
@@ -40,5 +42,19 @@ inline bool detect(const Sphere& a, const Sphere& b, const V3& branch, ContactGe
   g.feature = 0;
   return true;
 }
+
+/// Sphero-polyhedron pair (paper Sect. 2, Fig. 1): appends one point per
+/// sub-element contact (vertex-face, edge-edge, and the degenerate vertex-edge,
+/// vertex-vertex cases) to `out`, each with its normal (from i to j), overlap,
+/// lever arms from both centres and the stable feature key that the engine keys
+/// the tangential history on. pb.position must be the minimum image relative
+/// to pa.position. `cache` (per neighbour pair, kept across steps) lets a pair
+/// that is still separated along its last axis be rejected with two support
+/// evaluations. The summary's cores_intersect flags a pair whose cores overlap
+/// (overlap >= r_a + r_b): its points are then incomplete and the engine fails
+/// the run. Never throws; does not allocate once `out` has its working size.
+ContactSummary detect(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
+                      const Pose& pb, std::vector<ContactGeometry>& out,
+                      SeparationCache* cache = nullptr);
 
 }  // namespace polyelastic::dem

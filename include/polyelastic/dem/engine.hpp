@@ -16,6 +16,7 @@
 // velocities themselves, and quasi-static runs keep |L| tau below 1e-3.
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,29 @@ struct EngineOptions {
 /// effective inverse mass 7/(2m) per sphere instead of 1/m), k_n without.
 /// Sufficient for stability of the undamped contact network of any packing.
 double critical_time_step(const EngineOptions& opt, double min_mass);
+
+/// Most contact points assumed on one polyhedron by the critical time step
+/// (12 neighbours, several of them face-face contacts of 4-10 points; measured
+/// in dense packings of dodecahedra: ~17 on average, bench/RESULTS.md).
+constexpr int kMaxPointsPerPolyhedron = 40;
+
+/// Largest stable time step of a polyhedral scene, code units: 2 / omega_max
+/// with the Gershgorin bound omega_max^2 = 2 P k_max (1/m + R_b^2 / I_min)
+/// over P = kMaxPointsPerPolyhedron points, k_max = max(k_n, k_t) the largest
+/// eigenvalue of a point's stiffness, and 1/m + R_b^2/I_min the largest
+/// inverse mass of a contact point (translation plus rotation with the lever
+/// arm bounded by the bounding radius R_b, smallest principal moment I_min).
+double critical_time_step_polyhedron(const EngineOptions& opt, double mass, double min_inertia,
+                                     double bounding_radius);
+
+/// The sphero-polyhedron of a scene's shape: shape_by_name(name).normalized()
+/// (equal-volume diameter 1, principal axes), rounding r_s in units of d,
+/// PreserveVolume core. Throws InputError / ConfigError.
+SpheroPolyhedron scene_polyhedron(const std::string& shape, double rounding);
+
+/// Time-step bound of critical_time_step_polyhedron() in units of tau for a
+/// shape, so that a protocol can pick its step before building the engine.
+double polyhedron_dt_limit_tau(const std::string& shape, double rounding, const EngineOptions& opt);
 
 class Engine {
  public:
@@ -111,10 +135,24 @@ class Engine {
   int n_pairs() const { return nlist_.n_pairs(); }
 
   /// The frozen contact network (every overlapping pair with its force of i
-  /// on j evaluated at the current state without advancing the history).
+  /// on j evaluated at the current state without advancing the history; for
+  /// polyhedra every contact point of every pair, with its lever arms).
   ContactNetwork contact_network() const;
 
+  /// Polyhedral scenes: the particle shape (nullptr for spheres), the total
+  /// number of contact points of the last diagnostic evaluation, and the
+  /// world-frame angular momentum (sum of m x v + L_i, peculiar, about the origin).
+  const SpheroPolyhedron* polyhedron() const { return poly_.get(); }
+  bool polyhedral() const { return poly_ != nullptr; }
+  int n_points() const { return polyhedral() ? acc_.n_points : acc_.n_contacts; }
+  Eigen::Vector3d angular_momentum() const;
+  /// Principal moments of inertia of one particle (body frame, with density).
+  const Eigen::Vector3d& body_inertia() const { return inertia_body_; }
+
  private:
+  template <class Law, bool kDiag> void compute_poly_forces_with();
+  void update_angular_velocities();
+  void rotate(double h);
   void compute_forces(bool diagnostics);
   template <class Law, bool kDiag> void compute_forces_with();
   void rebuild();
@@ -139,6 +177,10 @@ class Engine {
   std::vector<int> chunk_;           // thread ranges over i (balanced by pair count)
   std::vector<double> inv_mass_, inv_inertia_;
   double uniform_sqrt_meff_ = 0;     // > 0 when all masses are equal
+  std::shared_ptr<const SpheroPolyhedron> poly_;  // polyhedral scenes
+  std::vector<PolyPairState> pstate_;             // per list pair (polyhedral scenes)
+  Eigen::Vector3d inertia_body_ = Eigen::Vector3d::Zero();
+  bool isotropic_inertia_ = true;
   PairAccum acc_;
   std::string failure_;
 };

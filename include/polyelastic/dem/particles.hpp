@@ -4,6 +4,7 @@
 // through memory and the pair loop gathers only what it needs.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,7 +18,14 @@ struct SphereParticles {
   std::vector<double> v;      ///< velocities relative to the affine flow L x (peculiar)
   std::vector<double> w;      ///< angular velocities (kept for every scene; integrated only with friction)
   std::vector<double> radius;
-  std::vector<double> mass;   ///< rho 4/3 pi R^3
+  std::vector<double> mass;   ///< rho 4/3 pi R^3 (polyhedra: rho x shape volume)
+  /// Polyhedral scenes only (empty for spheres): orientation quaternions body
+  /// -> world, 4n as w x y z, and the world-frame angular momentum, 3n, which
+  /// is the integrated rotational variable (w is derived from it through the
+  /// body-frame inertia tensor). For polyhedra `radius` holds the bounding
+  /// radius (circumradius of the core + r_s), used by the neighbour list.
+  std::vector<double> q;
+  std::vector<double> angmom;
 
   int size() const { return static_cast<int>(radius.size()); }
   /// Appends one sphere at rest.
@@ -34,18 +42,26 @@ struct SphereParticles {
     x.assign(3 * n, 0.0); v.assign(3 * n, 0.0); w.assign(3 * n, 0.0);
     radius.assign(n, 0.0); mass.assign(n, 0.0);
   }
+  bool oriented() const { return !q.empty(); }
 };
 
 /// Tangential history of one contact point, keyed by (i, j, feature) with i < j.
 struct ContactRecord {
   int i = -1, j = -1;
-  std::uint32_t feature = 0;
+  std::uint64_t feature = 0;  ///< 0 for spheres; FeaturePair::key() (as seen from i = A) for polyhedra
   Eigen::Vector3d history = Eigen::Vector3d::Zero();  ///< xi of Eq. 2 (j relative to i)
   Eigen::Vector3d force = Eigen::Vector3d::Zero();    ///< force of i on j (informative)
 };
 
 /// Everything needed to resume a run: saved and loaded by snapshot.hpp.
 struct Scene {
+  /// Particle shape: "sphere" (or empty), or a polyhedron by shape_by_name()
+  /// argument (a name in data/shapes or a vertex file path), one per scene.
+  /// Polyhedra are sphero-polyhedra with rounding radius `rounding` (in units
+  /// of the equal-volume diameter d = 1, core sized by PreserveVolume).
+  std::string shape = "sphere";
+  double rounding = 0;
+  bool polyhedral() const { return !(shape.empty() || shape == "sphere"); }
   PeriodicCell cell;
   SphereParticles particles;
   Eigen::Matrix3d velocity_gradient = Eigen::Matrix3d::Zero();  ///< L, code time units

@@ -33,7 +33,19 @@ namespace polyelastic::dem {
 Scene random_gas(int n, double phi, double polydispersity, std::uint64_t seed,
                  double density = 1.0);
 
+/// N sphero-polyhedra of one shape (scene_polyhedron(shape, rounding), d = 1)
+/// at solid fraction phi, at rest, with uniformly random orientations: their
+/// bounding spheres are placed without overlap by random_gas (so the
+/// bounding-sphere fraction phi (2 R_b)^3 must stay below 0.35; the error
+/// says which phi is the most). Throws ConfigError / InputError.
+Scene random_polyhedra_gas(int n, double phi, const std::string& shape, double rounding,
+                           std::uint64_t seed, double density = 1.0);
+
 struct IsotropicOptions {
+  /// "sphere", or a polyhedron (name in data/shapes or vertex file) with
+  /// rounding radius r_s in units of the equal-volume diameter d.
+  std::string shape = "sphere";
+  double rounding = 0.02;
   int n_particles = 1000;
   std::uint64_t seed = 1;
   double pressure = 1e-4;        ///< target p / E*

@@ -11,7 +11,8 @@
 
 namespace polyelastic::dem {
 
-constexpr int kSnapshotVersion = 1;
+constexpr int kSnapshotVersion = 1;            ///< sphere scenes (unchanged)
+constexpr int kSnapshotVersionPolyhedra = 2;   ///< polyhedral scenes: shape, r_s, orientations, per-point history
 
 struct Snapshot {
   Scene scene;

@@ -91,7 +91,7 @@ struct TriaxialOptions {
   RelaxOptions relax;
   probe::LinearResponseOptions linear;
   bool sliding = false;          ///< contacts at the Coulomb limit lose k_t in the linear response
-  std::string shape = "sphere";
+  std::string shape = "sphere";  ///< informative: the shape (and r_s) come from the snapshot
   EngineOptions engine;          ///< restitution, density, dt, threads (kn, alpha_t, mu set from above)
   /// Progress: called with each finished row and a line of text, and with
   /// row = nullptr and a status line (strain, q/p, ETA) during loading.
