@@ -4,7 +4,7 @@ sizes and the three choices of symmetry axis (issue 4; bench/RESULTS.md).
 
 usage: bench/eq6_statistics.py POLYELASTIC_EXE SNAPSHOT [SNAPSHOT ...]
 
-For every snapshot it runs `polyelastic moduli --packing S --json` twice:
+For every snapshot (or LAMMPS dump, *.dump) it runs `polyelastic moduli --packing S --json` twice:
 frictional (--friction 0.3: every contact sticks, k_t = alpha_t k_n,
 rotations) and frictionless (k_t = 0, translations only), computes the
 residual with the TI axis 1 along x, y and z from the printed 6x6 matrix, and
@@ -34,7 +34,9 @@ def residuals(v):
 
 def measure(exe, path, frictional):
     cmd = [exe, "moduli", "--packing", path, "--json"]
-    if frictional:
+    if path.endswith(".dump"):  # LAMMPS dump: every contact sticks with --alpha-t > 0
+        cmd += ["--alpha-t", "0.8" if frictional else "0"]
+    elif frictional:
         cmd += ["--friction", "0.3"]
     t0 = time.time()
     r = subprocess.run(cmd, capture_output=True, text=True)

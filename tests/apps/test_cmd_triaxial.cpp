@@ -57,6 +57,21 @@ TEST(AppTriaxial, RunsResumesAndItsSnapshotIsMeasurable) {
   EXPECT_EQ(j["method"], "both");
   EXPECT_EQ(j["input"], "snapshot");
   EXPECT_EQ(j["voigt"].size(), 6u);
+  EXPECT_EQ(j["sym_residual_axes"].size(), 3u);
+  EXPECT_DOUBLE_EQ(j["sym_residual_axes"][2].get<double>(), j["sym_residual"].get<double>());
+  EXPECT_EQ(j["probe"]["scheme"], "components");
+  // The paper's Eqs. 4-5 scheme, compared also with the same scheme applied to the linear response.
+  r = run("moduli --packing " + dir + "/tri/snapshot.txt --method both --probe-scheme paper "
+          "--probe-relax-time 50 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["probe"]["scheme"], "paper");
+  for (const char* k : {"ti", "lsq_residual", "max_held_stress", "linear_same_scheme", "max_rel_diff_same_scheme"})
+    EXPECT_TRUE(j["probe"].contains(k)) << k;
+  for (const char* k : {"xi", "xi_literal", "xi_affine", "xi_nonaffine", "xi_mean", "xi_top_percent_share"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  r = run("moduli --packing " + dir + "/tri/snapshot.txt --method probe --probe-scheme other --json");
+  EXPECT_EQ(r.status, 2);
   // A file that is neither a snapshot nor a LAMMPS dump: input error, exit 2.
   r = run("moduli --packing " + std::string(POLYELASTIC_SOURCE_DIR) + "/tests/dem/CMakeLists.txt --json");
   EXPECT_EQ(r.status, 2);
