@@ -7,7 +7,9 @@ add_executable(polyelastic
   cmd_invert.cpp
   cmd_moduli.cpp
   cmd_simulate.cpp
-  cmd_validate.cpp)
+  cmd_validate.cpp
+  cmd_calibrate.cpp
+  cmd_report.cpp)
 target_link_libraries(polyelastic PRIVATE
   polyelastic::elasticity
   polyelastic::model

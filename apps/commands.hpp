@@ -12,5 +12,7 @@ void add_invert(CLI::App& app);    // cmd_invert.cpp: measured C_ij -> (Z_c, a_c
 void add_moduli(CLI::App& app);    // cmd_moduli.cpp: packing -> 6x6 stiffness
 void add_simulate(CLI::App& app);  // cmd_simulate.cpp: isotropic / triaxial DEM
 void add_validate(CLI::App& app);  // cmd_validate.cpp: calibration x trajectories
+void add_calibrate(CLI::App& app); // cmd_calibrate.cpp: DEM campaign -> calibration
+void add_report(CLI::App& app);    // cmd_report.cpp: error against run time of campaigns
 
 }  // namespace polyelastic::app

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   polyelastic::app::add_moduli(app);
   polyelastic::app::add_validate(app);
   polyelastic::app::add_simulate(app);
+  polyelastic::app::add_calibrate(app);
+  polyelastic::app::add_report(app);
 
   try {
     app.parse(argc, argv);

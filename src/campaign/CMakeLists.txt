@@ -1,3 +1,4 @@
+find_package(Threads REQUIRED)
 polyelastic_module(campaign
-  SOURCES validate.cpp
-  DEPS polyelastic::inverse polyelastic::fit nlohmann_json::nlohmann_json)
+  SOURCES validate.cpp calibrate.cpp report.cpp stability.cpp
+  DEPS polyelastic::inverse polyelastic::fit polyelastic::dem nlohmann_json::nlohmann_json Threads::Threads)

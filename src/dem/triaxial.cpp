@@ -5,9 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
+#include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/dem/strain_probe.hpp"
 #include "polyelastic/elasticity/voigt.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 
@@ -53,6 +56,7 @@ void TriaxialOptions::validate() const {
   if (!(loading_drag >= 0)) throw ConfigError("loading drag must be >= 0");
   if (shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
   relax.validate();
+  if (moduli == ModuliMethod::Probe) probe.validate();
   linear.validate();
 }
 
@@ -166,7 +170,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
 
   // Start or resume.
   Snapshot snap;
-  int next = 0;
+  int next = 0, at_instance = -1;
   bool resumed = false;
   if (write && std::filesystem::exists(snap_path)) {
     snap = read_snapshot(snap_path);
@@ -174,6 +178,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     if (it == snap.metadata.end() || it->second != "triaxial")
       throw ConfigError(snap_path + " exists but is not a triaxial snapshot: use an empty --out");
     const int done = static_cast<int>(meta_or(snap.metadata, "instances_done", -1));
+    at_instance = static_cast<int>(meta_or(snap.metadata, "at_instance", -1));
     if (std::abs(meta_or(snap.metadata, "mu", -1) - opt.mu) > 1e-12 ||
         static_cast<int>(meta_or(snap.metadata, "instances", -1)) != opt.instances ||
         std::abs(meta_or(snap.metadata, "max_strain", -1) - opt.max_strain) > 1e-12)
@@ -186,8 +191,18 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
       throw InputError(traj_path, 0,
                        "has " + std::to_string(rows) + " rows but the snapshot says " +
                            std::to_string(done) + " instances were finished");
-    // A row appended just before a kill, whose snapshot was not written: keep
-    // it and go on from the older state to the next instance.
+    if (at_instance >= 0) {
+      // Checkpoint of instance a (the state its measurement starts from):
+      // rows a (killed while measuring: measure it again, from the same state)
+      // or a + 1 (measured: go on loading to the next instance).
+      if (rows != at_instance && rows != at_instance + 1)
+        throw InputError(traj_path, 0,
+                         "has " + std::to_string(rows) + " rows but the snapshot is the state of instance " +
+                             std::to_string(at_instance + 1) + ": the files are not of the same run");
+    }
+    // Older snapshots (no at_instance: written after the measurement): a row
+    // appended just before a kill, whose snapshot was not written, is kept and
+    // the run goes on from the older state to the next instance.
     next = rows;
     resumed = true;
   } else {
@@ -208,8 +223,10 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   eo.density = meta_or(md, "density", eo.density);
   eo.drag = opt.loading_drag;
   eo.dt_fraction = meta_or(md, "dt_tau", eo.dt_fraction);
-  Engine eng(snap.scene, eo);
-  const double tau = eng.time_unit(), estar = eng.estar();
+  // Rebuilt at every checkpoint (see checkpoint below).
+  std::optional<Engine> eng;
+  eng.emplace(snap.scene, eo);
+  const double tau = eng->time_unit(), estar = eng->estar();
   const double d = eo.kn / estar;  // mean diameter
 
   Eigen::Vector3d h0;
@@ -223,7 +240,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
       throw InputError(opt.from, 0, "the cell is not rectangular: triaxial compression needs an axis-aligned cell");
     h0 = h.diagonal();
     p_lat = opt.pressure > 0 ? opt.pressure
-                             : meta_or(md, "p_over_estar_target", eng.pressure() / estar);
+                             : meta_or(md, "p_over_estar_target", eng->pressure() / estar);
   }
   if (!(p_lat > 0)) throw ConfigError("lateral pressure must be positive");
   // I = eps_dot d sqrt(rho / p) <= bound at p >= p_lateral (code units: rate per code time).
@@ -250,19 +267,29 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
       {"protocol", "triaxial: imposed eps_dot_z, sigma_xx = sigma_yy = p (PI servo); probes relaxed at fixed eps_z, lateral p held"},
       {"eps_rate_per_tau", num(rate * tau)},
       {"inertial_number_bound", num(opt.inertial_number)},
-      {"moduli", std::string("static linear response, ") +
-                     (opt.sliding ? "sliding contacts without k_t" : "all contacts sticking") +
-                     ", prestress neglected"},
+      {"moduli", opt.moduli == ModuliMethod::Probe
+                     ? "dynamic strain probes (paper Sect. 4), increment " + num(opt.probe.strain) +
+                           ", relaxation " + num(opt.probe.relax_time) + " tau per probe"
+                     : std::string("static linear response, ") +
+                           (opt.sliding ? "sliding contacts without k_t" : "all contacts sticking") +
+                           ", prestress neglected"},
       {"z_zc_rattlers", "non-rattlers (fewer than 2 force-bearing contacts, iterated)"},
       {"strain", "logarithmic, compressive positive; eps_q = eps_z - (eps_x + eps_y)/2"},
       {"source", opt.from.empty() ? "resumed" : opt.from}};
 
-  auto save = [&](int done) {
-    if (!write) return;
+  // Checkpoint at instance k, before its measurement: the snapshot of the
+  // running state is written, and the running engine is rebuilt from that very
+  // text, as a resumed run rebuilds it from the file. An uninterrupted run and
+  // one killed and resumed any number of times then step through the same
+  // states bit for bit (without the rebuild the resumed engine would build its
+  // neighbour list at another step, sum forces in another order, and the
+  // chaotic dynamics would amplify the round-off; see the resume test).
+  auto checkpoint = [&](int k) {
     Snapshot s;
-    s.scene = eng.scene();
+    s.scene = eng->scene();
     s.metadata = {{"protocol", "triaxial"},
-                  {"instances_done", std::to_string(done)},
+                  {"instances_done", std::to_string(k)},
+                  {"at_instance", std::to_string(k)},
                   {"instances", std::to_string(opt.instances)},
                   {"max_strain", num(opt.max_strain)},
                   {"mu", num(opt.mu)},
@@ -282,44 +309,58 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
                   {"eps_rate_per_tau", num(rate * tau)},
                   {"seed", md.count("seed") ? md.at("seed") : "unknown"},
                   {"source", opt.from.empty() ? (md.count("source") ? md.at("source") : "") : opt.from}};
-    write_snapshot(snap_path, s);
+    const std::string text = format_snapshot(s);
+    if (write) write_file_atomic(snap_path, text);
+    const Snapshot back = parse_snapshot(text, snap_path.empty() ? "checkpoint" : snap_path);
+    eng.emplace(back.scene, eo);
+    servo.set_integral(0, meta_or(back.metadata, "servo_integral_x", 0));
+    servo.set_integral(1, meta_or(back.metadata, "servo_integral_y", 0));
   };
 
   auto measure = [&](int k) {
     EngineOptions ro = eo;
     ro.drag = opt.relax.drag;
-    Engine copy(eng.scene(), ro);
+    Engine copy(eng->scene(), ro);
     double trelax = 0;
     const bool ok = relax_to_static(copy, p_lat, opt.relax, opt, &trelax);
     const ContactNetwork net = copy.contact_network();
     const Microstructure m = analyze(net);
-    probe::LinearResponseOptions lin = opt.linear;
-    if (lin.rattler_min_contacts < 0) lin.rattler_min_contacts = m.rattler_min_contacts;
-    lin.sliding_drops_tangential = opt.sliding;
-    lin.keep_all_fields = false;
-    // A frictional network may hold a floppy cluster (e.g. particles with two
-    // or three contacts arranged as a mechanism) that the rule "fewer than 2
-    // contacts" leaves in; the factorisation then reports a zero pivot.
-    // Retry with the stricter rules 3 and 4 (= d + 1), and say so in the
-    // method column; the microstructure columns keep the rule of micro::analyze.
     std::string method = "static";
-    probe::LinearResponse r;
-    for (;;) {
-      try {
-        r = probe::linear_response(net, lin);
-        break;
-      } catch (const NumericalError& err) {
-        if (lin.rattler_min_contacts >= 4) throw;
-        ++lin.rattler_min_contacts;
-        method = "static(rattlers<" + std::to_string(lin.rattler_min_contacts) + ")";
-        if (opt.progress)
-          opt.progress(nullptr, std::string("instance ") + std::to_string(k + 1) + ": " + err.what() +
-                                    "; retrying with rattlers = fewer than " +
-                                    std::to_string(lin.rattler_min_contacts) + " contacts\n");
+    TIModuli ti;
+    double xi = NAN;
+    if (opt.moduli == ModuliMethod::Probe) {
+      // The paper's method (Sect. 4) on the relaxed copy; xi (Eq. 30) needs the
+      // non-affine field of the linear response and is left empty.
+      ti = strain_probe_moduli(copy.scene(), ro, opt.probe).ti;
+      method = "probe";
+    } else {
+      probe::LinearResponseOptions lin = opt.linear;
+      if (lin.rattler_min_contacts < 0) lin.rattler_min_contacts = m.rattler_min_contacts;
+      lin.sliding_drops_tangential = opt.sliding;
+      lin.keep_all_fields = false;
+      // A frictional network may hold a floppy cluster (e.g. particles with two
+      // or three contacts arranged as a mechanism) that the rule "fewer than 2
+      // contacts" leaves in; the factorisation then reports a zero pivot.
+      // Retry with the stricter rules 3 and 4 (= d + 1), and say so in the
+      // method column; the microstructure columns keep the rule of micro::analyze.
+      probe::LinearResponse r;
+      for (;;) {
+        try {
+          r = probe::linear_response(net, lin);
+          break;
+        } catch (const NumericalError& err) {
+          if (lin.rattler_min_contacts >= 4) throw;
+          ++lin.rattler_min_contacts;
+          method = "static(rattlers<" + std::to_string(lin.rattler_min_contacts) + ")";
+          if (opt.progress)
+            opt.progress(nullptr, std::string("instance ") + std::to_string(k + 1) + ": " + err.what() +
+                                      "; retrying with rattlers = fewer than " +
+                                      std::to_string(lin.rattler_min_contacts) + " contacts\n");
+        }
       }
+      ti = ti_entries(Voigt6(r.voigt / estar));
+      xi = r.nonaffinity.xi;
     }
-    const Voigt6 c = r.voigt / estar;
-    const TIModuli ti = ti_entries(c);
     const Eigen::Vector3d e = cell_strain(copy.cell(), h0);
     const StressState ss = stress_state(copy.stress() / estar);
     TrajectoryRow row;
@@ -340,9 +381,9 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     row.C23 = ti.C23; row.C44 = ti.C44; row.C55 = ti.C55;
     row.K = ti.K();
     row.sym_residual = ti.sym_residual();
-    row.xi = r.nonaffinity.xi;
+    row.xi = xi;
     // Of the loading at this instance (k = 0: the rate about to be imposed).
-    row.inertial_number = rate * d * std::sqrt(eo.density / (eng.pressure()));
+    row.inertial_number = rate * d * std::sqrt(eo.density / (eng->pressure()));
     row.method = method;
     if (write) append_trajectory_row(traj_path, tmeta, row);
     sum.rows.push_back(row);
@@ -358,41 +399,51 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   const std::int64_t chunk = 10;
   double last_status = 0;
   const double eps_start = [&] {
-    const Eigen::Vector3d e = cell_strain(eng.cell(), h0);
+    const Eigen::Vector3d e = cell_strain(eng->cell(), h0);
     return e[2] - 0.5 * (e[0] + e[1]);
   }();
   int measured = 0;
+  // Resumed from the checkpoint of an instance whose row is missing (killed
+  // while measuring): measure it from the checkpointed state.
+  if (resumed && at_instance >= 0 && next == at_instance && next < opt.instances &&
+      opt.stop_after != 0) {
+    measure(next);
+    ++next;
+    ++measured;
+  }
   while (next < opt.instances && (opt.stop_after < 0 || measured < opt.stop_after)) {
-    const Eigen::Vector3d e = cell_strain(eng.cell(), h0);
+    const Eigen::Vector3d e = cell_strain(eng->cell(), h0);
     const double eq = e[2] - 0.5 * (e[0] + e[1]);
     if (eq >= targets[next] - 1e-15) {
+      checkpoint(next);
       measure(next);
       ++next;
       ++measured;
-      save(next);
       continue;
     }
-    if (!load_triaxial(eng, servo, rate, chunk)) {
+    if (!load_triaxial(*eng, servo, rate, chunk)) {
       sum.status = RunStatus::Failed;
-      sum.message = eng.failure() + "; resume from the last snapshot";
+      sum.message = eng->failure() + "; resume from the last snapshot";
       break;
     }
-    if (opt.progress && wall() - last_status > opt.progress_interval) {
+    if ((opt.progress || opt.loading_status) && wall() - last_status > opt.progress_interval) {
       last_status = wall();
-      const StressState ss = stress_state(eng.stress() / estar);
+      if (opt.loading_status) opt.loading_status(eq, next);
+      if (!opt.progress) continue;
+      const StressState ss = stress_state(eng->stress() / estar);
       const double frac = (eq - eps_start) / std::max(1e-12, opt.max_strain - eps_start);
       const double eta = frac > 1e-6 ? wall() * (1 - frac) / frac : NAN;
       char line[300];
       std::snprintf(line, sizeof line,
                     "eps_q %.5f  eps_z %.5f  q/p %.4f  p/E* %.4e  sxx/p-1 %+.1e  syy/p-1 %+.1e  "
                     "next instance %d  ETA %.0f s",
-                    eq, e[2], ss.q / ss.p, ss.p, eng.stress()(0, 0) / estar / p_lat - 1,
-                    eng.stress()(1, 1) / estar / p_lat - 1, next + 1, eta);
+                    eq, e[2], ss.q / ss.p, ss.p, eng->stress()(0, 0) / estar / p_lat - 1,
+                    eng->stress()(1, 1) / estar / p_lat - 1, next + 1, eta);
       opt.progress(nullptr, line);
     }
   }
   sum.instances_done = next;
-  sum.steps = eng.steps();
+  sum.steps = eng->steps();
   if (sum.status != RunStatus::Failed) {
     sum.status = next >= opt.instances ? RunStatus::Converged : RunStatus::NotConverged;
     sum.message = next >= opt.instances ? "all instances measured" : "stopped early";

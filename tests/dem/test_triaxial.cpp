@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <unistd.h>
 
@@ -225,19 +227,39 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   const Trajectory tb = read_trajectory(base + "/b/trajectory.csv");
   ASSERT_EQ(ta.rows.size(), 3u);
   ASSERT_EQ(tb.rows.size(), 3u);
-  // Rows measured before the stop are the same computation.
-  for (std::size_t k = 0; k < 2; ++k) {
-    EXPECT_DOUBLE_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q);
-    EXPECT_DOUBLE_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p);
-    EXPECT_DOUBLE_EQ(ta.rows[k].C11, tb.rows[k].C11);
+  // The running engine is rebuilt from each checkpoint in both runs, so the
+  // resumed run steps through the same states: every row is the same, bit for
+  // bit (before the checkpoint rebuild the resumed row differed by ~1e-4 in
+  // q/p: the neighbour list was rebuilt at another step).
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q) << k;
+    EXPECT_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p) << k;
+    EXPECT_EQ(ta.rows[k].phi, tb.rows[k].phi) << k;
+    EXPECT_EQ(ta.rows[k].ac, tb.rows[k].ac) << k;
+    EXPECT_EQ(ta.rows[k].C11, tb.rows[k].C11) << k;
+    EXPECT_EQ(ta.rows[k].C44, tb.rows[k].C44) << k;
   }
-  // After the resume the engine rebuilds its neighbour list at another step,
-  // so forces are summed in another order and round-off grows over the
-  // loading (granular dynamics is chaotic): the resumed row is the same state
-  // only to ~1e-4 (measured: q/p 0.15529 vs 0.15517, C11 rel. 4e-7).
-  EXPECT_NEAR(tb.rows[2].eps_q / ta.rows[2].eps_q, 1.0, 1e-3);
-  EXPECT_NEAR(tb.rows[2].q_over_p / ta.rows[2].q_over_p, 1.0, 1e-2);
-  EXPECT_NEAR(tb.rows[2].C11 / ta.rows[2].C11, 1.0, 1e-3);
+  // Killed while measuring the last instance: the checkpoint of that instance
+  // is on disk, its row is not. The resumed run measures it again from the
+  // checkpoint and gets the same row.
+  {
+    const std::string path = o.out_dir + "/trajectory.csv";
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::string t = ss.str();
+    t.erase(t.rfind('\n', t.size() - 2) + 1);
+    std::ofstream(path, std::ios::trunc) << t;
+    ASSERT_EQ(read_trajectory(path).rows.size(), 2u);
+    const TriaxialSummary third = run_triaxial(o);
+    EXPECT_EQ(third.resumed_from, 2);
+    EXPECT_EQ(third.instances_done, 3);
+    const Trajectory tc = read_trajectory(path);
+    ASSERT_EQ(tc.rows.size(), 3u);
+    EXPECT_EQ(tc.rows[2].q_over_p, ta.rows[2].q_over_p);
+    EXPECT_EQ(tc.rows[2].C11, ta.rows[2].C11);
+    EXPECT_EQ(tc.rows[2].zc, ta.rows[2].zc);
+  }
   EXPECT_EQ(ta.meta("mu").value_or(""), "0.29999999999999999");
   EXPECT_TRUE(ta.meta("shape").has_value());
   // Under axial compression q/p rises from ~0 and the lateral stress is held.

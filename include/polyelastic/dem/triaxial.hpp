@@ -22,8 +22,8 @@
 // pressure, not the volume: DESIGN.md notes); the relaxed contact network is
 // then analysed (micro::analyze) and its moduli measured by static linear
 // response (probe/linear_response.hpp; sticking contacts unless `sliding`),
-// optionally also by dynamic strain probes (strain_probe.hpp). The running
-// state goes on unperturbed.
+// or by dynamic strain probes (strain_probe.hpp, `moduli = Probe`). The
+// running state goes on unperturbed.
 //
 // Strains are logarithmic, compressive positive: eps_k = -ln(h_kk / h0_kk)
 // against the cell h0 of the isotropic snapshot; eps_x is the mean of the two
@@ -41,6 +41,7 @@
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/servo.hpp"
+#include "polyelastic/dem/strain_probe.hpp"
 #include "polyelastic/model/trajectory.hpp"
 #include "polyelastic/probe/linear_response.hpp"
 
@@ -74,6 +75,12 @@ class LateralServo {
   double integral_[2] = {0, 0};
 };
 
+/// How the moduli of an instance are measured.
+enum class ModuliMethod {
+  Linear,  ///< static linear response of the frozen network (probe/linear_response.hpp)
+  Probe    ///< dynamic strain probes (strain_probe.hpp; the paper's method)
+};
+
 struct TriaxialOptions {
   std::string from;              ///< isotropic snapshot (read when `scene` is not given)
   std::string out_dir;           ///< trajectory.csv, snapshot.txt ("" = write nothing)
@@ -91,11 +98,18 @@ struct TriaxialOptions {
   RelaxOptions relax;
   probe::LinearResponseOptions linear;
   bool sliding = false;          ///< contacts at the Coulomb limit lose k_t in the linear response
+  ModuliMethod moduli = ModuliMethod::Linear;
+  StrainProbeOptions probe;      ///< for ModuliMethod::Probe
   std::string shape = "sphere";
   EngineOptions engine;          ///< restitution, density, dt, threads (kn, alpha_t, mu set from above)
   /// Progress: called with each finished row and a line of text, and with
   /// row = nullptr and a status line (strain, q/p, ETA) during loading.
   std::function<void(const TrajectoryRow*, const std::string&)> progress;
+  /// Loading status for displays: eps_q now and the 0-based index of the next
+  /// instance, at the times of the status lines. The callbacks may throw to
+  /// abandon the run: what is on disk is then what a kill would leave (the last
+  /// checkpoint and the rows measured), and the same options resume it.
+  std::function<void(double eps_q, int next_instance)> loading_status;
   double progress_interval = 2.0;  ///< seconds of wall time between loading status lines
   /// Stop (resumably) once this call has measured this many instances; -1: run to the end.
   int stop_after = -1;
@@ -139,9 +153,14 @@ bool relax_to_static(Engine& eng, double p_lateral, const RelaxOptions& opt,
                      const TriaxialOptions& servo_opt, double* time_tau = nullptr);
 
 /// Runs (or resumes: same out_dir, a snapshot.txt of protocol triaxial there)
-/// the triaxial compression. Rows are appended to out_dir/trajectory.csv as
-/// they are measured, then the snapshot of the running state is written
-/// atomically; a killed run started again continues from its last snapshot.
+/// the triaxial compression. At each instance the running state is written
+/// atomically as a checkpoint (out_dir/snapshot.txt) and the running engine is
+/// rebuilt from it, exactly as a resumed run rebuilds it from the file; the
+/// instance is then measured and its row appended (and flushed) to
+/// out_dir/trajectory.csv. A run killed at any point and started again with the
+/// same options continues from its last checkpoint (measuring that instance
+/// again if its row is missing) and produces the same rows, bit for bit, as an
+/// uninterrupted run (single-threaded engine).
 TriaxialSummary run_triaxial(const TriaxialOptions& opt);
 
 }  // namespace polyelastic::dem

@@ -1,0 +1,263 @@
+// `polyelastic calibrate`: the whole campaign for one shape (packings,
+// triaxial runs, fit), resumable. Parses options, calls calibrate(), prints;
+// progress goes to stderr. SIGINT / SIGTERM stop the campaign at the runs'
+// last checkpoints (a second signal kills at once); the same command resumes.
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "commands.hpp"
+#include "paper_table1.hpp"
+#include "polyelastic/campaign/calibrate.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/fit/fit.hpp"
+
+namespace polyelastic::app {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_signal(int sig) {
+  g_stop.store(true);
+  static const char msg[] =
+      "\npolyelastic calibrate: stopping at the runs' last checkpoints (signal again to kill now)\n";
+  const ssize_t w = ::write(2, msg, sizeof msg - 1);
+  (void)w;
+  std::signal(sig, SIG_DFL);
+}
+
+struct CalibrateArgs {
+  std::string shape = "sphere";
+  std::vector<double> frictions = {0.1, 0.2, 0.3, 0.4};
+  std::vector<double> holdout;
+  std::string preset = "quick";
+  int particles = 0, seeds = 0, instances = 0, jobs = 0;
+  long first_seed = 1;
+  double pressure = 0, inertial_number = 0, max_strain = 0, alpha_t = -1, relax_max_time = 0;
+  double polydispersity = -1, probe_relax_time = 0;
+  std::string moduli = "linear";
+  bool all_rows = false, quiet = false;
+  std::string out;
+};
+
+std::string command_line(const CalibrateArgs& a) {
+  std::ostringstream s;
+  s << "polyelastic calibrate --shape " << a.shape << " --preset " << a.preset << " --frictions ";
+  for (std::size_t i = 0; i < a.frictions.size(); ++i) s << (i ? "," : "") << a.frictions[i];
+  if (!a.holdout.empty()) {
+    s << " --holdout ";
+    for (std::size_t i = 0; i < a.holdout.size(); ++i) s << (i ? "," : "") << a.holdout[i];
+  }
+  if (a.particles > 0) s << " --particles " << a.particles;
+  if (a.seeds > 0) s << " --seeds " << a.seeds;
+  if (a.first_seed != 1) s << " --first-seed " << a.first_seed;
+  if (a.pressure > 0) s << " --pressure " << a.pressure;
+  if (a.inertial_number > 0) s << " --inertial-number " << a.inertial_number;
+  if (a.instances > 0) s << " --instances " << a.instances;
+  if (a.max_strain > 0) s << " --max-strain " << a.max_strain;
+  if (a.alpha_t >= 0) s << " --alpha-t " << a.alpha_t;
+  if (a.polydispersity >= 0) s << " --polydispersity " << a.polydispersity;
+  if (a.relax_max_time > 0) s << " --relax-max-time " << a.relax_max_time;
+  if (a.moduli != "linear") s << " --moduli " << a.moduli;
+  if (a.probe_relax_time > 0) s << " --probe-relax-time " << a.probe_relax_time;
+  if (a.all_rows) s << " --all-rows";
+  s << " --out " << a.out;
+  return s.str();
+}
+
+// Event lines scroll; the status line (runs, strain per run, ETA) is
+// rewritten in place and cleared before the next event line.
+bool g_status_shown = false;
+
+void print_progress(const CampaignProgress& p) {
+  if (p.event != CampaignProgress::Event::kStatus) {
+    if (g_status_shown) std::fprintf(stderr, "\r%-160s\r", "");
+    g_status_shown = false;
+    std::fprintf(stderr, "%s\n", p.message.c_str());
+    std::fflush(stderr);
+    return;
+  }
+  g_status_shown = true;
+  std::ostringstream s;
+  s << "[" << p.runs_done << "/" << p.runs_total << " runs done]";
+  for (const auto& a : p.active) {
+    char b[120];
+    std::snprintf(b, sizeof b, "  %s eps_q %.4f/%.3g (%d/%d)", a.label.c_str(), a.eps_q, a.max_strain,
+                  a.next_instance, a.instances);
+    s << b;
+  }
+  char t[80];
+  if (p.eta_seconds >= 0)
+    std::snprintf(t, sizeof t, "  %.0f s, ETA %.0f s", p.elapsed_seconds, p.eta_seconds);
+  else
+    std::snprintf(t, sizeof t, "  %.0f s, ETA -", p.elapsed_seconds);
+  s << t;
+  std::fprintf(stderr, "\r%-160s", s.str().c_str());
+  std::fflush(stderr);
+}
+
+void print_parameters(const Calibration& cal) {
+  const Table1Row* t1 = table1_for(cal.shape);
+  const ParameterVector p = cal.params.to_vector();
+  ParameterVector t1g = ParameterVector::Zero();
+  if (t1) {
+    ParameterVector v;
+    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
+    t1g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
+    std::printf("\nParameters of Eq. 29 (gauge sum_w r = 1, Eq. 23 weights) next to paper Table 1, "
+                "'Simulation (%s)':\n",
+                t1->label);
+    std::printf("  %-6s %10s %9s | %9s %14s %10s\n", "", "this fit", "sigma", "Table 1", "Table 1 gauged",
+                "diff/sigma");
+  } else {
+    std::printf("\nParameters of Eq. 29 (no paper Table 1 row for shape '%s'):\n", cal.shape.c_str());
+  }
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    const double s = cal.covariance ? std::sqrt(std::max(0.0, (*cal.covariance)(k, k))) : NAN;
+    std::printf("  %-6s %10.4f %9.4f", parameter_names()[k].c_str(), p[k], s);
+    if (t1) std::printf(" | %9.3f %14.4f %10.1f", t1->v[k], t1g[k], s > 0 ? (p[k] - t1g[k]) / s : NAN);
+    std::printf("\n");
+  }
+  if (t1)
+    std::printf("  'Table 1 gauged': the printed row scaled to this gauge ((n, m) x c, (r, s) / c, c = its "
+                "sum_w r); Eq. 29's predictions are the same.\n");
+}
+
+void run_calibrate(const CalibrateArgs& a) {
+  CalibrateOptions o;
+  o.shape = a.shape;
+  o.frictions = a.frictions;
+  o.holdout = a.holdout;
+  o.preset = a.preset;
+  const Preset pre = campaign_preset(a.preset);
+  o.scene = pre.scene;
+  o.seeds = a.seeds > 0 ? a.seeds : pre.seeds;
+  if (a.first_seed < 1) throw ConfigError("--first-seed must be >= 1");
+  o.first_seed = static_cast<std::uint64_t>(a.first_seed);
+  if (a.particles > 0) o.scene.particles = a.particles;
+  if (a.pressure > 0) o.scene.pressure = a.pressure;
+  if (a.inertial_number > 0) o.scene.inertial_number = a.inertial_number;
+  if (a.instances > 0) o.scene.instances = a.instances;
+  if (a.max_strain > 0) o.scene.max_strain = a.max_strain;
+  if (a.alpha_t >= 0) o.scene.alpha_t = a.alpha_t;
+  if (a.polydispersity >= 0) o.scene.polydispersity = a.polydispersity;
+  if (a.relax_max_time > 0) o.scene.relax_max_time = a.relax_max_time;
+  o.scene.moduli = a.moduli;
+  if (a.probe_relax_time > 0) o.scene.probe_relax_time = a.probe_relax_time;
+  if (a.all_rows) o.fit.selection = RowSelection::All;
+  o.jobs = a.jobs;
+  o.out_dir = a.out;
+  o.command_line = command_line(a);
+  o.cancel = &g_stop;
+  o.validate();
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const CalibrateSummary s = calibrate(o, a.quiet ? std::function<void(const CampaignProgress&)>{} : print_progress);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (!a.quiet && g_status_shown) std::fprintf(stderr, "\n");
+
+  const CampaignScene& sc = o.scene;
+  std::printf("polyelastic calibrate: shape %s, preset %s: N = %d, p/E* = %g, I < %g, alpha_t = %g, "
+              "%d instances to eps_q = %g, %d seed(s), moduli %s\n",
+              o.shape.c_str(), o.preset.c_str(), sc.particles, sc.pressure, sc.inertial_number, sc.alpha_t,
+              sc.instances, sc.max_strain, o.seeds, sc.moduli.c_str());
+  std::printf("\n  %-16s %-9s %-12s %5s %8s %9s  %s\n", "run", "role", "status", "rows", "resumed", "wall s",
+              "trajectory");
+  for (const auto& r : s.runs)
+    std::printf("  %-16s %-9s %-12s %5d %8d %9.1f  %s%s%s\n", r.label.c_str(), r.held_out ? "held out" : "fit",
+                r.status.c_str(), r.rows, r.resumed_from, r.wall_seconds, r.trajectory.c_str(),
+                r.message.empty() ? "" : "  ", r.message.c_str());
+  std::printf("\ntime: packings %.1f s (summed), packings + runs %.1f s wall on %d job(s), fit %.1f s, "
+              "total %.1f s (all calls on this folder: %.1f s)\n",
+              s.packing_seconds, s.simulation_seconds,
+              o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+              s.fit_seconds, s.wall_seconds, s.cumulative_seconds);
+  std::printf("status: %s (%s)\n", to_string(s.status), s.message.c_str());
+  if (s.status == CampaignStatus::kInterrupted) throw CLI::RuntimeError(130);
+  if (s.status != CampaignStatus::kCompleted) throw NumericalError(s.message);
+
+  const FitSummary& f = s.fit;
+  std::printf("\nRows used by the fit (%s):\n",
+              a.all_rows ? "all rows" : "pre-peak: rows up to and including the maximum of q/p in each file");
+  for (const auto& fs : f.files)
+    std::printf("  %-40s %3zu of %3zu rows  %s\n", fs.path.c_str(), fs.n_used, fs.n_rows, fs.reason.c_str());
+  std::printf("  %d rows, %d moduli values, chi2 %.1f on %d dof, RMS relative residual %.2f %%\n",
+              f.n_instances, f.n_points, f.chi2, f.dof, 100 * f.rms);
+  std::printf("  relative noise per modulus (estimated):");
+  for (std::size_t j = 0; j < 6; ++j) std::printf("  %s %.2f %%", kModulusNames[j], 100 * f.sigma_rel[j]);
+  std::printf("\n");
+  print_parameters(*s.calibration);
+  if (s.holdout_validation) {
+    std::printf("\nHeld-out runs (validate):\n");
+    std::fputs(validate_summary_table(*s.holdout_validation).c_str(), stdout);
+  }
+  std::printf("\nwrote %s\n", s.calibration_path.c_str());
+}
+
+}  // namespace
+
+void add_calibrate(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "calibrate",
+      "The calibration campaign of one shape: isotropic packings (one per seed; frictionless compaction\n"
+      "to p/E*), one triaxial compression per friction x seed with the microstructure and the static\n"
+      "linear-response moduli at every instance, then the joint fit of Eq. 29 to the pre-peak rows of\n"
+      "the frictions not held out. Writes DIR/calibration.json and DIR/trajectory-mu<mu>-seed<k>.csv\n"
+      "(held-out runs included), DIR/campaign.json (scene, runs, times) and DIR/work/ (checkpoints).\n"
+      "Runs go in parallel (--jobs). Interrupted (Ctrl-C, SIGTERM, kill), the same command resumes every\n"
+      "run from its last checkpoint and ends with the same calibration; finished runs are not redone.\n"
+      "Units: d = mean diameter, E* = k_n/d, tau = sqrt(m/k_n). Presets (README, 'calibrate', has the\n"
+      "cost here): quick = N 500, 3 seeds, p/E* 1e-4, I < 3e-3, 24 instances to eps_q 0.12;\n"
+      "standard = N 1000, 2 seeds, p/E* 1e-4, I < 1e-3, 16 instances to 0.3; paper = N 8000, 1 seed,\n"
+      "p/E* 4e-6, I < 1e-3, 16 instances to 0.3; all alpha_t = 0.8.");
+  auto a = std::make_shared<CalibrateArgs>();
+  cmd->add_option("--shape", a->shape, "Particle shape (the DEM engine runs 'sphere' so far)")->capture_default_str();
+  cmd->add_option("--frictions", a->frictions, "Interparticle friction coefficients, comma-separated")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_option("--holdout", a->holdout,
+                  "Frictions (of --frictions) that are run but kept out of the fit, for validation; "
+                  "comma-separated (default: none)")
+      ->delimiter(',');
+  cmd->add_option("--preset", a->preset, "Scene preset: quick, standard or paper (see above)")
+      ->check(CLI::IsMember(preset_names()))
+      ->capture_default_str();
+  cmd->add_option("--particles", a->particles, "Particles per packing N (default: the preset's)");
+  cmd->add_option("--seeds", a->seeds, "Number of packings, i.e. runs per friction (default: the preset's)");
+  cmd->add_option("--first-seed", a->first_seed, "First random seed; seeds are consecutive")->capture_default_str();
+  cmd->add_option("--pressure", a->pressure, "p/E* of the packings and of the lateral stress (default: preset)");
+  cmd->add_option("--inertial-number", a->inertial_number,
+                  "Bound on I = eps_dot_z d sqrt(rho/p) during loading (default: preset)");
+  cmd->add_option("--instances", a->instances, "Probe instances per run, >= 3 (default: preset)");
+  cmd->add_option("--max-strain", a->max_strain, "eps_q of the last instance (default: preset)");
+  cmd->add_option("--alpha-t", a->alpha_t, "Stiffness ratio k_t/k_n in [0, 1] (default 0.8)");
+  cmd->add_option("--polydispersity", a->polydispersity,
+                  "Radius spread w of the packings, radii uniform in [(1-w)/2, (1+w)/2] d (default 0)");
+  cmd->add_option("--relax-max-time", a->relax_max_time,
+                  "Longest relaxation of an instance to static, in tau (default 5000)");
+  cmd->add_option("--moduli", a->moduli,
+                  "Moduli at each instance: linear (static linear response, all contacts sticking) or "
+                  "probe (dynamic strain probes of 1e-7, paper Sect. 4)")
+      ->check(CLI::IsMember({"linear", "probe"}))
+      ->capture_default_str();
+  cmd->add_option("--probe-relax-time", a->probe_relax_time,
+                  "Relaxation per strain probe, in tau (--moduli probe; default 100)");
+  cmd->add_flag("--all-rows", a->all_rows, "Fit every row (default: rows up to and including the peak of q/p)");
+  cmd->add_option("--jobs", a->jobs,
+                  "Runs in parallel, one single-threaded engine each (default 0 = hardware threads)")
+      ->capture_default_str();
+  cmd->add_option("--out", a->out, "Campaign folder (created; holding a campaign: resumed)")->required();
+  cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
+  cmd->callback([a]() { run_calibrate(*a); });
+}
+
+}  // namespace polyelastic::app

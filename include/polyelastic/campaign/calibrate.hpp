@@ -1,0 +1,148 @@
+#pragma once
+// A calibration campaign for one particle shape (issue 6; paper Sects. 3-6;
+// DESIGN.md "The pipeline"): isotropic packings (one per seed, frictionless
+// compaction to p/E*), one triaxial compression per friction x seed with the
+// microstructure and the static linear-response moduli at every probe
+// instance, then the joint fit of Eq. 29 to the pre-peak rows of the frictions
+// that are not held out.
+//
+// Campaign folder (names that scripts rely on):
+//   DIR/calibration.json                  the fit (schema polyelastic.calibration/1)
+//   DIR/trajectory-mu<mu>-seed<k>.csv     one per run, held-out runs included
+//   DIR/campaign.json                     the resolved scene parameters (checked
+//                                         on every rerun), per-run status and wall times
+//   DIR/work/packing-seed<k>/             isotropic snapshot of seed k
+//   DIR/work/mu<mu>-seed<k>/              the run's checkpoint and its growing trajectory
+//
+// Interruption. A run appends and flushes each row as soon as it is measured
+// and writes an atomic checkpoint of the running state at every instance
+// (dem/triaxial.hpp); the running engine is rebuilt from that checkpoint, so a
+// campaign stopped at any point (kill, or CalibrateOptions::cancel) and started
+// again with the same options resumes every run where its last checkpoint was
+// and ends with the same trajectories, bit for bit, hence the same
+// calibration. Finished runs and packings are not redone. Independent runs go
+// in parallel (one single-threaded engine per worker thread).
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "polyelastic/campaign/validate.hpp"
+#include "polyelastic/fit/fit.hpp"
+#include "polyelastic/model/calibration.hpp"
+
+namespace polyelastic {
+
+/// The scene of a campaign: what a preset fixes.
+struct CampaignScene {
+  int particles = 1000;          ///< N per packing
+  double pressure = 1e-4;        ///< p / E* of the packing and the lateral stress
+  double inertial_number = 1e-3; ///< bound on I = eps_dot_z d sqrt(rho / p)
+  double alpha_t = 0.8;          ///< k_t / k_n
+  int instances = 16;            ///< probe instances per run (the first at eps_q = 0)
+  double max_strain = 0.3;       ///< eps_q of the last instance
+  double polydispersity = 0.0;   ///< radius spread w of the packings (dem/protocol.hpp)
+  double relax_max_time = 5000;  ///< tau: longest relaxation of an instance to static
+  /// Moduli at the instances: "linear" (static linear response, sticking
+  /// contacts) or "probe" (dynamic strain probes, paper Sect. 4).
+  std::string moduli = "linear";
+  double probe_relax_time = 100; ///< tau of relaxation per probe ("probe" only)
+};
+
+/// A preset: the scene and the number of seeds used when none is given.
+struct Preset {
+  CampaignScene scene;
+  int seeds = 1;
+};
+
+/// "quick", "standard", "paper" (see README, section "calibrate", for what each
+/// costs here). Throws ConfigError for another name.
+Preset campaign_preset(const std::string& name);
+const std::vector<std::string>& preset_names();
+
+struct CalibrateOptions {
+  std::string shape = "sphere";  ///< passed through to the engine; only "sphere" runs so far
+  std::vector<double> frictions = {0.1, 0.2, 0.3, 0.4};  ///< mu of the triaxial runs
+  std::vector<double> holdout;   ///< frictions run but kept out of the fit (subset of frictions)
+  int seeds = campaign_preset("quick").seeds;  ///< packings (and runs per friction)
+  std::uint64_t first_seed = 1;  ///< seeds first_seed .. first_seed + seeds - 1
+  std::string preset = "quick";  ///< name recorded in campaign.json
+  CampaignScene scene = campaign_preset("quick").scene;
+  FitOptions fit;                ///< default: joint Ceres fit of the pre-peak rows
+  int jobs = 0;                  ///< worker threads; 0 = std::thread::hardware_concurrency()
+  std::string out_dir;           ///< the campaign folder (created)
+  std::string command_line;      ///< recorded in the calibration's provenance
+
+  /// Set (e.g. from a signal handler) to stop: every run ends at its last
+  /// checkpoint, nothing else is written, the summary says Interrupted.
+  const std::atomic<bool>* cancel = nullptr;
+
+  void validate() const;         ///< throws ConfigError
+};
+
+enum class CampaignStatus { kCompleted, kInterrupted, kRunFailed };
+const char* to_string(CampaignStatus s);
+
+/// One triaxial run of the campaign.
+struct RunRecord {
+  double mu = 0;
+  std::uint64_t seed = 0;
+  bool held_out = false;
+  std::string label;             ///< "mu0.2-seed1"
+  std::string trajectory;        ///< DIR/trajectory-mu0.2-seed1.csv
+  std::string status = "pending";  ///< pending | done | reused | interrupted | failed
+  std::string message;
+  int rows = 0;                  ///< rows in its trajectory now
+  int resumed_from = 0;          ///< rows present when this call started it
+  double wall_seconds = 0;       ///< of this call
+};
+
+/// What the status display gets (serialized: never two calls at once).
+struct CampaignProgress {
+  enum class Event { kPacking, kRow, kRunDone, kStatus, kFit } event = Event::kStatus;
+  std::string message;           ///< a line for the event (empty for kStatus)
+  int runs_done = 0, runs_total = 0;
+  struct Active {
+    std::string label;
+    double eps_q = 0, max_strain = 0;
+    int next_instance = 0, instances = 0;
+  };
+  std::vector<Active> active;    ///< runs in progress
+  double elapsed_seconds = 0;
+  double eta_seconds = -1;       ///< < 0: not known yet
+};
+
+struct CalibrateSummary {
+  CampaignStatus status = CampaignStatus::kInterrupted;
+  std::string message;
+  std::vector<RunRecord> runs;   ///< friction-major, then seed
+  std::vector<std::string> packings;  ///< snapshot per seed
+  double packing_seconds = 0;     ///< summed over the packings made by this call
+  double simulation_seconds = 0;  ///< wall time of packings and runs (in parallel) in this call
+  double fit_seconds = 0;         ///< fit and hold-out validation
+  double wall_seconds = 0;        ///< the whole call
+  /// Wall time of every call that worked on this folder and ended (completed or
+  /// interrupted by a signal; a SIGKILLed call leaves no record), this one included.
+  double cumulative_seconds = 0;
+  /// Set when the campaign completed.
+  std::optional<Calibration> calibration;
+  FitSummary fit;                ///< row selection per training file, diagnostics
+  std::string calibration_path;
+  /// Held-out frictions: validate() of the calibration on their trajectories.
+  std::optional<ValidateSummary> holdout_validation;
+};
+
+/// Runs (or resumes) the campaign. Throws ConfigError (options, or DIR holds
+/// a campaign with another scene), InputError (unreadable files in DIR),
+/// NumericalError (a packing that does not become static; the fit). A run
+/// whose engine fails is a result (status kRunFailed, the run's message),
+/// the other runs are completed.
+CalibrateSummary calibrate(const CalibrateOptions& options,
+                           const std::function<void(const CampaignProgress&)>& progress = {});
+
+/// "mu0.2-seed1": %g of mu, the seed in decimal.
+std::string run_label(double mu, std::uint64_t seed);
+
+}  // namespace polyelastic

@@ -1,0 +1,651 @@
+#include "polyelastic/campaign/calibrate.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/protocol.hpp"
+#include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/dem/triaxial.hpp"
+#include "polyelastic/model/trajectory.hpp"
+
+namespace polyelastic {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kCampaignSchema = "polyelastic.campaign/1";
+
+// The shapes the DEM engine can run today. The shape is passed through to the
+// engine's options unchanged, so this is the one place to extend when the
+// polyhedral engine lands.
+bool engine_runs_shape(const std::string& shape) { return shape == "sphere"; }
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Thrown from the engine's callbacks when the campaign is cancelled: the
+// protocols unwind, leaving on disk what a kill would leave.
+struct Cancelled {};
+
+}  // namespace
+
+const std::vector<std::string>& preset_names() {
+  static const std::vector<std::string> names = {"quick", "standard", "paper"};
+  return names;
+}
+
+Preset campaign_preset(const std::string& name) {
+  Preset p;
+  CampaignScene& s = p.scene;
+  if (name == "quick") {
+    // Sized to finish for spheres (4 frictions) in well under 15 min on the
+    // shared 2-core machine (measured: README, "calibrate"). Three packings of
+    // 500 rather than one of 1000 at the same cost: independent runs give a
+    // held-out friction ~50 pre-peak rows to test the interval coverage on.
+    // I = 3e-3 instead of 1e-3: every instance is relaxed to a static state
+    // before it is measured, so the moduli-microstructure relation the fit
+    // needs does not hinge on the loading rate; eps_q up to 0.12 covers the
+    // rise to the peak of q/p (eps_q ~ 0.05-0.1 for spheres) with 24
+    // instances, most of them pre-peak (the rows the fit uses).
+    s.particles = 500;
+    s.pressure = 1e-4;
+    s.inertial_number = 3e-3;
+    s.instances = 24;
+    s.max_strain = 0.12;
+    p.seeds = 3;
+  } else if (name == "standard") {
+    // The paper's loading (I < 1e-3, eps_q to 0.3, 16 instances) on packings
+    // of 1000 at p/E* = 1e-4 (the DEM acceptance runs), two seeds.
+    s.particles = 1000;
+    s.pressure = 1e-4;
+    s.inertial_number = 1e-3;
+    s.instances = 16;
+    s.max_strain = 0.3;
+    p.seeds = 2;
+  } else if (name == "paper") {
+    // Paper Sects. 3-4: N = 8000, p/E* ~ 4e-6, I < 1e-3, alpha_t = 0.8, 16 instances.
+    s.particles = 8000;
+    s.pressure = 4e-6;
+    s.inertial_number = 1e-3;
+    s.instances = 16;
+    s.max_strain = 0.3;
+    p.seeds = 1;
+  } else {
+    throw ConfigError("--preset '" + name + "': expected quick, standard or paper");
+  }
+  s.alpha_t = 0.8;
+  return p;
+}
+
+const char* to_string(CampaignStatus s) {
+  switch (s) {
+    case CampaignStatus::kCompleted: return "completed";
+    case CampaignStatus::kInterrupted: return "interrupted";
+    case CampaignStatus::kRunFailed: return "run failed";
+  }
+  return "unknown";
+}
+
+std::string run_label(double mu, std::uint64_t seed) {
+  char b[64];
+  std::snprintf(b, sizeof b, "mu%g-seed%llu", mu, static_cast<unsigned long long>(seed));
+  return b;
+}
+
+namespace {
+
+dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t seed, const std::string& dir) {
+  dem::IsotropicOptions p;
+  p.n_particles = o.scene.particles;
+  p.seed = seed;
+  p.pressure = o.scene.pressure;
+  p.polydispersity = o.scene.polydispersity;
+  p.engine.alpha_t = o.scene.alpha_t;  // recorded in the snapshot; compaction is frictionless
+  p.engine.threads = 1;
+  p.out_dir = dir;
+  return p;
+}
+
+dem::TriaxialOptions run_options(const CalibrateOptions& o, double mu, const std::string& from,
+                                 const std::string& dir) {
+  dem::TriaxialOptions t;
+  t.from = from;
+  t.out_dir = dir;
+  t.mu = mu;
+  t.alpha_t = o.scene.alpha_t;
+  t.pressure = o.scene.pressure;
+  t.instances = o.scene.instances;
+  t.max_strain = o.scene.max_strain;
+  t.inertial_number = o.scene.inertial_number;
+  t.relax.max_time = o.scene.relax_max_time;
+  t.shape = o.shape;
+  if (o.scene.moduli == "probe") {
+    t.moduli = dem::ModuliMethod::Probe;
+    t.probe.relax_time = o.scene.probe_relax_time;
+  }
+  t.engine.threads = 1;  // one engine per worker; also what makes resumes exact
+  return t;
+}
+
+}  // namespace
+
+void CalibrateOptions::validate() const {
+  if (shape.empty()) throw ConfigError("--shape is empty");
+  if (!engine_runs_shape(shape))
+    throw ConfigError("--shape '" + shape +
+                      "': the DEM engine runs only 'sphere' so far (polyhedra are being added to the "
+                      "engine); the other commands (fit, invert, validate) accept any shape");
+  if (frictions.empty()) throw ConfigError("--frictions: give at least one friction coefficient");
+  for (std::size_t i = 0; i < frictions.size(); ++i) {
+    const double mu = frictions[i];
+    if (!(std::isfinite(mu) && mu > 0 && mu <= 10))
+      throw ConfigError("--frictions: " + std::to_string(mu) + " is not in (0, 10]");
+    for (std::size_t j = 0; j < i; ++j)
+      if (run_label(frictions[j], 1) == run_label(mu, 1))
+        throw ConfigError("--frictions: " + run_label(mu, 1).substr(2) + " is given twice");
+  }
+  for (double h : holdout) {
+    const bool found = std::any_of(frictions.begin(), frictions.end(),
+                                   [&](double mu) { return run_label(mu, 1) == run_label(h, 1); });
+    if (!found) throw ConfigError("--holdout " + std::to_string(h) + " is not one of --frictions");
+  }
+  if (holdout.size() >= frictions.size())
+    throw ConfigError("--holdout: every friction is held out, nothing is left to fit");
+  if (seeds < 1 || seeds > 1000) throw ConfigError("--seeds must be in [1, 1000]");
+  if (first_seed < 1) throw ConfigError("--first-seed must be >= 1");
+  if (jobs < 0) throw ConfigError("--jobs must be >= 0 (0: one per hardware thread)");
+  if (out_dir.empty()) throw ConfigError("--out: a campaign folder is required");
+  if (scene.instances < 3)
+    throw ConfigError("--instances must be >= 3 (the fit needs pre-peak rows beyond the isotropic one)");
+  if (!(scene.relax_max_time > 0)) throw ConfigError("relaxation time must be positive");
+  if (scene.moduli != "linear" && scene.moduli != "probe")
+    throw ConfigError("--moduli '" + scene.moduli + "': expected linear or probe");
+  // The engine's own checks, before anything runs.
+  packing_options(*this, first_seed, "").validate();
+  run_options(*this, frictions.front(), "x", "").validate();
+  fit.validate();
+}
+
+namespace {
+
+nlohmann::json scene_json(const CalibrateOptions& o) {
+  const CampaignScene& s = o.scene;
+  return {{"shape", o.shape},
+          {"particles", s.particles},
+          {"p_over_estar", s.pressure},
+          {"inertial_number_bound", s.inertial_number},
+          {"alpha_t", s.alpha_t},
+          {"instances", s.instances},
+          {"max_strain", s.max_strain},
+          {"polydispersity", s.polydispersity},
+          {"relax_max_time_tau", s.relax_max_time},
+          {"moduli", s.moduli},
+          {"probe_relax_time_tau", s.moduli == "probe" ? s.probe_relax_time : 0.0}};
+}
+
+// A folder used before must hold a campaign of the same scene: its packings
+// and runs are only valid for that scene.
+nlohmann::json check_existing(const std::string& path, const nlohmann::json& scene) {
+  if (!fs::exists(path)) return nlohmann::json::object();
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, std::string("not a campaign file: ") + e.what());
+  }
+  if (!j.is_object() || j.value("schema", "") != kCampaignSchema || !j.contains("scene"))
+    throw InputError(path, 0, std::string("not a campaign file (schema ") + kCampaignSchema + ")");
+  const nlohmann::json& old = j["scene"];
+  for (auto it = scene.begin(); it != scene.end(); ++it) {
+    if (!old.contains(it.key()) || old[it.key()] != it.value())
+      throw ConfigError(path + ": this folder holds a campaign with " + it.key() + " = " +
+                        (old.contains(it.key()) ? old[it.key()].dump() : "(none)") + ", the options give " +
+                        it.value().dump() + "; rerun with the same options to resume it, or use another --out");
+  }
+  return j;
+}
+
+// Status, progress and ETA of the runs, shared by the workers.
+class Monitor {
+ public:
+  Monitor(const std::function<void(const CampaignProgress&)>& fn, int runs_total)
+      : fn_(fn), t0_(Clock::now()), total_(runs_total), fraction_(runs_total, 0.0), start_(runs_total, -1.0) {}
+
+  void event(CampaignProgress::Event e, const std::string& msg) {
+    std::lock_guard<std::mutex> lock(mu_);
+    emit(e, msg);
+  }
+  void start_run(int i, const std::string& label, double max_strain, int instances) {
+    std::lock_guard<std::mutex> lock(mu_);
+    active_[i] = {label, 0.0, max_strain, 0, instances};
+  }
+  // Loading progress of run i: eps_q and the next instance.
+  void strain(int i, double eps_q, int next) {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = active_.find(i);
+    if (it == active_.end()) return;
+    it->second.eps_q = eps_q;
+    it->second.next_instance = next;
+    set_fraction(i, std::clamp(eps_q / it->second.max_strain, 0.0, 1.0));
+    if (seconds_since(t0_) - last_status_ > 2.0) emit(CampaignProgress::Event::kStatus, "");
+  }
+  void row(int i, const std::string& msg, double eps_q, int next) {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = active_.find(i);
+    if (it != active_.end()) {
+      it->second.eps_q = eps_q;
+      it->second.next_instance = next;
+      set_fraction(i, std::clamp(eps_q / it->second.max_strain, 0.0, 1.0));
+    }
+    emit(CampaignProgress::Event::kRow, msg);
+  }
+  void end_run(int i, bool done, const std::string& msg) {
+    std::lock_guard<std::mutex> lock(mu_);
+    active_.erase(i);
+    if (done) {
+      ++done_;
+      set_fraction(i, 1.0);
+    }
+    emit(CampaignProgress::Event::kRunDone, msg);
+  }
+  double elapsed() const { return seconds_since(t0_); }
+
+ private:
+  void set_fraction(int i, double f) {
+    const double t = seconds_since(t0_);
+    if (start_[i] < 0) {
+      // First report of a run: what it had done before this call does not
+      // count towards this call's rate.
+      start_[i] = t;
+      base_ += f;
+    }
+    fraction_[i] = f;
+  }
+  void emit(CampaignProgress::Event e, const std::string& msg) {
+    if (e == CampaignProgress::Event::kStatus) last_status_ = seconds_since(t0_);
+    if (!fn_) return;
+    CampaignProgress p;
+    p.event = e;
+    p.message = msg;
+    p.runs_done = done_;
+    p.runs_total = total_;
+    for (const auto& [k, a] : active_) p.active.push_back(a);
+    p.elapsed_seconds = seconds_since(t0_);
+    double sum = 0;
+    for (double f : fraction_) sum += f;
+    const double gained = sum - base_;
+    // Work = strain (constant loading rate; relaxations are spread over the
+    // instances): remaining work at the rate of this call so far.
+    if (gained > 1e-3 * total_) p.eta_seconds = p.elapsed_seconds * (total_ - sum) / gained;
+    fn_(p);
+  }
+
+  std::function<void(const CampaignProgress&)> fn_;
+  Clock::time_point t0_;
+  int total_ = 0, done_ = 0;
+  std::vector<double> fraction_, start_;
+  double base_ = 0, last_status_ = -1e9;
+  std::map<int, CampaignProgress::Active> active_;
+  std::mutex mu_;
+};
+
+// Tasks with at most one dependency, run by `jobs` worker threads.
+class Scheduler {
+ public:
+  int add(std::function<void()> fn, int dep = -1) {
+    tasks_.push_back({std::move(fn), dep});
+    return static_cast<int>(tasks_.size()) - 1;
+  }
+  // Runs everything; tasks whose dependency threw are skipped. Returns the
+  // first exception (nullptr if none).
+  std::exception_ptr run(int jobs, const std::function<bool()>& stop) {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < jobs; ++w) pool.emplace_back([&] { work(stop); });
+    for (auto& t : pool) t.join();
+    return error_;
+  }
+
+ private:
+  struct Task {
+    std::function<void()> fn;
+    int dep = -1;
+    int state = 0;  // 0 waiting, 1 running, 2 done, 3 failed or skipped
+  };
+  void work(const std::function<bool()>& stop) {
+    std::unique_lock<std::mutex> lock(mu_);
+    for (;;) {
+      int pick = -1;
+      bool pending = false;
+      for (std::size_t k = 0; k < tasks_.size(); ++k) {
+        Task& t = tasks_[k];
+        if (t.state != 0) continue;
+        if (t.dep >= 0 && tasks_[t.dep].state == 3) {
+          t.state = 3;
+          cv_.notify_all();
+          continue;
+        }
+        pending = true;
+        if ((t.dep < 0 || tasks_[t.dep].state == 2) && pick < 0) pick = static_cast<int>(k);
+      }
+      if (pick < 0) {
+        if (!pending) return;
+        cv_.wait(lock);
+        continue;
+      }
+      if (stop()) {
+        tasks_[pick].state = 3;
+        cv_.notify_all();
+        continue;
+      }
+      tasks_[pick].state = 1;
+      lock.unlock();
+      bool ok = true;
+      try {
+        tasks_[pick].fn();
+      } catch (...) {
+        ok = false;
+        std::lock_guard<std::mutex> g(err_mu_);
+        if (!error_) error_ = std::current_exception();
+      }
+      lock.lock();
+      tasks_[pick].state = ok ? 2 : 3;
+      cv_.notify_all();
+    }
+  }
+
+  std::vector<Task> tasks_;
+  std::mutex mu_, err_mu_;
+  std::condition_variable cv_;
+  std::exception_ptr error_;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path, 0, "cannot read file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// A packing made before is reused when it is a converged isotropic snapshot
+// of this scene and seed.
+bool packing_done(const std::string& path, const CalibrateOptions& o, std::uint64_t seed) {
+  if (!fs::exists(path)) return false;
+  const dem::Snapshot s = dem::read_snapshot(path);
+  const auto get = [&](const char* k) {
+    auto it = s.metadata.find(k);
+    return it == s.metadata.end() ? std::string() : it->second;
+  };
+  return get("protocol") == "isotropic" && get("status") == dem::to_string(dem::RunStatus::Converged) &&
+         get("seed") == std::to_string(seed) && s.scene.particles.size() == o.scene.particles;
+}
+
+}  // namespace
+
+CalibrateSummary calibrate(const CalibrateOptions& opt,
+                           const std::function<void(const CampaignProgress&)>& progress) {
+  opt.validate();
+  const auto t0 = Clock::now();
+  CalibrateSummary sum;
+  const std::string dir = opt.out_dir;
+  fs::create_directories(dir + "/work");
+  const std::string manifest_path = dir + "/campaign.json";
+  const nlohmann::json scene = scene_json(opt);
+  const nlohmann::json previous = check_existing(manifest_path, scene);
+  double previous_seconds = 0;
+  if (previous.contains("timing") && previous["timing"].contains("cumulative_seconds") &&
+      previous["timing"]["cumulative_seconds"].is_number())
+    previous_seconds = previous["timing"]["cumulative_seconds"].get<double>();
+  // (A call killed by SIGKILL leaves "running" with the earlier total.)
+
+  std::atomic<bool> stop{false};
+  const auto cancelled = [&] { return stop.load() || (opt.cancel && opt.cancel->load()); };
+
+  // Runs: friction-major, then seed (the order of the fit's inputs).
+  std::vector<std::uint64_t> seeds;
+  for (int k = 0; k < opt.seeds; ++k) seeds.push_back(opt.first_seed + static_cast<std::uint64_t>(k));
+  std::vector<double> mus = opt.frictions;
+  std::sort(mus.begin(), mus.end());
+  for (double mu : mus)
+    for (std::uint64_t seed : seeds) {
+      RunRecord r;
+      r.mu = mu;
+      r.seed = seed;
+      r.label = run_label(mu, seed);
+      r.held_out = std::any_of(opt.holdout.begin(), opt.holdout.end(),
+                               [&](double h) { return run_label(h, 1) == run_label(mu, 1); });
+      r.trajectory = dir + "/trajectory-" + r.label + ".csv";
+      sum.runs.push_back(r);
+    }
+  for (std::uint64_t seed : seeds)
+    sum.packings.push_back(dir + "/work/packing-seed" + std::to_string(seed) + "/snapshot.txt");
+
+  auto write_manifest = [&](const std::string& status) {
+    nlohmann::json j;
+    j["schema"] = kCampaignSchema;
+    j["status"] = status;
+    j["preset"] = opt.preset;
+    j["scene"] = scene;
+    j["frictions"] = mus;
+    j["holdout"] = opt.holdout;
+    j["seeds"] = seeds;
+    j["command"] = opt.command_line;
+    nlohmann::json runs = nlohmann::json::array();
+    for (const auto& r : sum.runs)
+      runs.push_back({{"label", r.label},
+                      {"mu", r.mu},
+                      {"seed", r.seed},
+                      {"held_out", r.held_out},
+                      {"trajectory", fs::path(r.trajectory).filename().string()},
+                      {"status", r.status},
+                      {"message", r.message},
+                      {"rows", r.rows},
+                      {"resumed_from", r.resumed_from},
+                      {"wall_seconds", r.wall_seconds}});
+    j["runs"] = runs;
+    j["timing"] = {{"note", "wall seconds of the last call (a resumed call counts only its own work)"},
+                   {"packings", sum.packing_seconds},
+                   {"simulation", sum.simulation_seconds},
+                   {"fit", sum.fit_seconds},
+                   {"total", seconds_since(t0)},
+                   {"cumulative_seconds", (status == "running" ? 0.0 : seconds_since(t0)) + previous_seconds},
+                   {"jobs", opt.jobs > 0 ? opt.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))}};
+    sum.cumulative_seconds = previous_seconds + seconds_since(t0);
+    write_file_atomic(manifest_path, j.dump(2) + "\n");
+  };
+  write_manifest("running");
+
+  Monitor mon(progress, static_cast<int>(sum.runs.size()));
+  Scheduler sched;
+  std::vector<int> packing_task(seeds.size());
+  std::vector<double> packing_seconds(seeds.size(), 0.0);
+  const auto t_sim = Clock::now();
+  for (std::size_t k = 0; k < seeds.size(); ++k) {
+    packing_task[k] = sched.add([&, k] {
+      const std::string snap = sum.packings[k];
+      if (packing_done(snap, opt, seeds[k])) {
+        mon.event(CampaignProgress::Event::kPacking,
+                  "packing seed " + std::to_string(seeds[k]) + ": reused " + snap);
+        return;
+      }
+      const auto tk = Clock::now();
+      mon.event(CampaignProgress::Event::kPacking,
+                "packing seed " + std::to_string(seeds[k]) + ": isotropic compaction of " +
+                    std::to_string(opt.scene.particles) + " " + opt.shape + "s to p/E* = " +
+                    std::to_string(opt.scene.pressure));
+      dem::IsotropicOptions po = packing_options(opt, seeds[k], fs::path(snap).parent_path().string());
+      fs::create_directories(po.out_dir);
+      const dem::IsotropicSummary s = dem::run_isotropic(po, [&](const dem::StateRow&) {
+        if (cancelled()) throw Cancelled{};
+      });
+      packing_seconds[k] = seconds_since(tk);
+      if (s.status != dem::RunStatus::Converged)
+        throw NumericalError("packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +
+                             dem::to_string(s.status) + ": " + s.message +
+                             " (a triaxial run needs a static isotropic packing)");
+      char line[300];
+      std::snprintf(line, sizeof line,
+                    "packing seed %llu: %s, phi %.4f, Z_c %.3f, %d rattlers, %.1f s",
+                    static_cast<unsigned long long>(seeds[k]), dem::to_string(s.status), s.phi,
+                    s.micro.zc_nonrattler, s.micro.n_rattlers, packing_seconds[k]);
+      mon.event(CampaignProgress::Event::kPacking, line);
+    });
+  }
+  for (std::size_t i = 0; i < sum.runs.size(); ++i) {
+    const std::size_t k = static_cast<std::size_t>(
+        std::find(seeds.begin(), seeds.end(), sum.runs[i].seed) - seeds.begin());
+    sched.add(
+        [&, i, k] {
+          RunRecord& r = sum.runs[i];
+          if (fs::exists(r.trajectory)) {
+            const Trajectory t = read_trajectory(r.trajectory);
+            if (static_cast<int>(t.rows.size()) == opt.scene.instances) {
+              r.rows = r.resumed_from = opt.scene.instances;
+              r.status = "reused";
+              mon.end_run(static_cast<int>(i), true, r.label + ": finished before, reused");
+              return;
+            }
+          }
+          const auto tr = Clock::now();
+          const std::string work = dir + "/work/" + r.label;
+          fs::create_directories(work);
+          dem::TriaxialOptions to = run_options(opt, r.mu, sum.packings[k], work);
+          to.progress_interval = 0.5;
+          const int id = static_cast<int>(i);
+          mon.start_run(id, r.label, opt.scene.max_strain, opt.scene.instances);
+          to.loading_status = [&, id](double eps_q, int next) {
+            if (cancelled()) throw Cancelled{};
+            mon.strain(id, eps_q, next);
+          };
+          to.progress = [&, id](const TrajectoryRow* row, const std::string& line) {
+            if (cancelled()) throw Cancelled{};
+            if (row) {
+              ++r.rows;
+              mon.row(id, r.label + "  " + line, row->eps_q, r.rows);
+            }
+          };
+          // Rows already present (a resumed run): counted before it continues.
+          const std::string wt = work + "/trajectory.csv";
+          r.rows = r.resumed_from = fs::exists(wt) ? static_cast<int>(read_trajectory(wt).rows.size()) : 0;
+          dem::TriaxialSummary ts;
+          try {
+            ts = dem::run_triaxial(to);
+          } catch (const Cancelled&) {
+            r.status = "interrupted";
+            r.wall_seconds = seconds_since(tr);
+            mon.end_run(id, false, r.label + ": interrupted at " + std::to_string(r.rows) + " rows");
+            return;
+          } catch (const std::exception& e) {
+            r.status = "failed";
+            r.message = e.what();
+            r.wall_seconds = seconds_since(tr);
+            mon.end_run(id, false, r.label + ": failed: " + r.message);
+            stop = true;  // a set-up error repeats in every run: stop the campaign
+            throw;
+          }
+          r.wall_seconds = seconds_since(tr);
+          r.rows = ts.instances_done;
+          if (ts.status == dem::RunStatus::Converged) {
+            // The campaign's copy appears only complete, atomically.
+            write_file_atomic(r.trajectory, slurp(wt));
+            r.status = "done";
+            char line[200];
+            std::snprintf(line, sizeof line, "%s: done, %d rows, %.0f s", r.label.c_str(), r.rows,
+                          r.wall_seconds);
+            mon.end_run(id, true, line);
+          } else {
+            r.status = "failed";
+            r.message = ts.message;
+            mon.end_run(id, false, r.label + ": " + dem::to_string(ts.status) + ": " + ts.message);
+          }
+        },
+        packing_task[k]);
+  }
+  const int jobs = opt.jobs > 0 ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
+  const std::exception_ptr err = sched.run(jobs, cancelled);
+  for (std::size_t k = 0; k < seeds.size(); ++k) sum.packing_seconds += packing_seconds[k];
+  sum.simulation_seconds = seconds_since(t_sim);
+
+  if (err) {
+    try {
+      std::rethrow_exception(err);
+    } catch (const Cancelled&) {
+      // a packing interrupted: handled below as an interruption
+    } catch (...) {
+      write_manifest("error");
+      throw;
+    }
+  }
+  const bool all_done = std::all_of(sum.runs.begin(), sum.runs.end(), [](const RunRecord& r) {
+    return r.status == "done" || r.status == "reused";
+  });
+  const bool any_failed =
+      std::any_of(sum.runs.begin(), sum.runs.end(), [](const RunRecord& r) { return r.status == "failed"; });
+  if (!all_done) {
+    sum.status = any_failed ? CampaignStatus::kRunFailed : CampaignStatus::kInterrupted;
+    int rows = 0, total = 0;
+    for (const auto& r : sum.runs) {
+      rows += r.rows;
+      total += opt.scene.instances;
+    }
+    sum.message = any_failed ? "a run failed (see its message); the others are complete or resumable"
+                             : "interrupted with " + std::to_string(rows) + " of " + std::to_string(total) +
+                                   " instances measured; run the same command again to resume";
+    sum.wall_seconds = seconds_since(t0);
+    write_manifest(to_string(sum.status));
+    return sum;
+  }
+
+  // The fit: training runs in the fixed (friction, seed) order.
+  const auto tf = Clock::now();
+  mon.event(CampaignProgress::Event::kFit, "fit: Eq. 29 to the training runs");
+  std::vector<Trajectory> train, held;
+  for (const auto& r : sum.runs) (r.held_out ? held : train).push_back(read_trajectory(r.trajectory));
+  FitOptions fo = opt.fit;
+  if (fo.command_line.empty()) fo.command_line = opt.command_line;
+  Calibration cal = fit_calibration(train, fo, &sum.fit);
+  if (sum.fit.status != FitStatus::Converged)
+    throw NumericalError("fit: " + sum.fit.message + "; no calibration written (the trajectories are kept)");
+  {
+    nlohmann::json prov = nlohmann::json::parse(cal.provenance_json);
+    prov["generator"] = "polyelastic calibrate";
+    nlohmann::json c = {{"preset", opt.preset}, {"scene", scene}, {"frictions_fitted", nlohmann::json::array()},
+                        {"frictions_held_out", nlohmann::json::array()}, {"seeds", seeds}};
+    for (const auto& r : sum.runs)
+      if (r.seed == seeds.front()) c[r.held_out ? "frictions_held_out" : "frictions_fitted"].push_back(r.mu);
+    prov["campaign"] = c;
+    cal.provenance_json = prov.dump();
+  }
+  sum.calibration_path = dir + "/calibration.json";
+  write_calibration(sum.calibration_path, cal);
+  sum.calibration = cal;
+  if (!held.empty()) sum.holdout_validation = validate(cal, held, ValidateOptions{});
+  sum.fit_seconds = seconds_since(tf);
+  sum.status = CampaignStatus::kCompleted;
+  sum.message = "calibration written";
+  sum.wall_seconds = seconds_since(t0);
+  write_manifest("completed");
+  return sum;
+}
+
+}  // namespace polyelastic

@@ -1,0 +1,214 @@
+// Calibration campaigns (issue 6): options, presets, and the property the
+// campaign is built around: interrupted at any point and resumed, it ends with
+// the same trajectories and the same calibration as an uninterrupted run.
+// The campaigns here are tiny (N = 100, 5 instances to eps_q = 0.02): the
+// physics of the runs is tested in tests/dem, the fit in tests/fit.
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "polyelastic/campaign/calibrate.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/model/trajectory.hpp"
+#include "support/run_exe.hpp"
+
+using namespace polyelastic;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  const std::string d = ::testing::TempDir() + "/calibrate_" + name + "_" + std::to_string(::getpid());
+  fs::remove_all(d);
+  return d;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// Tiny but complete: three frictions, one held out, two seeds.
+CalibrateOptions tiny(const std::string& dir) {
+  CalibrateOptions o;
+  o.frictions = {0.2, 0.3, 0.4};
+  o.holdout = {0.3};
+  o.seeds = 2;
+  o.scene.particles = 100;
+  o.scene.instances = 5;
+  o.scene.max_strain = 0.02;
+  o.scene.inertial_number = 1e-2;
+  o.jobs = 2;
+  o.out_dir = dir;
+  o.command_line = "test";
+  return o;
+}
+
+// The calibration without the fit's time stamp and with the folder name
+// replaced: everything else (parameters, covariance, diagnostics, row
+// selection) must be identical.
+std::string comparable_calibration(const std::string& dir) {
+  nlohmann::json j = nlohmann::json::parse(slurp(dir + "/calibration.json"));
+  j["provenance"].erase("date");
+  std::string s = j.dump();
+  for (std::size_t p; (p = s.find(dir)) != std::string::npos;) s.replace(p, dir.size(), "DIR");
+  return s;
+}
+
+// Trajectory rows (metadata name the folder of the packing; the rows do not).
+std::string rows_of(const std::string& path) {
+  const std::string t = slurp(path);
+  const auto h = t.find("\neps_q,");
+  return h == std::string::npos ? "" : t.substr(h);
+}
+
+}  // namespace
+
+TEST(CalibrateOptions, RejectsWhatCannotRun) {
+  CalibrateOptions o = tiny(temp_dir("opts"));
+  o.validate();
+  {
+    CalibrateOptions b = o;
+    b.shape = "dodecahedron";
+    try {
+      b.validate();
+      FAIL() << "unsupported shape accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("only 'sphere'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("dodecahedron"), std::string::npos) << e.what();
+    }
+  }
+  auto rejects = [&](auto change, const char* what) {
+    CalibrateOptions b = o;
+    change(b);
+    EXPECT_THROW(b.validate(), ConfigError) << what;
+  };
+  rejects([](CalibrateOptions& b) { b.holdout = {0.25}; }, "hold-out not among the frictions");
+  rejects([](CalibrateOptions& b) { b.holdout = {0.2, 0.3, 0.4}; }, "everything held out");
+  rejects([](CalibrateOptions& b) { b.frictions = {0.2, 0.2}; b.holdout.clear(); }, "friction twice");
+  rejects([](CalibrateOptions& b) { b.frictions = {-0.1}; b.holdout.clear(); }, "negative friction");
+  rejects([](CalibrateOptions& b) { b.seeds = 0; }, "no seed");
+  rejects([](CalibrateOptions& b) { b.scene.instances = 2; }, "too few instances");
+  rejects([](CalibrateOptions& b) { b.scene.pressure = 0.1; }, "soft beyond the rigid regime");
+  rejects([](CalibrateOptions& b) { b.scene.inertial_number = 0.5; }, "not quasi-static");
+  rejects([](CalibrateOptions& b) { b.scene.particles = 5; }, "cell too small");
+  rejects([](CalibrateOptions& b) { b.out_dir.clear(); }, "no folder");
+  EXPECT_THROW(campaign_preset("fast"), ConfigError);
+}
+
+TEST(CalibratePresets, PaperPresetIsThePapersScene) {
+  // Paper Sects. 3-4: N = 8000, p/E* ~ 4e-6, I < 1e-3, alpha_t = 0.8, 16 instances.
+  const Preset p = campaign_preset("paper");
+  EXPECT_EQ(p.scene.particles, 8000);
+  EXPECT_DOUBLE_EQ(p.scene.pressure, 4e-6);
+  EXPECT_DOUBLE_EQ(p.scene.inertial_number, 1e-3);
+  EXPECT_DOUBLE_EQ(p.scene.alpha_t, 0.8);
+  EXPECT_EQ(p.scene.instances, 16);
+  for (const auto& name : preset_names()) {
+    CalibrateOptions o;
+    o.scene = campaign_preset(name).scene;
+    o.seeds = campaign_preset(name).seeds;
+    o.out_dir = "x";
+    EXPECT_NO_THROW(o.validate()) << name;
+  }
+}
+
+TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
+  // Reference: one uninterrupted campaign.
+  const std::string da = temp_dir("a");
+  const CalibrateSummary a = calibrate(tiny(da));
+  ASSERT_EQ(a.status, CampaignStatus::kCompleted) << a.message;
+  ASSERT_EQ(a.runs.size(), 6u);
+  for (const auto& r : a.runs) {
+    EXPECT_EQ(r.status, "done") << r.label;
+    EXPECT_EQ(r.rows, 5) << r.label;
+    EXPECT_TRUE(fs::exists(da + "/trajectory-" + r.label + ".csv")) << r.label;
+  }
+  EXPECT_TRUE(fs::exists(da + "/trajectory-mu0.3-seed2.csv"));  // held-out runs are written too
+  // The fit used the training frictions only, and said which rows.
+  ASSERT_EQ(a.fit.files.size(), 4u);
+  for (const auto& f : a.fit.files) {
+    EXPECT_EQ(f.path.find("mu0.3"), std::string::npos) << f.path;
+    EXPECT_GT(f.n_used, 0u);
+    EXPECT_FALSE(f.reason.empty());
+  }
+  ASSERT_TRUE(a.holdout_validation.has_value());
+  EXPECT_EQ(a.holdout_validation->files.size(), 2u);
+
+  // The same campaign stopped three times: twice during the runs (after 3,
+  // then 4 more rows were measured over all runs) and once by a "kill" during
+  // a measurement (a checkpoint whose row is missing), then resumed.
+  const std::string db = temp_dir("b");
+  std::atomic<bool> stop{false};
+  int rows = 0, limit = 3;
+  const auto count_rows = [&](const CampaignProgress& p) {
+    if (p.event == CampaignProgress::Event::kRow && ++rows >= limit) stop = true;
+  };
+  CalibrateOptions ob = tiny(db);
+  ob.cancel = &stop;
+  const CalibrateSummary b1 = calibrate(ob, count_rows);
+  EXPECT_EQ(b1.status, CampaignStatus::kInterrupted);
+  EXPECT_FALSE(fs::exists(db + "/calibration.json"));
+  stop = false;
+  rows = 0;
+  limit = 4;
+  const CalibrateSummary b2 = calibrate(ob, count_rows);
+  EXPECT_EQ(b2.status, CampaignStatus::kInterrupted);
+  // Killed while measuring the next instance of a run: its checkpoint is
+  // there, its row is not (drop the last row of a run in progress).
+  bool dropped = false;
+  for (const auto& r : b2.runs) {
+    const std::string wt = db + "/work/" + r.label + "/trajectory.csv";
+    const std::string snap = db + "/work/" + r.label + "/snapshot.txt";
+    if (r.status == "done" || !fs::exists(wt) || !fs::exists(snap) || r.rows < 2 || dropped) continue;
+    // Only a run stopped after its row: checkpoint of instance rows - 1.
+    if (dem::read_snapshot(snap).metadata.at("at_instance") != std::to_string(r.rows - 1)) continue;
+    std::string t = slurp(wt);
+    t.erase(t.rfind('\n', t.size() - 2) + 1);
+    std::ofstream(wt, std::ios::binary | std::ios::trunc) << t;
+    dropped = true;
+  }
+  EXPECT_TRUE(dropped);
+  stop = false;
+  const CalibrateSummary b3 = calibrate(ob);
+  ASSERT_EQ(b3.status, CampaignStatus::kCompleted) << b3.message;
+  int resumed = 0;
+  for (const auto& r : b3.runs) resumed += r.resumed_from > 0 && r.status == "done";
+  EXPECT_GT(resumed, 0);
+
+  for (const auto& r : a.runs) {
+    const std::string name = "/trajectory-" + r.label + ".csv";
+    EXPECT_EQ(rows_of(da + name), rows_of(db + name)) << name << " differs after the resumes";
+  }
+  EXPECT_EQ(comparable_calibration(da), comparable_calibration(db));
+
+  // Finished runs are not redone; a folder of another scene is refused.
+  const CalibrateSummary b4 = calibrate(ob);
+  for (const auto& r : b4.runs) EXPECT_EQ(r.status, "reused") << r.label;
+  EXPECT_EQ(comparable_calibration(da), comparable_calibration(db));
+  CalibrateOptions other = ob;
+  other.scene.instances = 6;
+  EXPECT_THROW(calibrate(other), ConfigError);
+  fs::remove_all(da);
+  fs::remove_all(db);
+}
+
+TEST(CalibrateCli, UnsupportedShapeAndHelp) {
+  const auto bad = test::run_exe("calibrate --shape cube --out " + temp_dir("cli"));
+  EXPECT_EQ(bad.status, 2) << bad.err;
+  EXPECT_NE(bad.err.find("only 'sphere'"), std::string::npos) << bad.err;
+  const auto help = test::run_exe("calibrate --help");
+  EXPECT_EQ(help.status, 0);
+  for (const char* word : {"--preset", "--holdout", "--jobs", "--frictions", "resumes", "trajectory-mu"})
+    EXPECT_NE(help.out.find(word), std::string::npos) << word;
+}
