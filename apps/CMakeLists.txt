@@ -7,7 +7,10 @@ add_executable(polyelastic
   cmd_invert.cpp
   cmd_moduli.cpp
   cmd_simulate.cpp
-  cmd_validate.cpp)
+  cmd_validate.cpp
+  cmd_export_vtk.cpp
+  cmd_convert.cpp
+  cmd_plot.cpp)
 target_link_libraries(polyelastic PRIVATE
   polyelastic::elasticity
   polyelastic::model
@@ -16,6 +19,8 @@ target_link_libraries(polyelastic PRIVATE
   polyelastic::probe
   polyelastic::dem
   polyelastic::campaign
+  polyelastic::interop
+  polyelastic::plot
   nlohmann_json::nlohmann_json
   CLI11::CLI11
   polyelastic_warnings)

@@ -3,6 +3,7 @@
 // relaxation); `polyelastic simulate triaxial`: triaxial compression from
 // such a packing with probe instances (moduli, microstructure) appended to a
 // trajectory CSV.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,8 +14,10 @@
 
 #include "commands.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/packing.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/triaxial.hpp"
+#include "polyelastic/interop/export_vtk.hpp"
 
 namespace polyelastic::app {
 
@@ -66,9 +69,15 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--max-steps", o->max_steps, "Give up after this many steps")->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
+  auto vtk = std::make_shared<int>(0);
+  cmd->add_option("--vtk", *vtk,
+                  "VTK XML files (ParaView) of the final packing and its contact-force network in DIR/vtk/ "
+                  "(any EVERY > 0; 0 = none; isotropic compaction writes its final state only)")
+      ->capture_default_str();
   cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
   cmd->callback([=]() {
+    if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
     if (*shape != "sphere") throw ConfigError("--shape: only 'sphere' is implemented so far");
     o->servo.max_rate = o->slow_rate;
     o->validate();  // before creating anything
@@ -97,6 +106,11 @@ void add_isotropic(CLI::App& sim) {
                 static_cast<long long>(s.steps), s.dt, s.time, s.wall_seconds);
     std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
     std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
+    if (*vtk > 0 && !s.snapshot_path.empty()) {
+      const auto e = interop::export_vtk(s.snapshot_path, *out + "/vtk/isotropic");
+      std::printf("vtk           %s, %s, %s\n", e.paths.particles.c_str(), e.paths.contacts.c_str(),
+                  e.paths.cell.c_str());
+    }
     if (*json) {
       nlohmann::json j;
       j["status"] = dem::to_string(s.status);
@@ -139,7 +153,9 @@ void add_triaxial(CLI::App& sim) {
   auto out = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
-  cmd->add_option("--from", o->from, "Isotropic snapshot to start from (simulate isotropic's DIR/snapshot.txt)");
+  cmd->add_option("--from", o->from,
+                  "Isotropic packing to start from: simulate isotropic's DIR/snapshot.txt, or a LAMMPS/LIGGGHTS "
+                  "text dump of spheres (last frame; converted to DIR/from-lammps-snapshot.txt, lengths in d)");
   cmd->add_option("--friction", o->mu, "Coulomb friction coefficient mu (> 0) of the shear phase")->required();
   cmd->add_option("--out", *out, "Output directory (created); holding a run: resumed")->required();
   cmd->add_option("--instances", o->instances,
@@ -169,21 +185,38 @@ void add_triaxial(CLI::App& sim) {
                 "Linear response: contacts at the Coulomb limit have no tangential stiffness "
                 "(default: all contacts stick)");
   cmd->add_option("--threads", o->engine.threads, "OpenMP threads")->capture_default_str();
+  auto vtk = std::make_shared<int>(0);
+  cmd->add_option("--vtk", *vtk,
+                  "Every EVERY probe instances, VTK XML files (ParaView) of the running state: particles, "
+                  "contact-force network, cell, in DIR/vtk/instance-NNNN-*.vtp with DIR/vtk/*.pvd "
+                  "(0 = none; frame 0 is the starting packing)")
+      ->capture_default_str();
   cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
   cmd->add_flag("--quiet", *quiet, "No progress on stderr");
   cmd->callback([=]() {
+    if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
     o->validate();
     std::filesystem::create_directories(*out);
     o->out_dir = *out;
+    if (!o->from.empty() && std::filesystem::exists(o->from) && !dem::is_snapshot_file(o->from)) {
+      // A LAMMPS/LIGGGHTS dump: the triaxial protocol starts from a snapshot.
+      const std::string converted = *out + "/from-lammps-snapshot.txt";
+      interop::convert_packing(o->from, converted, interop::PackingFormat::Snapshot);
+      if (!*quiet) std::fprintf(stderr, "converted LAMMPS dump %s -> %s\n", o->from.c_str(), converted.c_str());
+      o->from = converted;
+    }
     if (!*quiet)
       o->progress = [](const TrajectoryRow* row, const std::string& line) {
         if (row) std::fprintf(stderr, "\r%-150s\n", line.c_str());
         else std::fprintf(stderr, "\r%-150s", line.c_str());
         std::fflush(stderr);
       };
-    const dem::TriaxialSummary s = dem::run_triaxial(*o);
+    interop::VtkSeriesOptions vs;
+    vs.every = std::max(1, *vtk);
+    const dem::TriaxialSummary s = *vtk > 0 ? interop::run_triaxial_with_vtk(*o, vs) : dem::run_triaxial(*o);
     if (!*quiet) std::fprintf(stderr, "\n");
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
+    if (*vtk > 0) std::printf("vtk           %s/vtk/particles.pvd, contacts.pvd\n", out->c_str());
     std::printf("instances     %d of %d (%d present when started)\n", s.instances_done, o->instances,
                 s.resumed_from);
     std::printf("eps_dot_z     %.4e per tau at p/E* = %.4e\n", s.eps_rate, s.p_lateral);

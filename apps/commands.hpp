@@ -12,5 +12,8 @@ void add_invert(CLI::App& app);    // cmd_invert.cpp: measured C_ij -> (Z_c, a_c
 void add_moduli(CLI::App& app);    // cmd_moduli.cpp: packing -> 6x6 stiffness
 void add_simulate(CLI::App& app);  // cmd_simulate.cpp: isotropic / triaxial DEM
 void add_validate(CLI::App& app);  // cmd_validate.cpp: calibration x trajectories
+void add_export_vtk(CLI::App& app); // cmd_export_vtk.cpp: packing -> VTK XML (ParaView)
+void add_convert(CLI::App& app);   // cmd_convert.cpp: snapshot <-> LAMMPS dump / data
+void add_plot(CLI::App& app);      // cmd_plot.cpp: figures with gnuplot (PNG, SVG)
 
 }  // namespace polyelastic::app

@@ -19,6 +19,9 @@ int main(int argc, char** argv) {
   polyelastic::app::add_moduli(app);
   polyelastic::app::add_validate(app);
   polyelastic::app::add_simulate(app);
+  polyelastic::app::add_export_vtk(app);
+  polyelastic::app::add_convert(app);
+  polyelastic::app::add_plot(app);
 
   try {
     app.parse(argc, argv);

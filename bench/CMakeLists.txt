@@ -10,3 +10,6 @@ target_compile_definitions(bench_polyhedron_contact PRIVATE POLYELASTIC_SOURCE_D
 # dem: peer comparison driver for bench/bench_vs_lammps.sh (plain executable).
 add_executable(dem_scene dem_scene.cpp)
 target_link_libraries(dem_scene PRIVATE polyelastic::dem polyelastic_warnings)
+# OpenMP: linear response 1 vs 2 threads (branch interop).
+add_executable(bench_scaleout bench_scaleout.cpp)
+target_link_libraries(bench_scaleout PRIVATE polyelastic::probe polyelastic::io benchmark::benchmark polyelastic_warnings)

@@ -10,3 +10,8 @@ add_subdirectory(probe)
 add_subdirectory(io)
 add_subdirectory(campaign)
 add_subdirectory(dem)
+# VTK XML output and LAMMPS interoperability (branch interop, issue 7).
+add_subdirectory(vis)
+add_subdirectory(interop)
+add_subdirectory(plot)
+add_subdirectory(farm)

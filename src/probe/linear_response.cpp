@@ -1,6 +1,7 @@
 #include "polyelastic/probe/linear_response.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -44,6 +45,7 @@ void LinearResponseOptions::validate() const {
   if (!(residual_tol > 0)) throw ConfigError("residual_tol must be positive");
   if (!(cg_tolerance > 0 && cg_tolerance < 1)) throw ConfigError("cg_tolerance must be in (0, 1)");
   if (cg_max_iterations < 0) throw ConfigError("cg_max_iterations must be >= 0");
+  if (threads < 1 || threads > 256) throw ConfigError("threads must be in [1, 256]");
 }
 
 std::string LinearResponseSummary::brief() const {
@@ -109,22 +111,59 @@ template <class CG>
 void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixXd& Xi,
               Eigen::MatrixXd& X, const LinearResponseOptions& opt, LinearResponseSummary& sum) {
   const int n = static_cast<int>(H.rows());
-  cg.setTolerance(opt.cg_tolerance);
-  cg.setMaxIterations(opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n);
-  cg.compute(H);
-  if (cg.info() != Eigen::Success)
-    throw NumericalError("conjugate gradient: the preconditioner could not be built");
-  for (int k = 0; k < 6; ++k) {
+  const int max_it = opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n;
+  // Columns are independent: with threads, each thread solves whole columns
+  // with its own solver (same H, same preconditioner, same arithmetic), so the
+  // result does not depend on the thread count. Errors are collected per
+  // column and thrown outside the parallel region.
+  std::array<int, 6> iterations{}, ok{};
+  std::array<double, 6> error{};
+  auto solve_column = [&](CG& s, int k) {
     if (Xi.col(k).norm() == 0) {
       X.col(k).setZero();
-      continue;
+      ok[k] = 1;
+      return;
     }
-    X.col(k) = cg.solve(Xi.col(k));
-    sum.iterations = std::max(sum.iterations, static_cast<int>(cg.iterations()));
+    X.col(k) = s.solve(Xi.col(k));
+    iterations[k] = static_cast<int>(s.iterations());
+    error[k] = s.error();
+    ok[k] = s.info() == Eigen::Success;
+  };
+#ifdef _OPENMP
+  const int threads = std::min(opt.threads, 6);
+  if (threads > 1) {
+    std::array<int, 6> built{};
+#pragma omp parallel num_threads(threads)
+    {
+      CG local;
+      local.setTolerance(opt.cg_tolerance);
+      local.setMaxIterations(max_it);
+      local.compute(H);
+      const bool good = local.info() == Eigen::Success;
+#pragma omp for schedule(dynamic, 1)
+      for (int k = 0; k < 6; ++k) {
+        built[k] = good;
+        if (good) solve_column(local, k);
+      }
+    }
+    for (int k = 0; k < 6; ++k)
+      if (!built[k]) throw NumericalError("conjugate gradient: the preconditioner could not be built");
+  } else
+#endif
+  {
+    cg.setTolerance(opt.cg_tolerance);
+    cg.setMaxIterations(max_it);
+    cg.compute(H);
     if (cg.info() != Eigen::Success)
+      throw NumericalError("conjugate gradient: the preconditioner could not be built");
+    for (int k = 0; k < 6; ++k) solve_column(cg, k);
+  }
+  for (int k = 0; k < 6; ++k) {
+    sum.iterations = std::max(sum.iterations, iterations[k]);
+    if (!ok[k])
       throw NumericalError("conjugate gradient did not converge for strain " + std::to_string(k) +
-                           " (" + std::to_string(cg.iterations()) + " iterations, error " +
-                           std::to_string(cg.error()) + ")");
+                           " (" + std::to_string(iterations[k]) + " iterations, error " +
+                           std::to_string(error[k]) + ")");
   }
 }
 

@@ -96,6 +96,12 @@ struct LinearResponseOptions {
   int cg_max_iterations = 0;
   /// Keep the non-affine fields of all six unit strains (else only e_zz).
   bool keep_all_fields = true;
+  /// OpenMP threads for the conjugate-gradient solves: the six right-hand
+  /// sides (unit strains) are independent, so each thread solves whole
+  /// columns with its own copy of the same preconditioner and the result is
+  /// bit-identical to one thread. The LDLT path is serial (the factorisation
+  /// dominates; its six back-substitutions are cheap). Ignored without OpenMP.
+  int threads = 1;
 
   void validate() const;  ///< throws ConfigError
 };

@@ -1,0 +1,183 @@
+#include "polyelastic/interop/export_vtk.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "polyelastic/common/csv.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/engine.hpp"
+#include "polyelastic/dem/packing.hpp"
+
+namespace polyelastic::interop {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double meta_number(const dem::Snapshot& s, const std::string& path, const char* key, double def) {
+  auto it = s.metadata.find(key);
+  if (it == s.metadata.end()) return def;
+  char* end = nullptr;
+  const double v = std::strtod(it->second.c_str(), &end);
+  if (end == it->second.c_str() || !std::isfinite(v))
+    throw InputError(path, 0, std::string("metadata '") + key + "' is not a number: '" + it->second + "'");
+  return v;
+}
+
+std::string frame_name(int k) {
+  char b[32];
+  std::snprintf(b, sizeof b, "instance-%04d", k);
+  return b;
+}
+
+// Instance counts of the frames present in `folder` (instance-NNNN-particles.vtp).
+std::vector<int> frames_in(const fs::path& folder) {
+  std::vector<int> k;
+  if (!fs::is_directory(folder)) return k;
+  const std::string head = "instance-", tail = "-particles.vtp";
+  for (const auto& e : fs::directory_iterator(folder)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() <= head.size() + tail.size() || n.rfind(head, 0) != 0 ||
+        n.compare(n.size() - tail.size(), tail.size(), tail) != 0)
+      continue;
+    const std::string mid = n.substr(head.size(), n.size() - head.size() - tail.size());
+    if (mid.empty() || mid.find_first_not_of("0123456789") != std::string::npos) continue;
+    k.push_back(std::stoi(mid));
+  }
+  std::sort(k.begin(), k.end());
+  return k;
+}
+
+void write_collections(const fs::path& folder) {
+  const std::vector<int> frames = frames_in(folder);
+  std::vector<vis::PvdEntry> parts, links;
+  for (int k : frames) {
+    parts.push_back({static_cast<double>(k), frame_name(k) + "-particles.vtp"});
+    if (fs::exists(folder / (frame_name(k) + "-contacts.vtp")))
+      links.push_back({static_cast<double>(k), frame_name(k) + "-contacts.vtp"});
+  }
+  write_file_atomic((folder / "particles.pvd").string(), vis::pvd(parts));
+  write_file_atomic((folder / "contacts.pvd").string(), vis::pvd(links));
+}
+
+}  // namespace
+
+void ExportOptions::validate() const {
+  vtk.validate();
+  micro.validate();
+  import.validate();
+}
+
+void VtkSeriesOptions::validate() const {
+  if (every < 1) throw ConfigError("--vtk: EVERY must be a positive number of instances");
+  export_options.validate();
+}
+
+LoadedPacking load_snapshot_for_vtk(const dem::Snapshot& snap, const std::string& path, const ExportOptions& opt) {
+  opt.validate();
+  dem::EngineOptions eo;
+  eo.kn = meta_number(snap, path, "kn", eo.kn);
+  eo.alpha_t = meta_number(snap, path, "alpha_t", eo.alpha_t);
+  eo.mu = meta_number(snap, path, "mu", 0.0);
+  eo.restitution = meta_number(snap, path, "restitution", eo.restitution);
+  eo.tangential_damping = meta_number(snap, path, "tangential_damping", eo.tangential_damping);
+  eo.density = meta_number(snap, path, "density", eo.density);
+  eo.dt_fraction = meta_number(snap, path, "dt_tau", eo.dt_fraction);
+  const dem::Engine eng(snap.scene, eo);
+  LoadedPacking out;
+  out.kind = "snapshot";
+  out.network = eng.contact_network();
+  out.micro = analyze(out.network, opt.micro);
+  vis::ParticleFrame& f = out.frame;
+  const dem::SphereParticles& p = snap.scene.particles;
+  f.cell = snap.scene.cell;
+  f.time = snap.scene.time / eng.time_unit();
+  for (int i = 0; i < p.size(); ++i) {
+    f.positions.emplace_back(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
+    f.velocities.emplace_back(p.v[3 * i], p.v[3 * i + 1], p.v[3 * i + 2]);
+    f.angular_velocities.emplace_back(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]);
+    f.radii.push_back(p.radius[i]);
+  }
+  return out;
+}
+
+LoadedPacking load_for_vtk(const std::string& path, const ExportOptions& opt) {
+  opt.validate();
+  if (dem::is_snapshot_file(path)) return load_snapshot_for_vtk(dem::read_snapshot(path), path, opt);
+  const io::SpherePacking pk = io::read_lammps_dump(path);
+  io::SphereNetworkOptions no;
+  no.frictional = opt.frictional_dump;
+  LoadedPacking out;
+  out.kind = "lammps-dump";
+  out.network = io::sphere_network(pk, no);
+  out.micro = analyze(out.network, opt.micro);
+  vis::ParticleFrame& f = out.frame;
+  f.cell = pk.cell;
+  f.origin = pk.origin;
+  f.time = static_cast<double>(pk.timestep);
+  f.positions = pk.positions;
+  f.radii = pk.radii;
+  f.ids = pk.ids;
+  return out;
+}
+
+ExportSummary export_vtk(const std::string& path, const std::string& prefix, const ExportOptions& opt) {
+  const LoadedPacking lp = load_for_vtk(path, opt);
+  ExportSummary s;
+  s.kind = lp.kind;
+  s.paths = vis::write_frame(prefix, lp.frame, opt.contacts ? &lp.network : nullptr,
+                             opt.contacts ? &lp.micro : nullptr, opt.vtk);
+  s.n_particles = lp.frame.size();
+  s.n_pairs = static_cast<int>(lp.micro.pairs.size());
+  s.n_simple = lp.micro.n_simple;
+  s.n_double = lp.micro.n_double;
+  s.n_triple = lp.micro.n_triple;
+  s.n_rattlers = lp.micro.n_rattlers;
+  return s;
+}
+
+dem::TriaxialSummary run_triaxial_with_vtk(dem::TriaxialOptions opt, const VtkSeriesOptions& vtk) {
+  vtk.validate();
+  opt.validate();
+  if (opt.out_dir.empty()) throw ConfigError("--vtk needs an output directory (--out)");
+  const fs::path folder = vtk.folder.empty() ? fs::path(opt.out_dir) / "vtk" : fs::path(vtk.folder);
+  const fs::path snap_path = fs::path(opt.out_dir) / "snapshot.txt";
+  auto frame = [&](const std::string& snapshot, int k) {
+    const dem::Snapshot s = dem::read_snapshot(snapshot);
+    const LoadedPacking lp = load_snapshot_for_vtk(s, snapshot, vtk.export_options);
+    const bool c = vtk.export_options.contacts;
+    vis::write_frame((folder / frame_name(k)).string(), lp.frame, c ? &lp.network : nullptr,
+                     c ? &lp.micro : nullptr, vtk.export_options.vtk);
+  };
+  if (!fs::exists(snap_path)) {
+    if (opt.from.empty()) throw ConfigError("--from: an isotropic snapshot is required");
+    frame(opt.from, 0);  // the starting state
+  }
+  dem::TriaxialSummary total;
+  bool first = true;
+  for (;;) {
+    opt.stop_after = vtk.every;
+    dem::TriaxialSummary s = dem::run_triaxial(opt);
+    if (first) total.resumed_from = s.resumed_from;
+    first = false;
+    total.rows.insert(total.rows.end(), s.rows.begin(), s.rows.end());
+    total.wall_seconds += s.wall_seconds;
+    total.status = s.status;
+    total.message = s.message;
+    total.instances_done = s.instances_done;
+    total.eps_rate = s.eps_rate;
+    total.p_lateral = s.p_lateral;
+    total.steps = s.steps;
+    total.trajectory_path = s.trajectory_path;
+    total.snapshot_path = s.snapshot_path;
+    if (s.status == dem::RunStatus::Failed) break;
+    if (!s.rows.empty()) frame(snap_path.string(), s.instances_done);
+    if (s.status == dem::RunStatus::Converged || s.rows.empty() || s.instances_done >= opt.instances) break;
+  }
+  write_collections(folder);
+  return total;
+}
+
+}  // namespace polyelastic::interop

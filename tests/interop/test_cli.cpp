@@ -1,0 +1,94 @@
+// export-vtk, convert and simulate triaxial --from DUMP --vtk through the executable.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "support/run_exe.hpp"
+#include "vis/vtk_reader.hpp"
+
+namespace {
+
+const std::string kDump = std::string(POLYELASTIC_SOURCE_DIR) + "/data/examples/jammed-spheres-N250.dump";
+
+std::string tmpdir(const std::string& name) {
+  const std::string d = ::testing::TempDir() + "polyelastic_interop_" + name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+int number_after(const std::string& text, const std::string& pattern) {
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex(pattern + R"(\s+(\d+))"))) return -1;
+  return std::stoi(m[1]);
+}
+
+}  // namespace
+
+TEST(ExportVtk, LammpsDumpReadBackByVtk) {
+  POLYELASTIC_REQUIRE_VTK(py);
+  const std::string dir = tmpdir("export");
+  const auto r = polyelastic::test::run_exe("export-vtk '" + kDump + "' --out '" + dir + "/n250'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const int pairs = number_after(r.out, "contacts");
+  ASSERT_GT(pairs, 250) << r.out;  // jammed: Z ~ 6 over non-rattlers
+  const std::string parts = dir + "/n250-particles.vtp", links = dir + "/n250-contacts.vtp";
+  const auto j = polyelastic::test::read_vtp(py, {parts, links});
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j[parts]["n_points"], 250);
+  EXPECT_EQ(j[parts]["n_verts"], 250);
+  for (double d : j[parts]["point_data"]["diameter"]["values"]) EXPECT_EQ(d, 1.0);
+  EXPECT_EQ(j[links]["n_lines"], pairs);
+  // Frictionless spheres at p = 1e-4 k_n/d: every line is a simple contact
+  // carrying a normal force of order p d^2 (positive, well below k_n d).
+  for (double t : j[links]["cell_data"]["contact_type"]["values"]) EXPECT_EQ(t, 1);
+  for (double f : j[links]["cell_data"]["normal_force"]["values"]) {
+    EXPECT_GT(f, 0);
+    EXPECT_LT(f, 1e-2);
+  }
+}
+
+TEST(ExportVtk, ErrorsAreClear) {
+  const std::string dir = tmpdir("errors");
+  {
+    std::ofstream f(dir + "/bad.dump");
+    f << "ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS ff pp pp\n0 1\n0 1\n0 1\n";
+  }
+  auto r = polyelastic::test::run_exe("export-vtk '" + dir + "/bad.dump' --out '" + dir + "/x'");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bad.dump:5"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x-particles.vtp"));
+  r = polyelastic::test::run_exe("convert '" + kDump + "' --to xyz --out '" + dir + "/y'");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("unknown format 'xyz'"), std::string::npos) << r.err;
+}
+
+TEST(SimulateTriaxial, FromLammpsDumpWithVtkFrames) {
+  const std::string dir = tmpdir("triaxial");
+  // The shipped N = 250 LAMMPS packing (frictionless, p = 1e-4), sheared a
+  // little: two instances, a VTK frame after each.
+  const auto r = polyelastic::test::run_exe(
+      "simulate triaxial --from '" + kDump + "' --friction 0.3 --instances 2 --max-strain 0.0005 "
+      "--inertial-number 1e-2 --relax-max-time 200 --quiet --vtk 1 --out '" + dir + "/tri'");
+  ASSERT_EQ(r.status, 0) << r.out << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/tri/from-lammps-snapshot.txt"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/tri/trajectory.csv"));
+  for (const char* f : {"instance-0000", "instance-0001", "instance-0002"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir + "/tri/vtk/" + std::string(f) + "-particles.vtp")) << f;
+    EXPECT_TRUE(std::filesystem::exists(dir + "/tri/vtk/" + std::string(f) + "-contacts.vtp")) << f;
+  }
+  std::ifstream pvd(dir + "/tri/vtk/particles.pvd");
+  std::stringstream ss;
+  ss << pvd.rdbuf();
+  EXPECT_NE(ss.str().find("timestep=\"2\" group=\"\" part=\"0\" file=\"instance-0002-particles.vtp\""),
+            std::string::npos) << ss.str();
+  const std::string py = polyelastic::test::vtk_python();
+  if (py.empty()) GTEST_SKIP() << "VTK's Python module is missing: frames not read back";
+  const std::string last = dir + "/tri/vtk/instance-0002-particles.vtp";
+  const auto j = polyelastic::test::read_vtp(py, {last});
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j[last]["n_points"], 250);
+}
