@@ -184,7 +184,9 @@ void add_triaxial(CLI::App& sim) {
   cmd->add_flag("--sliding", o->sliding,
                 "Linear response: contacts at the Coulomb limit have no tangential stiffness "
                 "(default: all contacts stick)");
-  cmd->add_option("--threads", o->engine.threads, "OpenMP threads")->capture_default_str();
+  cmd->add_option("--threads", o->engine.threads,
+                  "OpenMP threads for the pair loop and the linear-response solves (results equal to 1 thread; "
+                  "set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,
                   "Every EVERY probe instances, VTK XML files (ParaView) of the running state: particles, "
@@ -195,6 +197,7 @@ void add_triaxial(CLI::App& sim) {
   cmd->add_flag("--quiet", *quiet, "No progress on stderr");
   cmd->callback([=]() {
     if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
+    o->linear.threads = o->engine.threads;
     o->validate();
     std::filesystem::create_directories(*out);
     o->out_dir = *out;

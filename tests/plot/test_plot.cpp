@@ -114,7 +114,7 @@ TEST(Plot, ScriptCarriesModelPrediction) {
   o.out_prefix = "unused";
   const std::string s = plot::figure_script(plot::Figure::Bulk, o, "base");
   // Fig. 9 line of the calibration n + m x (Table 1 dodecahedra) and the EMT line.
-  EXPECT_NE(s.find("calibration: "), std::string::npos);
+  EXPECT_NE(s.find("calibration (Eq. 27): "), std::string::npos);
   EXPECT_NE(s.find("EMT (Eq. 26)"), std::string::npos);
   EXPECT_THROW(plot::figures_from_name("nope", false), ConfigError);
 }
