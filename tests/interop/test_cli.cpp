@@ -92,3 +92,33 @@ TEST(SimulateTriaxial, FromLammpsDumpWithVtkFrames) {
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j[last]["n_points"], 250);
 }
+
+TEST(SimulateIsotropic, VtkOfTheFinalPackingMatchesItsSnapshot) {
+  const std::string dir = tmpdir("isotropic");
+  const auto r = polyelastic::test::run_exe("simulate isotropic --particles 64 --pressure 1e-3 --seed 4 --quiet --vtk 1 "
+                                            "--out '" + dir + "/iso'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string parts = dir + "/iso/vtk/isotropic-particles.vtp", links = dir + "/iso/vtk/isotropic-contacts.vtp";
+  ASSERT_TRUE(std::filesystem::exists(parts));
+  ASSERT_TRUE(std::filesystem::exists(links));
+  // export-vtk of the same snapshot writes the same particles file.
+  const auto e = polyelastic::test::run_exe("export-vtk '" + dir + "/iso/snapshot.txt' --out '" + dir + "/again'");
+  ASSERT_EQ(e.status, 0) << e.err;
+  std::ifstream a(parts), b(dir + "/again-particles.vtp");
+  std::stringstream sa, sb;
+  sa << a.rdbuf();
+  sb << b.rdbuf();
+  EXPECT_EQ(sa.str(), sb.str());
+  const std::string py = polyelastic::test::vtk_python();
+  if (py.empty()) GTEST_SKIP() << "VTK's Python module is missing: files not read back";
+  const auto j = polyelastic::test::read_vtp(py, {parts, links});
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j[parts]["n_points"], 64);
+  EXPECT_EQ(j[parts]["point_data"]["velocity"]["components"], 3);
+  EXPECT_EQ(j[parts]["point_data"]["angular_velocity"]["components"], 3);
+  // The printed rattler count is the number of particles flagged in the file.
+  int rattlers = 0;
+  for (double v : j[parts]["point_data"]["rattler"]["values"]) rattlers += v > 0.5;
+  EXPECT_EQ(rattlers, number_after(e.out, "particles,")) << e.out;
+  EXPECT_GT(j[links]["n_lines"].get<int>(), 64);
+}
