@@ -51,6 +51,13 @@ io::SpherePacking packing_from_snapshot(const dem::Snapshot& s, const std::strin
   io::SpherePacking p;
   p.source = source;
   p.timestep = s.scene.steps;
+  // An imported packing that has not been run keeps its LAMMPS timestep.
+  auto ts = s.metadata.find("lammps_timestep");
+  if (p.timestep == 0 && ts != s.metadata.end()) {
+    char* end = nullptr;
+    const long long t = std::strtoll(ts->second.c_str(), &end, 10);
+    if (end != ts->second.c_str() && *end == '\0') p.timestep = t;
+  }
   p.cell = s.scene.cell;
   const Eigen::Matrix3d& h = p.cell.h();
   p.triclinic = h(0, 1) != 0 || h(0, 2) != 0 || h(1, 2) != 0;

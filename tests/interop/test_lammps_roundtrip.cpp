@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include "polyelastic/interop/packing_files.hpp"
 #include "polyelastic/io/lammps_dump.hpp"
@@ -83,13 +84,16 @@ TEST(LammpsRoundTrip, DumpToSnapshotToDataAndDumpBackInLammps) {
   ASSERT_EQ(r.status, 0) << r.err;
 
   // read_data gives LAMMPS positions, diameters and the box; read_dump
-  // replaces the positions from polyelastic's dump (it carries no radii).
+  // replaces the positions from polyelastic's dump (it carries no radii). The
+  // dump keeps the timestep of LAMMPS' original, which read_dump must name.
+  const long long step = io::read_lammps_dump(dir + "/p.dump").timestep;
+  EXPECT_EQ(step, io::read_lammps_dump(dir + "/orig.dump").timestep);
   ASSERT_TRUE(run_lammps(lmp, dir,
                          "units lj\natom_style sphere\nboundary p p p\n"
                          "read_data p.data\n"
                          "write_dump all custom back-data.dump id type x y z radius modify format float %.17g\n"
                          "displace_atoms all move 0.25 0.25 0.25 units box\n"
-                         "read_dump p.dump 0 x y z box yes\n"
+                         "read_dump p.dump " + std::to_string(step) + " x y z box yes\n"
                          "write_dump all custom back-dump.dump id type x y z radius modify format float %.17g\n"))
       << "LAMMPS failed reading polyelastic's files, see " << dir << "/log.lammps";
 
@@ -135,4 +139,21 @@ TEST(LammpsRoundTrip, TriclinicCellKeepsTiltAndOrigin) {
   g(1, 0) = 0.1;
   p.cell = PeriodicCell(g);
   EXPECT_THROW(io::format_lammps_dump(p), ConfigError);
+}
+
+TEST(LammpsRoundTrip, LiggghtsStyleDumpKeepsTimestepAndRadii) {
+  // LIGGGHTS' usual `dump custom ... id type type x y z ix iy iz vx vy vz fx fy fz
+  // omegax omegay omegaz radius`: repeated and extra columns are ignored.
+  std::istringstream in(
+      "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 4\n0 4\n0 4\n"
+      "ITEM: ATOMS id type type x y z ix iy iz vx vy vz fx fy fz omegax omegay omegaz radius\n"
+      "2 1 1 1.9 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0.45\n1 1 1 1 1 1 0 0 0 0 0 0 0 0 0 0 0 0 0.5\n");
+  const io::SpherePacking p = io::parse_lammps_dump(in, "liggghts.dump");
+  const dem::Snapshot s = interop::snapshot_from_packing(p);
+  ASSERT_EQ(s.scene.particles.size(), 2);
+  EXPECT_EQ(s.scene.particles.radius[0], 0.5);   // id 1 first
+  EXPECT_EQ(s.scene.particles.radius[1], 0.45);
+  const std::string out = io::format_lammps_dump(interop::packing_from_snapshot(s));
+  EXPECT_EQ(out.rfind("ITEM: TIMESTEP\n100\n", 0), 0u) << out;
+  EXPECT_NE(out.find("2 1 1.8999999999999999 1 1 0.45000000000000001\n"), std::string::npos) << out;
 }
