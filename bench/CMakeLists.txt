@@ -13,3 +13,6 @@ target_link_libraries(dem_scene PRIVATE polyelastic::dem polyelastic_warnings)
 # dem, polyhedral scenes: throughput and narrow-phase share (bench/bench_poly_engine.sh).
 add_executable(poly_engine_scene poly_engine_scene.cpp)
 target_link_libraries(poly_engine_scene PRIVATE polyelastic::dem polyelastic_warnings)
+# OpenMP: linear response 1 vs 2 threads (branch interop).
+add_executable(bench_scaleout bench_scaleout.cpp)
+target_link_libraries(bench_scaleout PRIVATE polyelastic::probe polyelastic::io benchmark::benchmark polyelastic_warnings)
