@@ -328,6 +328,11 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     std::string method = "static";
     TIModuli ti;
     double xi = NAN;
+    // Diagnostics of the progress line (linear response only).
+    probe::Nonaffinity na;
+    na.xi = na.xi_literal = na.mean = na.max_deviation = na.top_percent_share = NAN;
+    std::string solver = "probe";
+    int iterations = 0;
     if (opt.moduli == ModuliMethod::Probe) {
       // The paper's method (Sect. 4) on the relaxed copy; xi (Eq. 30) needs the
       // non-affine field of the linear response and is left empty.
@@ -360,6 +365,9 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
       }
       ti = ti_entries(Voigt6(r.voigt / estar));
       xi = r.nonaffinity.xi;
+      na = r.nonaffinity;
+      solver = r.summary.solver;
+      iterations = r.summary.iterations;
     }
     const Eigen::Vector3d e = cell_strain(copy.cell(), h0);
     const StressState ss = stress_state(copy.stress() / estar);
@@ -388,14 +396,13 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     if (write) append_trajectory_row(traj_path, tmeta, row);
     sum.rows.push_back(row);
     char line[600];
-    const probe::Nonaffinity& na = r.nonaffinity;
     std::snprintf(line, sizeof line,
                   "instance %d/%d  eps_q %.4g  q/p %.4f  phi %.4f  Zc %.3f  ac %.4f  K %.4g  "
                   "C11 %.4g  xi %.3g (literal %.3g, <de> %.3g, max dev %.3g, top 1%% share %.2f)  "
                   "solver %s %d it  I %.2e  relax %.0f tau%s",
                   k + 1, opt.instances, row.eps_q, row.q_over_p, row.phi, row.zc, row.ac, row.K,
                   row.C11, na.xi, na.xi_literal, na.mean, na.max_deviation, na.top_percent_share,
-                  r.summary.solver.c_str(), r.summary.iterations, row.inertial_number, trelax,
+                  solver.c_str(), iterations, row.inertial_number, trelax,
                   ok ? "" : " (NOT static: max time)");
     if (opt.progress) opt.progress(&row, line);
   };
