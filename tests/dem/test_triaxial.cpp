@@ -232,9 +232,10 @@ TEST(StrainProbe, AgreesWithLinearResponseOnAJammedFrictionalPacking) {
               tl.sym_residual(), eq6_cubic(pr.voigt), pr.sym_residual);
   // Measured here (N = 216, seed 3): -0.061 (cubic average) and -0.11 about z,
   // the same for both methods, so a property of this small packing and not of
-  // the measurement; issue 4's "below 1 %" is not met at this size (see the
-  // N = 1000 acceptance run in bench/RESULTS.md). What is asserted is that the
-  // two methods agree on it.
+  // the measurement: finite-size noise of rms 0.07 at N = 216 over 22 seeds
+  // (bench/RESULTS.md; Eq. 6 at the isotropic state is tested over the shipped
+  // N = 1000 packings in tests/probe/test_packing_moduli.cpp). What is
+  // asserted here is that the two methods agree on it.
   EXPECT_NEAR(eq6_cubic(pr.voigt), eq6_cubic(cl), 0.01);
   EXPECT_NEAR(pr.sym_residual, tl.sym_residual(), 0.01);
 }

@@ -1,10 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <vector>
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
+#include "polyelastic/probe/ti_probes.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::probe;
@@ -83,4 +86,45 @@ TEST(PackingModuli, PackingWithoutContactsIsAnInputError) {
     EXPECT_EQ(e.file(), path);
   }
   std::remove(path.c_str());
+}
+
+// Issue 4 acceptance, "Eq. 6 residual below 1 % at the isotropic state", made
+// a statement about what the physics gives (bench/RESULTS.md, docs/moduli.md).
+// At an isotropic state (C22 - C23 - 2 C44) / C44 vanishes only in the mean:
+// one packing's value is finite-size noise, zero-mean, of rms 7 % at N = 216
+// and 2.3 % at N = 1000 with sticking contacts (measured over 22 and 7
+// packings, three axes each; ~N^-0.7), so no single packing of a few hundred
+// or a thousand spheres is below 1 % by necessity. Here: all seven shipped
+// N = 1000 packings (not a selection), every contact sticking, the residual
+// about x, y and z. Asserted: the mean of the 21 values is below 1 % and
+// within 3 standard errors of zero (no bias), and their spread is that of
+// the noise measured at this size (rms between 1 % and 4 %).
+TEST(PackingModuli, Eq6ResidualAtTheIsotropicStateIsZeroMeanNoise) {
+  PackingModuliOptions opt;
+  opt.contacts.alpha_t = 0.8;
+  std::vector<double> r;
+  for (int k = 1; k <= 7; ++k) {
+    const std::string f = std::string(POLYELASTIC_SOURCE_DIR) + "/data/packings/isotropic-N1000-" +
+                          std::to_string(k) + ".dump";
+    const auto m = packing_moduli(f, opt);
+    ASSERT_EQ(m.n_particles, 1000);
+    EXPECT_LT(std::abs(m.micro.ac), 0.03) << f;
+    const auto ax = sym_residual_axes(m.voigt);
+    EXPECT_DOUBLE_EQ(ax[2], m.sym_residual);
+    std::printf("N=1000 packing %d: Eq. 6 residual about x %+.4f y %+.4f z %+.4f\n", k, ax[0], ax[1],
+                ax[2]);
+    r.insert(r.end(), ax.begin(), ax.end());
+  }
+  double mean = 0, m2 = 0;
+  for (double x : r) mean += x;
+  mean /= r.size();
+  for (double x : r) m2 += x * x;
+  const double rms = std::sqrt(m2 / r.size());
+  const double sd = std::sqrt((m2 - r.size() * mean * mean) / (r.size() - 1));
+  const double se = sd / std::sqrt(double(r.size()));
+  std::printf("21 values: mean %+.4f, s.e. %.4f, sd %.4f, rms %.4f\n", mean, se, sd, rms);
+  EXPECT_LT(std::abs(mean), 0.01);
+  EXPECT_LT(std::abs(mean), 3 * se);
+  EXPECT_GT(rms, 0.01);
+  EXPECT_LT(rms, 0.04);
 }
