@@ -7,11 +7,17 @@
 //       the narrow phase alone: the same neighbour pairs through detect() with
 //       their separation caches, STEPS times at the final state, and its share
 //       of the step time.
+//   poly_engine_scene relax SNAPSHOT STEPS DRAG OUT
+//       relaxes at fixed cell with drag DRAG per tau, prints the static criteria, writes OUT.
+//   poly_engine_scene switches SNAPSHOT STEPS
+//       counts contact points that appear or vanish with a finite spring.
 #include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -94,11 +100,74 @@ int run(const std::string& path, long steps, double mu) {
   return 0;
 }
 
+// Point-set changes of a scene: per step, points that appear or vanish with
+// a finite spring (|f| > 1e-6 k_n d), and the spring energy they bring or take
+// away, against the kinetic energy (diagnostic of the sub-element model).
+int switches(const std::string& path, long steps) {
+  Snapshot snap = read_snapshot(path);
+  EngineOptions o;
+  o.restitution = 0.5;
+  if (auto it = snap.metadata.find("dt_tau"); it != snap.metadata.end()) o.dt_fraction = std::stod(it->second);
+  snap.scene.velocity_gradient.setZero();
+  Engine eng(snap.scene, o);
+  auto points = [&] {
+    std::map<std::tuple<int, int, std::uint64_t>, double> m;
+    for (const auto& c : eng.scene().contacts) m[{c.i, c.j, c.feature}] = c.force.norm();
+    return m;
+  };
+  auto prev = points();
+  long appear = 0, vanish = 0;
+  double e_in = 0, e_out = 0, ek = 0;
+  for (long s = 0; s < steps; ++s) {
+    eng.run(1);
+    auto now = points();
+    for (const auto& [k, f] : now)
+      if (!prev.count(k) && f > 1e-6) ++appear, e_in += 0.5 * f * f;
+    for (const auto& [k, f] : prev)
+      if (!now.count(k) && f > 1e-6) ++vanish, e_out += 0.5 * f * f;
+    ek += eng.kinetic_energy();
+    prev.swap(now);
+  }
+  std::printf("%ld steps: %ld points appeared and %ld vanished with a finite spring; spring energy brought "
+              "%.3e, taken %.3e (per step %.3e net); mean kinetic energy %.3e, elastic %.3e\n",
+              steps, appear, vanish, e_in, e_out, (e_in - e_out) / steps, ek / steps, eng.elastic_energy());
+  return 0;
+}
+
+// Relaxation of a snapshot at fixed cell with drag DRAG per tau: E_kin/E_el,
+// unbalanced force, contacts every STEPS/10 steps; writes OUT.
+int relax(const std::string& path, long steps, double drag, const std::string& out) {
+  Snapshot snap = read_snapshot(path);
+  EngineOptions o;
+  o.restitution = 0.5;
+  o.drag = drag;
+  if (auto it = snap.metadata.find("dt_tau"); it != snap.metadata.end()) o.dt_fraction = std::stod(it->second);
+  snap.scene.velocity_gradient.setZero();
+  Engine eng(snap.scene, o);
+  for (int b = 0; b < 10; ++b) {
+    eng.run(steps / 10);
+    if (eng.failed()) {
+      std::fprintf(stderr, "%s\n", eng.failure().c_str());
+      return 1;
+    }
+    const double el = eng.elastic_energy();
+    std::printf("t %.0f tau: Ek/Ee %.3e unbalanced %.3e p/E* %.4e pairs %d points %d\n",
+                eng.time() / eng.time_unit(), eng.kinetic_energy() / el, eng.unbalanced_force_ratio(),
+                eng.pressure() / eng.estar(), eng.n_contacts(), eng.n_points());
+  }
+  snap.scene = eng.scene();
+  write_snapshot(out, snap);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
     if (argc == 5 && std::string(argv[1]) == "run") return run(argv[2], std::atol(argv[3]), std::atof(argv[4]));
+    if (argc == 6 && std::string(argv[1]) == "relax")
+      return relax(argv[2], std::atol(argv[3]), std::atof(argv[4]), argv[5]);
+    if (argc == 4 && std::string(argv[1]) == "switches") return switches(argv[2], std::atol(argv[3]));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "poly_engine_scene: %s\n", e.what());
     return 2;

@@ -51,6 +51,14 @@ void TriaxialOptions::validate() const {
   if (!(servo_modulus > 0) || !(servo_time > 0) || !(servo_integral_time > 0))
     throw ConfigError("servo modulus, time and integral time must be positive");
   if (!(loading_drag >= 0)) throw ConfigError("loading drag must be >= 0");
+  if (!(shape.empty() || shape == "sphere")) {
+    // The shape comes from the snapshot; a name given here must at least exist.
+    try {
+      (void)shape_by_name(shape);
+    } catch (const InputError& e) {
+      throw ConfigError(std::string("--shape: ") + e.what());
+    }
+  }
   relax.validate();
   linear.validate();
 }

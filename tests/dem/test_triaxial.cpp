@@ -114,7 +114,8 @@ TEST(Triaxial, RejectsBadRequests) {
   bad([](TriaxialOptions& o) { o.max_strain = 0; });
   bad([](TriaxialOptions& o) { o.inertial_number = 0.5; });
   bad([](TriaxialOptions& o) { o.relax.max_time = 0; });
-  bad([](TriaxialOptions& o) { o.shape = "cube"; });
+  // Polyhedra are supported (the shape comes from the snapshot); an unknown one is not.
+  bad([](TriaxialOptions& o) { o.shape = "no-such-shape"; });
   StrainProbeOptions sp;
   sp.strain = 1e-4;
   EXPECT_THROW(sp.validate(), ConfigError);
