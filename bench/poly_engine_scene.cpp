@@ -7,13 +7,15 @@
 //       the narrow phase alone: the same neighbour pairs through detect() with
 //       their separation caches, STEPS times at the final state, and its share
 //       of the step time.
-//   poly_engine_scene relax SNAPSHOT STEPS DRAG OUT
-//       relaxes at fixed cell with drag DRAG per tau, prints the static criteria, writes OUT.
+//   poly_engine_scene relax SNAPSHOT STEPS DRAG OUT [P]
+//       relaxes with drag DRAG per tau at fixed cell, or with the pressure held at P (isotropic
+//       servo of servo.hpp) when P > 0; prints the static criteria and Z_c, writes OUT.
 //   poly_engine_scene switches SNAPSHOT STEPS
 //       counts contact points that appear or vanish with a finite spring.
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <cstdlib>
 #include <map>
 #include <string>
@@ -25,7 +27,9 @@
 #include "polyelastic/dem/detection.hpp"
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/neighbor_list.hpp"
+#include "polyelastic/dem/servo.hpp"
 #include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/micro/microstructure.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -35,6 +39,9 @@ namespace {
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
+// Process CPU time: the machine is shared, so wall time overstates the cost
+// by the load factor; one thread, so CPU time is the cost of the run.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 int run(const std::string& path, long steps, double mu) {
   Snapshot snap = read_snapshot(path);
@@ -47,18 +54,19 @@ int run(const std::string& path, long steps, double mu) {
   Engine eng(snap.scene, o);
   eng.run(10);  // warm caches and histories
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = cpu_seconds();
   eng.run(steps);
-  const double s = seconds_since(t0);
+  const double s = cpu_seconds() - c0, wall = seconds_since(t0);
   if (eng.failed()) {
     std::fprintf(stderr, "run failed: %s\n", eng.failure().c_str());
     return 1;
   }
   const int n = eng.n_particles();
-  std::printf("shape %s r_s %g N=%d mu=%g dt=%.4g tau steps=%ld: %.3f s, phi %.4f, pairs in list %d, "
+  std::printf("shape %s r_s %g N=%d mu=%g dt=%.4g tau steps=%ld: %.3f s CPU (%.3f s wall), phi %.4f, pairs in list %d, "
               "contacts %d, points %d, list builds %d\n",
-              snap.scene.shape.c_str(), snap.scene.rounding, n, mu, eng.dt() / eng.time_unit(), steps, s,
+              snap.scene.shape.c_str(), snap.scene.rounding, n, mu, eng.dt() / eng.time_unit(), steps, s, wall,
               eng.solid_fraction(), eng.n_pairs(), eng.n_contacts(), eng.n_points(), eng.neighbor_builds());
-  std::printf("particle-steps/s %.4g\n", double(steps) * n / s);
+  std::printf("particle-steps/s %.4g (CPU time)\n", double(steps) * n / s);
   if (!eng.polyhedral()) return 0;
   // Narrow phase alone on the same pairs.
   const Scene sc = eng.scene();
@@ -76,7 +84,7 @@ int run(const std::string& path, long steps, double mu) {
     return Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
   };
   long npts = 0;
-  const auto t1 = std::chrono::steady_clock::now();
+  const double c1 = cpu_seconds();
   for (long it = 0; it < steps; ++it) {
     for (int i = 0; i < n; ++i) {
       Pose pi;
@@ -94,8 +102,8 @@ int run(const std::string& path, long steps, double mu) {
       }
     }
   }
-  const double sd = seconds_since(t1);
-  std::printf("narrow phase alone: %.3f s for %ld x %d pairs (%.3g points per sweep): %.1f %% of the step time\n",
+  const double sd = cpu_seconds() - c1;
+  std::printf("narrow phase alone: %.3f s CPU for %ld x %d pairs (%.3g points per sweep): %.1f %% of the step time\n",
               sd, steps, nl.n_pairs(), double(npts) / steps, 100.0 * sd / s);
   return 0;
 }
@@ -108,6 +116,8 @@ int switches(const std::string& path, long steps) {
   EngineOptions o;
   o.restitution = 0.5;
   if (auto it = snap.metadata.find("dt_tau"); it != snap.metadata.end()) o.dt_fraction = std::stod(it->second);
+  if (const char* e = std::getenv("POLYELASTIC_BENCH_DT")) o.dt_fraction = std::atof(e);  // time step override, tau
+  if (const char* e = std::getenv("POLYELASTIC_BENCH_RESTITUTION")) o.restitution = std::atof(e);
   snap.scene.velocity_gradient.setZero();
   Engine eng(snap.scene, o);
   auto points = [&] {
@@ -136,7 +146,7 @@ int switches(const std::string& path, long steps) {
 
 // Relaxation of a snapshot at fixed cell with drag DRAG per tau: E_kin/E_el,
 // unbalanced force, contacts every STEPS/10 steps; writes OUT.
-int relax(const std::string& path, long steps, double drag, const std::string& out) {
+int relax(const std::string& path, long steps, double drag, const std::string& out, double p_target) {
   Snapshot snap = read_snapshot(path);
   EngineOptions o;
   o.restitution = 0.5;
@@ -144,19 +154,56 @@ int relax(const std::string& path, long steps, double drag, const std::string& o
   if (auto it = snap.metadata.find("dt_tau"); it != snap.metadata.end()) o.dt_fraction = std::stod(it->second);
   snap.scene.velocity_gradient.setZero();
   Engine eng(snap.scene, o);
+  ServoOptions so;
+  so.max_rate = 1e-4;
+  const StressServo servo = StressServo::isotropic(p_target > 0 ? p_target : 1e-4, so);
   for (int b = 0; b < 10; ++b) {
-    eng.run(steps / 10);
+    if (p_target > 0) {
+      for (long s = 0; s < steps / 10; s += 10) {
+        eng.set_velocity_gradient(servo.velocity_gradient(eng.stress() / eng.estar()) / eng.time_unit());
+        eng.run(10);
+        if (eng.failed()) break;
+      }
+    } else {
+      eng.run(steps / 10);
+    }
     if (eng.failed()) {
       std::fprintf(stderr, "%s\n", eng.failure().c_str());
       return 1;
     }
     const double el = eng.elastic_energy();
-    std::printf("t %.0f tau: Ek/Ee %.3e unbalanced %.3e p/E* %.4e pairs %d points %d\n",
+    const Microstructure m = analyze(eng.contact_network());
+    std::printf("t %.0f tau: Ek/Ee %.3e unbalanced %.3e p/E* %.4e phi %.4f pairs %d points %d Z_c %.3f "
+                "(non-rattlers %.3f, %d rattlers) s/d/t %d/%d/%d\n",
                 eng.time() / eng.time_unit(), eng.kinetic_energy() / el, eng.unbalanced_force_ratio(),
-                eng.pressure() / eng.estar(), eng.n_contacts(), eng.n_points());
+                eng.pressure() / eng.estar(), eng.solid_fraction(), eng.n_contacts(), eng.n_points(), m.zc,
+                m.zc_nonrattler, m.n_rattlers, m.n_simple, m.n_double, m.n_triple);
+    std::fflush(stdout);
   }
   snap.scene = eng.scene();
   write_snapshot(out, snap);
+  return 0;
+}
+
+// Energy step by step after loading (diagnostic).
+int trace(const std::string& path, long steps) {
+  Snapshot snap = read_snapshot(path);
+  EngineOptions o;
+  o.restitution = 1.0;
+  if (auto it = snap.metadata.find("dt_tau"); it != snap.metadata.end()) o.dt_fraction = std::stod(it->second);
+  if (const char* e = std::getenv("POLYELASTIC_BENCH_DT")) o.dt_fraction = std::atof(e);
+  snap.scene.velocity_gradient.setZero();
+  Engine eng(snap.scene, o);
+  for (long s = 0; s <= steps; ++s) {
+    const auto& p = eng.particles();
+    double et = 0, er = 0;
+    for (int i = 0; i < eng.n_particles(); ++i) {
+      et += 0.5 * p.mass[i] * (p.v[3 * i] * p.v[3 * i] + p.v[3 * i + 1] * p.v[3 * i + 1] + p.v[3 * i + 2] * p.v[3 * i + 2]);
+      er += 0.5 * (p.angmom[3 * i] * p.w[3 * i] + p.angmom[3 * i + 1] * p.w[3 * i + 1] + p.angmom[3 * i + 2] * p.w[3 * i + 2]);
+    }
+    std::printf("step %ld: E_trans %.4e E_rot %.4e E_el %.4e total %.6e\n", s, et, er, eng.elastic_energy(), et + er + eng.elastic_energy());
+    eng.run(1);
+  }
   return 0;
 }
 
@@ -165,8 +212,9 @@ int relax(const std::string& path, long steps, double drag, const std::string& o
 int main(int argc, char** argv) {
   try {
     if (argc == 5 && std::string(argv[1]) == "run") return run(argv[2], std::atol(argv[3]), std::atof(argv[4]));
-    if (argc == 6 && std::string(argv[1]) == "relax")
-      return relax(argv[2], std::atol(argv[3]), std::atof(argv[4]), argv[5]);
+    if ((argc == 6 || argc == 7) && std::string(argv[1]) == "relax")
+      return relax(argv[2], std::atol(argv[3]), std::atof(argv[4]), argv[5], argc == 7 ? std::atof(argv[6]) : 0.0);
+    if (argc == 4 && std::string(argv[1]) == "trace") return trace(argv[2], std::atol(argv[3]));
     if (argc == 4 && std::string(argv[1]) == "switches") return switches(argv[2], std::atol(argv[3]));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "poly_engine_scene: %s\n", e.what());
