@@ -121,7 +121,7 @@ void print_probe_text(const dem::StrainProbeResult& p, const ModuliArgs& a) {
 void print_text(const dem::MeasuredPacking& mp, const ModuliArgs& a) {
   const probe::PackingModuli& r = mp.moduli;
   const auto& m = r.micro;
-  std::printf("packing %s: %d spheres, mean diameter d = %.6g, E* = k_n/d = %.6g\n",
+  std::printf("packing %s: %d particles, mean (equal-volume) diameter d = %.6g, E* = k_n/d = %.6g\n",
               r.source.c_str(), r.n_particles, r.mean_diameter, r.estar);
   std::printf("Phi = %.6f   p/E* = %.4e\n", m.phi, r.p_over_estar);
   std::printf("Z = %.4f (non-rattlers %.4f)   Z_c = %.4f (non-rattlers %.4f)   rattlers %d "

@@ -2,7 +2,7 @@
 // Shape-pair contact detection as free overloads, one per pair of shapes:
 // given the two particles and the minimum-image branch vector from i to j,
 // report the contact points (normal, overlap, lever arms). Spheres have one
-// point; sphero-polyhedra (later) report one point per sub-element pair
+// point; sphero-polyhedra report one point per sub-element pair
 // (vertex-face, edge-edge), each with its own feature key so that the
 // tangential history of every point persists on its own.
 #include <cstdint>

@@ -1,5 +1,6 @@
 #pragma once
-// The DEM engine for sphere scenes in a tri-periodic cell (DESIGN.md, "The
+// The DEM engine for sphere scenes, and for scenes of one sphero-polyhedral
+// shape (Scene::shape, Scene::rounding), in a tri-periodic cell (DESIGN.md, "The
 // DEM engine"): velocity-Verlet integration with rotations, the contact law of
 // paper Eqs. 1-2, an O(N) Verlet neighbour list, homogeneous cell deformation
 // by a velocity gradient L, and the Love-Weber plus kinetic stress.
@@ -61,7 +62,8 @@ double critical_time_step(const EngineOptions& opt, double min_mass);
 
 /// Most contact points assumed on one polyhedron by the critical time step
 /// (12 neighbours, several of them face-face contacts of 4-10 points; measured
-/// in dense packings of dodecahedra: ~17 on average, bench/RESULTS.md).
+/// in the N = 200 packings of dodecahedra and icosahedra near p/E* = 1e-4:
+/// 2 x points / N = 11.7-12.8 on average, bench/RESULTS.md).
 constexpr int kMaxPointsPerPolyhedron = 40;
 
 /// Largest stable time step of a polyhedral scene, code units: 2 / omega_max

@@ -3,7 +3,9 @@
 // template on the contact law (contact_law.hpp), so each scene gets its own
 // compiled loop: FrictionlessLinear has no history and no torques,
 // FrictionalLinear has both. Shape-pair detection is the free detect()
-// overload for the two shapes (detection.hpp); only spheres exist so far.
+// overload for the two shapes (detection.hpp): sphere_pair_loop for spheres,
+// polyhedron_pair_loop (below) for sphero-polyhedra, both calling the same
+// Law::force per contact point.
 //
 // The loop runs over a half neighbour list, over a range [i0, i1) of particles
 // so that threads can share it; every thread writes forces into its own
