@@ -100,6 +100,7 @@ LoadedPacking load_snapshot_for_vtk(const dem::Snapshot& snap, const std::string
     f.angular_velocities.emplace_back(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]);
     f.radii.push_back(p.radius[i]);
   }
+  add_polyhedra(snap.scene, f);  // export_vtk.hpp: a no-op for sphere-only scenes
   return out;
 }
 

@@ -1,11 +1,13 @@
 // export-vtk, convert and simulate triaxial --from DUMP --vtk through the executable.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
 
+#include "polyelastic/interop/export_vtk.hpp"
 #include "support/run_exe.hpp"
 #include "vis/vtk_reader.hpp"
 
@@ -121,4 +123,44 @@ TEST(SimulateIsotropic, VtkOfTheFinalPackingMatchesItsSnapshot) {
   for (double v : j[parts]["point_data"]["rattler"]["values"]) rattlers += v > 0.5;
   EXPECT_EQ(rattlers, number_after(e.out, "particles,")) << e.out;
   EXPECT_GT(j[links]["n_lines"].get<int>(), 64);
+}
+
+namespace {
+// The polyhedral Scene of branch polyengine, as far as the VTK export uses it.
+struct MockPolyScene {
+  std::string shape = "cube";
+  double rounding = 0.02;
+  struct {
+    std::vector<double> q;
+  } particles;
+  bool polyhedral() const { return shape != "sphere"; }
+};
+}  // namespace
+
+TEST(ExportVtk, PolyhedralScenesBecomeFaces) {
+  static_assert(polyelastic::interop::HasPolyhedra<MockPolyScene>::value, "mock has the polyhedral fields");
+  MockPolyScene s;
+  const double h = std::sqrt(0.5);
+  s.particles.q = {1, 0, 0, 0, h, 0, 0, h};  // identity; 90 degrees about z
+  polyelastic::vis::ParticleFrame f;
+  f.cell = polyelastic::PeriodicCell::cubic(3);
+  f.positions = {{1, 1, 1}, {2, 2, 2}};
+  f.radii = {0.9, 0.9};  // the engine's bounding radii, replaced by the shape
+  polyelastic::interop::add_polyhedra(s, f);
+  ASSERT_TRUE(f.polyhedral());
+  EXPECT_TRUE(f.radii.empty());
+  ASSERT_EQ(f.orientations.size(), 2u);
+  EXPECT_NEAR(f.orientations[1].w(), h, 1e-15);
+  EXPECT_NEAR(f.orientations[1].z(), h, 1e-15);
+  EXPECT_EQ(f.shapes[0].n_faces(), 6);
+  EXPECT_NEAR(f.shapes[0].volume(), M_PI / 6, 1e-12);  // d = 1
+  const std::string xml = polyelastic::vis::particles_vtp(f);
+  EXPECT_NE(xml.find("NumberOfPoints=\"16\""), std::string::npos);
+  EXPECT_NE(xml.find("NumberOfPolys=\"12\""), std::string::npos);
+  s.particles.q.pop_back();
+  polyelastic::vis::ParticleFrame g = f;
+  g.shapes.clear();
+  g.orientations.clear();
+  g.radii = {0.9, 0.9};
+  EXPECT_THROW(polyelastic::interop::add_polyhedra(s, g), polyelastic::ConfigError);
 }

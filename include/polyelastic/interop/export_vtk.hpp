@@ -8,15 +8,49 @@
 // its shape(s) and poses (positions + orientations) and a ContactNetwork with
 // one point per sub-element contact; everything after load is shape-agnostic.
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/triaxial.hpp"
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/geometry/convex_polyhedron.hpp"
 #include "polyelastic/interop/packing_files.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 #include "polyelastic/vis/vtk.hpp"
 
 namespace polyelastic::interop {
+
+// Polyhedral scenes (branch polyengine: Scene::shape, Scene::rounding and
+// quaternions w x y z in SphereParticles::q) are drawn as their shape, the
+// equal-volume polyhedron of d = 1 (the sphero-polyhedron core plus r_s has the
+// same volume), placed by each pose. Detected at compile time so that this
+// file builds against both the sphere-only and the polyhedral Scene.
+template <class S, class = void>
+struct HasPolyhedra : std::false_type {};
+template <class S>
+struct HasPolyhedra<S, std::void_t<decltype(std::declval<const S&>().shape), decltype(std::declval<const S&>().rounding),
+                                   decltype(std::declval<const S&>().particles.q)>> : std::true_type {};
+
+/// Replaces the spheres of a frame filled from `scene` by the polyhedra of a
+/// polyhedral scene; leaves sphere scenes (and scene types without polyhedra) alone.
+template <class S>
+void add_polyhedra(const S& scene, vis::ParticleFrame& f) {
+  if constexpr (HasPolyhedra<S>::value) {
+    if (!scene.polyhedral()) return;
+    const auto& q = scene.particles.q;
+    if (q.size() != 4 * f.positions.size())
+      throw ConfigError("VTK frame: polyhedral scene without one orientation per particle");
+    f.radii.clear();
+    f.shapes = {shape_by_name(scene.shape).normalized()};
+    for (std::size_t i = 0; i < f.positions.size(); ++i)
+      f.orientations.emplace_back(q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]);
+  } else {
+    (void)scene;
+    (void)f;
+  }
+}
 
 struct ExportOptions {
   vis::VtkOptions vtk;
