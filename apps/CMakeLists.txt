@@ -8,6 +8,8 @@ add_executable(polyelastic
   cmd_moduli.cpp
   cmd_simulate.cpp
   cmd_validate.cpp
+  cmd_calibrate.cpp
+  cmd_report.cpp
   cmd_export_vtk.cpp
   cmd_convert.cpp
   cmd_plot.cpp)

@@ -1,5 +1,5 @@
 polyelastic_module(probe
-  SOURCES linear_response.cpp packing_moduli.cpp
+  SOURCES linear_response.cpp packing_moduli.cpp ti_probes.cpp
   DEPS polyelastic::micro polyelastic::elasticity polyelastic::io)
 # OpenMP (optional): the six conjugate-gradient solves run in parallel (branch interop).
 find_package(OpenMP QUIET)
