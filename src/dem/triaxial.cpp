@@ -328,6 +328,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     std::string method = "static";
     TIModuli ti;
     double xi = NAN;
+    probe::LinearResponse r;  // stays default (no solver, zero xi readings) with the probe method
     if (opt.moduli == ModuliMethod::Probe) {
       // The paper's method (Sect. 4) on the relaxed copy; xi (Eq. 30) needs the
       // non-affine field of the linear response and is left empty.
@@ -343,7 +344,6 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
       // contacts" leaves in; the factorisation then reports a zero pivot.
       // Retry with the stricter rules 3 and 4 (= d + 1), and say so in the
       // method column; the microstructure columns keep the rule of micro::analyze.
-      probe::LinearResponse r;
       for (;;) {
         try {
           r = probe::linear_response(net, lin);
