@@ -246,7 +246,7 @@ class Monitor {
     if (it == active_.end()) return;
     it->second.eps_q = eps_q;
     it->second.next_instance = next;
-    set_fraction(i, std::clamp(eps_q / it->second.max_strain, 0.0, 1.0));
+    set_fraction(i, work_fraction(it->second));
     if (seconds_since(t0_) - last_status_ > 2.0) emit(CampaignProgress::Event::kStatus, "");
   }
   void row(int i, const std::string& msg, double eps_q, int next) {
@@ -255,7 +255,7 @@ class Monitor {
     if (it != active_.end()) {
       it->second.eps_q = eps_q;
       it->second.next_instance = next;
-      set_fraction(i, std::clamp(eps_q / it->second.max_strain, 0.0, 1.0));
+      set_fraction(i, work_fraction(it->second));
     }
     emit(CampaignProgress::Event::kRow, msg);
   }
@@ -271,6 +271,12 @@ class Monitor {
   double elapsed() const { return seconds_since(t0_); }
 
  private:
+  // Work done by a run: half the loading (strain, at a constant rate), half
+  // the instances (relaxation and moduli, about the same cost each; they
+  // crowd the small strains, where little strain is loaded).
+  static double work_fraction(const CampaignProgress::Active& a) {
+    return std::clamp(0.5 * a.eps_q / a.max_strain + 0.5 * a.next_instance / a.instances, 0.0, 1.0);
+  }
   void set_fraction(int i, double f) {
     const double t = seconds_since(t0_);
     if (start_[i] < 0) {
@@ -278,6 +284,7 @@ class Monitor {
       // count towards this call's rate.
       start_[i] = t;
       base_ += f;
+      if (t_first_ < 0) t_first_ = t;
     }
     fraction_[i] = f;
   }
@@ -296,7 +303,9 @@ class Monitor {
     const double gained = sum - base_;
     // Work = strain (constant loading rate; relaxations are spread over the
     // instances): remaining work at the rate of this call so far.
-    if (gained > 1e-3 * total_) p.eta_seconds = p.elapsed_seconds * (total_ - sum) / gained;
+    // (from the first run's start: the packings before it are no run work)
+    if (gained > 1e-3 * total_ && t_first_ >= 0)
+      p.eta_seconds = (p.elapsed_seconds - t_first_) * (total_ - sum) / gained;
     fn_(p);
   }
 
@@ -304,7 +313,7 @@ class Monitor {
   Clock::time_point t0_;
   int total_ = 0, done_ = 0;
   std::vector<double> fraction_, start_;
-  double base_ = 0, last_status_ = -1e9;
+  double base_ = 0, last_status_ = -1e9, t_first_ = -1;
   std::map<int, CampaignProgress::Active> active_;
   std::mutex mu_;
 };

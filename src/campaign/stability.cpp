@@ -1,11 +1,14 @@
 #include "polyelastic/campaign/stability.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <sstream>
+#include <thread>
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
@@ -117,6 +120,21 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& di
     r.message = e.what();
   }
   return done();
+}
+
+std::vector<StabilityResult> run_stability_cases(const std::vector<StabilityCase>& cases,
+                                                 const std::string& work_dir, int jobs) {
+  std::vector<StabilityResult> out(cases.size());
+  std::atomic<std::size_t> next{0};
+  const int n = jobs > 0 ? jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int w = 0; w < n; ++w)
+    pool.emplace_back([&] {
+      for (std::size_t k; (k = next++) < cases.size();)
+        out[k] = run_stability_case(cases[k], work_dir + "/case" + std::to_string(k));
+    });
+  for (auto& t : pool) t.join();
+  return out;
 }
 
 std::string stability_markdown(const std::vector<StabilityResult>& rs, const std::string& command) {

@@ -1,5 +1,5 @@
 polyelastic_test(campaign
-  SOURCES test_validate.cpp test_stability.cpp test_calibrate.cpp
+  SOURCES test_validate.cpp test_stability.cpp test_calibrate.cpp test_stability_dem.cpp
   DEPS polyelastic::campaign polyelastic_fit_synthetic polyelastic::elasticity nlohmann_json::nlohmann_json)
 # test_validate.cpp and test_calibrate.cpp run the real executable.
 add_dependencies(test_campaign polyelastic)

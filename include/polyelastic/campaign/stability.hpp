@@ -49,6 +49,10 @@ struct StabilityResult {
 /// Never throws for the case itself: errors are results (outcome "error").
 StabilityResult run_stability_case(const StabilityCase& c, const std::string& work_dir);
 
+/// Runs the cases, `jobs` at a time (0 = hardware threads), case k in work_dir/case<k>.
+std::vector<StabilityResult> run_stability_cases(const std::vector<StabilityCase>& cases,
+                                                 const std::string& work_dir, int jobs);
+
 /// Markdown table of the results, with the command that made them.
 std::string stability_markdown(const std::vector<StabilityResult>& results, const std::string& command);
 
