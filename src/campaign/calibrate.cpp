@@ -1,9 +1,11 @@
 #include "polyelastic/campaign/calibrate.hpp"
+#include "polyelastic/campaign/stability.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <ctime>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -120,6 +122,7 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
   p.engine.alpha_t = o.scene.alpha_t;  // recorded in the snapshot; compaction is frictionless
   p.engine.threads = 1;
   p.out_dir = dir;
+  p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
   return p;
 }
 
@@ -421,10 +424,17 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
   const std::string manifest_path = dir + "/campaign.json";
   const nlohmann::json scene = scene_json(opt);
   const nlohmann::json previous = check_existing(manifest_path, scene);
-  double previous_seconds = 0;
-  if (previous.contains("timing") && previous["timing"].contains("cumulative_seconds") &&
-      previous["timing"]["cumulative_seconds"].is_number())
-    previous_seconds = previous["timing"]["cumulative_seconds"].get<double>();
+  const auto previous_of = [&](const char* key) {
+    if (previous.contains("timing") && previous["timing"].contains(key) && previous["timing"][key].is_number())
+      return previous["timing"][key].get<double>();
+    return 0.0;
+  };
+  const double previous_seconds = previous_of("cumulative_seconds");
+  const double previous_cpu = previous_of("cumulative_cpu_seconds");
+  // Process CPU time (all threads): on a shared machine the wall time says
+  // more about the load than about the campaign.
+  const std::clock_t cpu0 = std::clock();
+  const auto cpu_seconds = [&] { return static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC; };
   // (A call killed by SIGKILL leaves "running" with the earlier total.)
 
   std::atomic<bool> stop{false};
@@ -478,6 +488,8 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
                    {"fit", sum.fit_seconds},
                    {"total", seconds_since(t0)},
                    {"cumulative_seconds", (status == "running" ? 0.0 : seconds_since(t0)) + previous_seconds},
+                   {"cpu_seconds", cpu_seconds()},
+                   {"cumulative_cpu_seconds", (status == "running" ? 0.0 : cpu_seconds()) + previous_cpu},
                    {"jobs", opt.jobs > 0 ? opt.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))}};
     sum.cumulative_seconds = previous_seconds + seconds_since(t0);
     write_file_atomic(manifest_path, j.dump(2) + "\n");
@@ -547,11 +559,12 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
             mon.strain(id, eps_q, next);
           };
           to.progress = [&, id](const TrajectoryRow* row, const std::string& line) {
-            if (cancelled()) throw Cancelled{};
+            // The row is on disk when this is called: count it before stopping.
             if (row) {
               ++r.rows;
               mon.row(id, r.label + "  " + line, row->eps_q, r.rows);
             }
+            if (cancelled()) throw Cancelled{};
           };
           // Rows already present (a resumed run): counted before it continues.
           const std::string wt = work + "/trajectory.csv";

@@ -74,6 +74,7 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
       r.wall_seconds = t.contains("cumulative_seconds") ? t.at("cumulative_seconds").get<double>()
                                                         : t.at("total").get<double>();
       r.jobs = t.value("jobs", 0);
+      if (t.contains("cumulative_cpu_seconds")) r.cpu_seconds = t.at("cumulative_cpu_seconds").get<double>();
       for (const auto& run : m.at("runs"))
         if (run.at("held_out").get<bool>())
           heldout[k].push_back(dir + "/" + run.at("trajectory").get<std::string>());
@@ -152,23 +153,25 @@ std::string report_markdown(const ReportSummary& s, const std::string& command) 
   o << "Made by `polyelastic report` on " << date << ":\n\n    " << command << "\n\n";
   o << "Each row is one campaign (`polyelastic calibrate`, its folder in the first column). *wall* is the\n"
        "wall time of all calls that worked on the folder (campaign.json), on the machine and load it ran\n"
-       "on. Parameter errors are against the reference campaign (marked **ref**), all in the gauge\n"
+       "on; *CPU* their process CPU time (all threads; – when the campaign did not record it). Parameter errors are against the reference campaign (marked **ref**), all in the gauge\n"
        "sum_w r = 1: |Δn|/|n|, |Δm|/m, the largest |Δr_ij| and |Δs_ij|, and the RMS relative\n"
        "difference of the C11..C55 the two calibrations predict on the common rows. Z_c and a_c: each\n"
        "calibration inverts the pre-peak rows of the common held-out trajectories (below; `validate`,\n"
        "Φ given, σ from the calibration's fit, calibration covariance propagated); RMS error against the\n"
        "rows' true values and coverage of the 95 % intervals.\n\n";
-  o << "| campaign | preset | N | seeds | I bound | instances | moduli | wall (s) | n | m | Δn/n | Δm/m | "
+  o << "| campaign | preset | N | seeds | I bound | instances | moduli | wall (s) | CPU (s) | n | m | Δn/n | Δm/m | "
        "max Δr | max Δs | ΔC rms | Z_c rms err | a_c rms err | Z_c cov. | a_c cov. |\n";
-  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : s.rows) {
     const auto& in = r.inversion;
+    char cpu[32] = "–";
+    if (r.cpu_seconds >= 0) std::snprintf(cpu, sizeof cpu, "%.0f", r.cpu_seconds);
     std::snprintf(b, sizeof b,
-                  "| %s%s | %s | %d | %d | %.0e | %d to %.2g | %s | %.0f | %.4f | %.4f | %.1f %% | %.1f %% | "
+                  "| %s%s | %s | %d | %d | %.0e | %d to %.2g | %s | %.0f | %s | %.4f | %.4f | %.1f %% | %.1f %% | "
                   "%.3f | %.3f | %.1f %% | %.4f | %.4f | %.0f %% (%zu/%zu) | %.0f %% (%zu/%zu) |\n",
                   fs::path(r.folder).filename().string().c_str(), r.is_reference ? " **ref**" : "",
                   r.preset.c_str(), r.particles, r.seeds, r.inertial_number, r.instances, r.max_strain,
-                  r.moduli.c_str(), r.wall_seconds, r.calibration.params.n, r.calibration.params.m,
+                  r.moduli.c_str(), r.wall_seconds, cpu, r.calibration.params.n, r.calibration.params.m,
                   100 * r.n_rel, 100 * r.m_rel, r.r_max_abs, r.s_max_abs, 100 * r.moduli_rms_vs_reference,
                   in.zc.rms, in.ac.rms, 100 * in.zc_coverage, in.zc_covered, in.n_inverted,
                   100 * in.ac_coverage, in.ac_covered, in.n_inverted);

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/triaxial.hpp"
 
@@ -38,6 +39,19 @@ std::vector<StabilityCase> stability_cases(int particles) {
   add("near-monodisperse w = 0.02", [](StabilityCase& c) { c.polydispersity = 0.02; });
   add("wide polydisperse w = 0.8", [](StabilityCase& c) { c.polydispersity = 0.8; });
   return v;
+}
+
+// The engine's default step (0.1 tau) unless the smallest particles of a
+// polydisperse packing need a smaller one: 0.8 of their stability limit.
+double stable_dt(const dem::IsotropicOptions& po) {
+  const double dmin = 1 - po.polydispersity;
+  const double mmin = po.engine.density * M_PI / 6 * dmin * dmin * dmin;
+  const double tau = std::sqrt(po.engine.density * M_PI / 6 / po.engine.kn);
+  // The triaxial run takes the packing's step and is frictional: its limit
+  // (k_eff = max(k_n, 7/2 k_t)) is the binding one.
+  dem::EngineOptions frictional = po.engine;
+  frictional.mu = std::max(frictional.mu, 1.0);
+  return std::min(po.engine.dt_fraction, 0.8 * dem::critical_time_step(frictional, mmin) / tau);
 }
 
 namespace {
@@ -69,6 +83,11 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& di
     po.engine.mu = c.frictional_compaction ? c.mu : 0.0;
     po.engine.threads = 1;
     po.max_steps = c.max_compaction_steps;
+    po.engine.dt_fraction = stable_dt(po);
+    // Frictional spheres jam near Phi ~ 0.55 at mu = 1: the fast compression
+    // must stop below that (at 0.58 the forced overlaps trip the engine's
+    // blow-up bound, measured), the slow one takes the packing to p.
+    if (c.frictional_compaction) po.phi_fast = 0.50;
     po.out_dir = dir + "/packing";
     r.stage = "compaction";
     const dem::IsotropicSummary iso = dem::run_isotropic(po);

@@ -45,7 +45,8 @@ Eigen::Matrix3d LateralServo::update(const Eigen::Matrix3d& s, double axial_rate
 void TriaxialOptions::validate() const {
   if (!(mu > 0) || !std::isfinite(mu)) throw ConfigError("--friction must be positive");
   if (alpha_t > 1) throw ConfigError("--alpha-t must be in [0, 1]");
-  if (!(pressure < 0.01)) throw ConfigError("--pressure must be below 1e-2 E* (rigid-particle regime)");
+  // The same bound as the isotropic compaction's (p <= 1e-2 E*), so that every packing it makes can be sheared.
+  if (!(pressure <= 0.01)) throw ConfigError("--pressure must be at most 1e-2 E* (rigid-particle regime)");
   if (instances < 2) throw ConfigError("--instances must be >= 2");
   if (!(max_strain > 0) || max_strain > 1) throw ConfigError("--max-strain must be in (0, 1]");
   if (!(inertial_number > 0) || inertial_number > 0.1)

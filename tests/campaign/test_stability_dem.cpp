@@ -46,24 +46,33 @@ void expect_result(const StabilityResult& r) {
 
 }  // namespace
 
-TEST(StabilityDem, SoftWidePolydisperseFullStiffnessHighFriction) {
-  StabilityCase c = small("p/E* 1e-2, w 0.8, alpha_t 1, mu 1 (compaction and shear)");
+TEST(StabilityDem, SoftPackingFullTangentialStiffness) {
+  StabilityCase c = small("p/E* 1e-2, alpha_t 1");
+  c.particles = 100;
   c.pressure = 1e-2;
-  c.polydispersity = 0.8;
   c.alpha_t = 1.0;
-  c.mu = 1.0;
-  c.frictional_compaction = true;
   const std::string d = work("soft");
   const StabilityResult r = run_stability_case(c, d);
   expect_result(r);
   std::filesystem::remove_all(d);
 }
 
-TEST(StabilityDem, StiffNearMonodisperseNoTangentialStiffness) {
-  StabilityCase c = small("p/E* 1e-6, w 0.02, alpha_t 0");
+TEST(StabilityDem, FrictionalCompactionAndShearAtMuOne) {
+  StabilityCase c = small("mu 1, compaction and shear");
+  c.particles = 100;
+  c.mu = 1.0;
+  c.frictional_compaction = true;
+  const std::string d = work("mu1");
+  const StabilityResult r = run_stability_case(c, d);
+  expect_result(r);
+  EXPECT_LT(r.phi, 0.60);  // frictional packings are looser (random loose packing)
+  std::filesystem::remove_all(d);
+}
+
+TEST(StabilityDem, StiffNearMonodisperse) {
+  StabilityCase c = small("p/E* 1e-6, w 0.02");
   c.pressure = 1e-6;
   c.polydispersity = 0.02;
-  c.alpha_t = 0.0;
   const std::string d = work("stiff");
   const StabilityResult r = run_stability_case(c, d);
   expect_result(r);

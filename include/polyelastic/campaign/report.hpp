@@ -33,6 +33,7 @@ struct ReportRow {
   int particles = 0, seeds = 0, instances = 0, runs = 0, jobs = 0;
   double pressure = 0, inertial_number = 0, max_strain = 0;
   double wall_seconds = 0;        ///< all calls on the folder (campaign.json, cumulative)
+  double cpu_seconds = -1;        ///< process CPU time of those calls; < 0: not recorded
   bool is_reference = false;
   Calibration calibration;
   /// Against the reference: |n - n_ref| / |n_ref|, |m - m_ref| / m_ref,

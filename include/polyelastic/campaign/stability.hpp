@@ -26,6 +26,12 @@ struct StabilityCase {
   long max_compaction_steps = 4000000;
 };
 
+namespace dem { struct IsotropicOptions; }
+/// Time step (in tau) for a packing: the engine's default unless the smallest
+/// particles (polydispersity) need less: 0.8 of their stability limit with
+/// friction (the limit of the triaxial run, which takes the packing's step).
+double stable_dt(const dem::IsotropicOptions& packing);
+
 /// The one-factor-at-a-time design around a base case (p/E* 1e-4, alpha_t
 /// 0.8, mu 0.3, w = 0): p/E* 1e-7 and 1e-2, alpha_t 0 and 1, mu 0 and 1
 /// (compaction and shear at mu = 1), w = 0.02 and 0.8. `particles` per case.
