@@ -1,13 +1,17 @@
 #include "polyelastic/campaign/stability.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <sstream>
+#include <thread>
 
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/triaxial.hpp"
 
@@ -35,6 +39,19 @@ std::vector<StabilityCase> stability_cases(int particles) {
   add("near-monodisperse w = 0.02", [](StabilityCase& c) { c.polydispersity = 0.02; });
   add("wide polydisperse w = 0.8", [](StabilityCase& c) { c.polydispersity = 0.8; });
   return v;
+}
+
+// The engine's default step (0.1 tau) unless the smallest particles of a
+// polydisperse packing need a smaller one: 0.8 of their stability limit.
+double stable_dt(const dem::IsotropicOptions& po) {
+  const double dmin = 1 - po.polydispersity;
+  const double mmin = po.engine.density * M_PI / 6 * dmin * dmin * dmin;
+  const double tau = std::sqrt(po.engine.density * M_PI / 6 / po.engine.kn);
+  // The triaxial run takes the packing's step and is frictional: its limit
+  // (k_eff = max(k_n, 7/2 k_t)) is the binding one.
+  dem::EngineOptions frictional = po.engine;
+  frictional.mu = std::max(frictional.mu, 1.0);
+  return std::min(po.engine.dt_fraction, 0.8 * dem::critical_time_step(frictional, mmin) / tau);
 }
 
 namespace {
@@ -66,6 +83,11 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& di
     po.engine.mu = c.frictional_compaction ? c.mu : 0.0;
     po.engine.threads = 1;
     po.max_steps = c.max_compaction_steps;
+    po.engine.dt_fraction = stable_dt(po);
+    // Frictional spheres jam near Phi ~ 0.55 at mu = 1: the fast compression
+    // must stop below that (at 0.58 the forced overlaps trip the engine's
+    // blow-up bound, measured), the slow one takes the packing to p.
+    if (c.frictional_compaction) po.phi_fast = 0.50;
     po.out_dir = dir + "/packing";
     r.stage = "compaction";
     const dem::IsotropicSummary iso = dem::run_isotropic(po);
@@ -117,6 +139,21 @@ StabilityResult run_stability_case(const StabilityCase& c, const std::string& di
     r.message = e.what();
   }
   return done();
+}
+
+std::vector<StabilityResult> run_stability_cases(const std::vector<StabilityCase>& cases,
+                                                 const std::string& work_dir, int jobs) {
+  std::vector<StabilityResult> out(cases.size());
+  std::atomic<std::size_t> next{0};
+  const int n = jobs > 0 ? jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int w = 0; w < n; ++w)
+    pool.emplace_back([&] {
+      for (std::size_t k; (k = next++) < cases.size();)
+        out[k] = run_stability_case(cases[k], work_dir + "/case" + std::to_string(k));
+    });
+  for (auto& t : pool) t.join();
+  return out;
 }
 
 std::string stability_markdown(const std::vector<StabilityResult>& rs, const std::string& command) {
