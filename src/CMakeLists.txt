@@ -1,17 +1,17 @@
-# Modules in dependency order: each depends only on those above it.
+# Modules in dependency order: each depends only on those above it
+# (ARCHITECTURE.md has the table).
 add_subdirectory(common)
 add_subdirectory(elasticity)
 add_subdirectory(model)
 add_subdirectory(geometry)
 add_subdirectory(micro)
+add_subdirectory(io)
+add_subdirectory(probe)
 add_subdirectory(inverse)
 add_subdirectory(fit)
-add_subdirectory(probe)
-add_subdirectory(io)
-add_subdirectory(campaign)
 add_subdirectory(dem)
-# VTK XML output and LAMMPS interoperability (branch interop, issue 7).
 add_subdirectory(vis)
 add_subdirectory(interop)
 add_subdirectory(plot)
 add_subdirectory(farm)
+add_subdirectory(campaign)
