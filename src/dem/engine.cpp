@@ -343,93 +343,73 @@ PairLoopInput Engine::loop_input() const {
   return in;
 }
 
+// The one place that spreads a pair loop over threads: loop(begin, end, f, t,
+// acc) runs over the particle ranges chunk_ (balanced by pair count), thread 0
+// into f_/t_ and the others into their own buffers, which are then summed in a
+// fixed order (so the result does not depend on scheduling). torques: whether
+// the loop writes t (spheres without friction do not). Without diagnostics only
+// the per-step checks (largest overlap, intersecting cores) are taken over;
+// the stress and counts stay those of the last diagnostic evaluation.
+template <bool kDiag, class Loop>
+void Engine::run_pair_loop(bool torques, Loop&& loop) {
+  const int n = n_particles();
+  const int T = opt_.threads;
+  std::fill(f_.begin(), f_.end(), 0.0);
+  if (torques) std::fill(t_.begin(), t_.end(), 0.0);
+  PairAccum sum;
+  if (T == 1) {
+    loop(0, n, f_.data(), t_.data(), sum);
+  } else {
+#ifdef _OPENMP
+    std::vector<PairAccum> accs(T);
+#pragma omp parallel num_threads(T)
+    {
+      const int id = omp_get_thread_num();
+      double* f = id == 0 ? f_.data() : fbuf_[id - 1].data();
+      double* t = id == 0 ? t_.data() : tbuf_[id - 1].data();
+      if (id > 0) {
+        std::fill(fbuf_[id - 1].begin(), fbuf_[id - 1].end(), 0.0);
+        if (torques) std::fill(tbuf_[id - 1].begin(), tbuf_[id - 1].end(), 0.0);
+      }
+      loop(chunk_[id], chunk_[id + 1], f, t, accs[id]);
+#pragma omp barrier
+#pragma omp for schedule(static)
+      for (int k = 0; k < 3 * n; ++k) {
+        for (int b = 0; b < T - 1; ++b) f_[k] += fbuf_[b][k];
+        if (torques)
+          for (int b = 0; b < T - 1; ++b) t_[k] += tbuf_[b][k];
+      }
+    }
+    for (const auto& a : accs) sum.add(a);
+#endif
+  }
+  if constexpr (kDiag) {
+    acc_ = sum;
+  } else {
+    acc_.max_overlap = sum.max_overlap;
+    acc_.cores_intersect = sum.cores_intersect;
+    acc_.bad_i = sum.bad_i;
+    acc_.bad_j = sum.bad_j;
+  }
+}
+
 template <class Law, bool kDiag>
 void Engine::compute_forces_with() {
-  const int n = n_particles();
   const PairLoopInput in = loop_input();
   typename Law::History* hist = nullptr;
   if constexpr (Law::kHistory) hist = history_.data();
-  std::fill(f_.begin(), f_.end(), 0.0);
-  if constexpr (Law::kHistory) std::fill(t_.begin(), t_.end(), 0.0);
-  const int T = opt_.threads;
-  acc_.max_overlap = 0;
-  if (T == 1) {
-    if constexpr (kDiag) acc_ = PairAccum{};
-    sphere_pair_loop<Law, kDiag>(in, 0, n, hist, f_.data(), t_.data(), acc_);
-    return;
-  }
-#ifdef _OPENMP
-  std::vector<PairAccum> accs(T);
-#pragma omp parallel num_threads(T)
-  {
-    const int id = omp_get_thread_num();
-    double* f = id == 0 ? f_.data() : fbuf_[id - 1].data();
-    double* t = id == 0 ? t_.data() : tbuf_[id - 1].data();
-    if (id > 0) {
-      std::fill(fbuf_[id - 1].begin(), fbuf_[id - 1].end(), 0.0);
-      if constexpr (Law::kHistory) std::fill(tbuf_[id - 1].begin(), tbuf_[id - 1].end(), 0.0);
-    }
-    sphere_pair_loop<Law, kDiag>(in, chunk_[id], chunk_[id + 1], hist, f, t, accs[id]);
-#pragma omp barrier
-#pragma omp for schedule(static)
-    for (int k = 0; k < 3 * n; ++k) {
-      for (int b = 0; b < T - 1; ++b) f_[k] += fbuf_[b][k];
-      if constexpr (Law::kHistory)
-        for (int b = 0; b < T - 1; ++b) t_[k] += tbuf_[b][k];
-    }
-  }
-  if constexpr (kDiag) {
-    acc_ = PairAccum{};
-    for (const auto& a : accs) acc_.add(a);
-  } else {
-    for (const auto& a : accs) acc_.max_overlap = std::max(acc_.max_overlap, a.max_overlap);
-  }
-#endif
+  run_pair_loop<kDiag>(Law::kHistory, [&](int b, int e, double* f, double* t, PairAccum& acc) {
+    sphere_pair_loop<Law, kDiag>(in, b, e, hist, f, t, acc);
+  });
 }
 
 template <class Law, bool kDiag>
 void Engine::compute_poly_forces_with() {
-  const int n = n_particles();
   const PairLoopInput in = loop_input();
   const double* q = scene_.particles.q.data();
-  std::fill(f_.begin(), f_.end(), 0.0);
-  std::fill(t_.begin(), t_.end(), 0.0);
-  const int T = opt_.threads;
-  if (kDiag) acc_ = PairAccum{};
-  acc_.max_overlap = 0;
-  acc_.cores_intersect = 0;
-  acc_.bad_i = acc_.bad_j = -1;
-  if (T == 1) {
-    polyhedron_pair_loop<Law, kDiag>(in, q, *poly_, 0, n, pstate_.data(), f_.data(), t_.data(), acc_);
-    return;
-  }
-#ifdef _OPENMP
-  std::vector<PairAccum> accs(T);
-#pragma omp parallel num_threads(T)
-  {
-    const int id = omp_get_thread_num();
-    double* f = id == 0 ? f_.data() : fbuf_[id - 1].data();
-    double* t = id == 0 ? t_.data() : tbuf_[id - 1].data();
-    if (id > 0) {
-      std::fill(fbuf_[id - 1].begin(), fbuf_[id - 1].end(), 0.0);
-      std::fill(tbuf_[id - 1].begin(), tbuf_[id - 1].end(), 0.0);
-    }
-    polyhedron_pair_loop<Law, kDiag>(in, q, *poly_, chunk_[id], chunk_[id + 1], pstate_.data(), f, t, accs[id]);
-#pragma omp barrier
-#pragma omp for schedule(static)
-    for (int k = 0; k < 3 * n; ++k) {
-      for (int b = 0; b < T - 1; ++b) f_[k] += fbuf_[b][k];
-      for (int b = 0; b < T - 1; ++b) t_[k] += tbuf_[b][k];
-    }
-  }
-  PairAccum sum;
-  for (const auto& a : accs) sum.add(a);
-  if (kDiag) acc_ = sum;
-  acc_.max_overlap = sum.max_overlap;
-  acc_.cores_intersect = sum.cores_intersect;
-  acc_.bad_i = sum.bad_i;
-  acc_.bad_j = sum.bad_j;
-#endif
+  run_pair_loop<kDiag>(true, [&](int b, int e, double* f, double* t, PairAccum& acc) {
+    polyhedron_pair_loop<Law, kDiag>(in, q, *poly_, b, e, pstate_.data(), f, t, acc);
+  });
 }
 
 void Engine::compute_forces(bool diagnostics) {

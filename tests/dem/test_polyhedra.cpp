@@ -508,6 +508,31 @@ TEST(PolyhedralEngine, SnapshotRoundTripResumesTheRunExactly) {
   EXPECT_THROW(parse_snapshot(bad, "bad.txt"), InputError);
 }
 
+#ifdef _OPENMP
+TEST(PolyhedralEngine, TwoThreadsMatchOneThreadToRounding) {
+  // The polyhedron pair loop shares the engine's thread split with the sphere
+  // loop (Engine::run_pair_loop): same ranges, buffers summed in a fixed order.
+  EngineOptions o = static_options(0.4);
+  o.restitution = 0.5;
+  o.dt_fraction = 0.02;
+  EngineOptions o2 = o;
+  o2.threads = 2;
+  const Scene s = tumbling_cluster("icosahedron", 27, 4.2, 7);
+  Engine a(s, o), b(s, o2);
+  a.run(2000);
+  b.run(2000);
+  ASSERT_FALSE(a.failed()) << a.failure();
+  ASSERT_FALSE(b.failed()) << b.failure();
+  EXPECT_GT(a.scene().contacts.size(), 0u);
+  const auto &pa = a.particles(), &pb = b.particles();
+  double dx = 0;
+  for (std::size_t k = 0; k < pa.x.size(); ++k) dx = std::max(dx, std::abs(pa.x[k] - pb.x[k]));
+  for (std::size_t k = 0; k < pa.q.size(); ++k) dx = std::max(dx, std::abs(pa.q[k] - pb.q[k]));
+  EXPECT_LT(dx, 1e-12);
+  EXPECT_NEAR(a.pressure(), b.pressure(), 1e-12 * std::abs(a.pressure()) + 1e-18);
+}
+#endif
+
 TEST(PolyhedralEngine, CriticalTimeStepAccountsForInertiaAndManyPoints) {
   EngineOptions o;
   const double dodeca = polyhedron_dt_limit_tau("dodecahedron", 0.02, o);

@@ -153,6 +153,7 @@ class Engine {
 
  private:
   template <class Law, bool kDiag> void compute_poly_forces_with();
+  template <bool kDiag, class Loop> void run_pair_loop(bool torques, Loop&& loop);
   void update_angular_velocities();
   void rotate(double h);
   void compute_forces(bool diagnostics);
