@@ -89,10 +89,18 @@ std::vector<Curve> load(const PlotOptions& opt) {
   for (const std::string& p : opt.trajectories) {
     Curve k;
     k.t = read_trajectory(p);
-    const auto mu = k.t.meta("mu");
+    // Trajectories store mu with 17 digits (lossless); a legend wants %g. The
+    // seed tells apart runs of one friction.
+    const auto mu = k.t.meta_number("mu");
     const auto shape = k.t.meta("shape");
+    const auto seed = k.t.meta("seed");
     k.title = fs::path(p).filename().string();
-    if (mu) k.title = (shape ? *shape + " " : std::string()) + "μ = " + *mu;
+    if (mu) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%g", *mu);
+      k.title = (shape ? *shape + " " : std::string()) + "μ = " + b;
+      if (seed && *seed != "unknown") k.title += ", seed " + *seed;
+    }
     c.push_back(std::move(k));
   }
   return c;
