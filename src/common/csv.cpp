@@ -140,4 +140,10 @@ void write_file_atomic(const std::string& path, const std::string& text) {
   }
 }
 
+std::string format_exact(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
 }  // namespace polyelastic

@@ -341,11 +341,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   if (!opt.out_dir.empty()) {
     Snapshot snap;
     snap.scene = std::move(final_scene);
-    auto num = [](double v) {
-      char b[32];
-      std::snprintf(b, sizeof b, "%.17g", v);
-      return std::string(b);
-    };
+    const auto num = format_exact;
     snap.metadata = {{"protocol", "isotropic"},
                      {"shape", poly ? opt.shape : "sphere"},
                      {"rounding", num(poly ? opt.rounding : 0.0)},

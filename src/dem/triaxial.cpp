@@ -81,11 +81,7 @@ std::vector<double> instance_strains(int n, double max_strain) {
 
 namespace {
 
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string num(double v) { return format_exact(v); }
 
 double meta_or(const std::map<std::string, std::string>& m, const std::string& k, double def) {
   auto it = m.find(k);

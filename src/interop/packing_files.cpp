@@ -6,6 +6,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/packing.hpp"
 
@@ -13,11 +14,7 @@ namespace polyelastic::interop {
 
 namespace {
 
-std::string g(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string g(double v) { return format_exact(v); }
 
 }  // namespace
 

@@ -11,11 +11,7 @@ namespace polyelastic::io {
 
 namespace {
 
-std::string g(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string g(double v) { return format_exact(v); }
 
 struct Box {
   double lo[3], hi[3];

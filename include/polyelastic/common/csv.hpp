@@ -39,6 +39,11 @@ CsvTable parse_csv(const std::string& text, const std::string& path);
 /// Removes leading and trailing blanks (space, tab, CR, LF).
 std::string trim(const std::string& s);
 
+/// A double as text with 17 significant digits (%.17g), so that reading it
+/// back gives the same double: for files a run resumes from or another code
+/// reads (snapshots, metadata, LAMMPS dumps and data files).
+std::string format_exact(double v);
+
 /// Parses a finite double; throws InputError(file, line, "...") otherwise.
 double parse_number(const std::string& text, const std::string& file, std::size_t line,
                     const std::string& what);
