@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <type_traits>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -281,38 +282,27 @@ void Engine::rebuild() {
     failure_ = nlist_.error();
     return;
   }
-  if (poly_) {
-    // Separation caches and point histories follow their pairs.
-    pstate_.assign(nlist_.n_pairs(), PolyPairState{});
-    if (!old_p.empty()) {
-      const int* ns = nlist_.start();
-      const int* nj = nlist_.neighbor();
-      for (int i = 0; i < n; ++i) {
-        int a = old_start[i], b = ns[i];
-        while (a < old_start[i + 1] && b < ns[i + 1]) {
-          if (old_j[a] < nj[b]) ++a;
-          else if (old_j[a] > nj[b]) ++b;
-          else pstate_[b++] = std::move(old_p[a++]);
-        }
+  // Per-pair state (sphere tangential history, or polyhedron separation cache
+  // and point histories) follows its pair into the new list. Both lists are
+  // sorted by j within each row: merge row by row. The key (i, j) is unique
+  // because cut-offs are below half the cell width.
+  const auto carry_over = [&](auto& state, auto& old) {
+    using T = typename std::decay_t<decltype(state)>::value_type;
+    state.assign(nlist_.n_pairs(), T{});
+    if (old.empty()) return;
+    const int* ns = nlist_.start();
+    const int* nj = nlist_.neighbor();
+    for (int i = 0; i < n; ++i) {
+      int a = old_start[i], b = ns[i];
+      while (a < old_start[i + 1] && b < ns[i + 1]) {
+        if (old_j[a] < nj[b]) ++a;
+        else if (old_j[a] > nj[b]) ++b;
+        else state[b++] = std::move(old[a++]);
       }
     }
-  } else if (frictional_) {
-    history_.assign(nlist_.n_pairs(), V3{});
-    if (!old_h.empty()) {
-      // Both lists are sorted by j within each row: merge row by row. The key
-      // (i, j, feature) is unique because cut-offs are below half the cell width.
-      const int* ns = nlist_.start();
-      const int* nj = nlist_.neighbor();
-      for (int i = 0; i < n; ++i) {
-        int a = old_start[i], b = ns[i];
-        while (a < old_start[i + 1] && b < ns[i + 1]) {
-          if (old_j[a] < nj[b]) ++a;
-          else if (old_j[a] > nj[b]) ++b;
-          else history_[b++] = old_h[a++];
-        }
-      }
-    }
-  }
+  };
+  if (poly_) carry_over(pstate_, old_p);
+  else if (frictional_) carry_over(history_, old_h);
   // Thread ranges with equal numbers of pairs.
   const int T = opt_.threads;
   chunk_.assign(T + 1, n);
