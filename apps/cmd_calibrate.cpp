@@ -217,10 +217,15 @@ void add_calibrate(CLI::App& app) {
       "run from its last checkpoint and ends with the same calibration; finished runs are not redone.\n"
       "Units: d = mean diameter, E* = k_n/d, tau = sqrt(m/k_n). Presets (README, 'calibrate', has the\n"
       "cost here): quick = N 500, 3 seeds, p/E* 1e-4, I < 3e-3, 24 instances to eps_q 0.12;\n"
+      "quick-poly = the same with N 150 and 1 seed (for polyhedral shapes);\n"
       "standard = N 1000, 2 seeds, p/E* 1e-4, I < 1e-3, 16 instances to 0.3; paper = N 8000, 1 seed,\n"
       "p/E* 4e-6, I < 1e-3, 16 instances to 0.3; all alpha_t = 0.8.");
   auto a = std::make_shared<CalibrateArgs>();
-  cmd->add_option("--shape", a->shape, "Particle shape (the DEM engine runs 'sphere' so far)")->capture_default_str();
+  cmd->add_option("--shape", a->shape,
+                  "Particle shape: sphere, or a polyhedron of data/shapes (e.g. dodecahedron; rounding r_s = "
+                  "0.02 d, phi_gas 0.2, time step 0.9 of the shape's limit, as `simulate isotropic --shape`); "
+                  "for polyhedra use --preset quick-poly")
+      ->capture_default_str();
   cmd->add_option("--frictions", a->frictions, "Interparticle friction coefficients, comma-separated")
       ->delimiter(',')
       ->capture_default_str();
@@ -228,7 +233,7 @@ void add_calibrate(CLI::App& app) {
                   "Frictions (of --frictions) that are run but kept out of the fit, for validation; "
                   "comma-separated (default: none)")
       ->delimiter(',');
-  cmd->add_option("--preset", a->preset, "Scene preset: quick, standard or paper (see above)")
+  cmd->add_option("--preset", a->preset, "Scene preset: quick, quick-poly, standard or paper (see above)")
       ->check(CLI::IsMember(preset_names()))
       ->capture_default_str();
   cmd->add_option("--particles", a->particles, "Particles per packing N (default: the preset's)");

@@ -30,6 +30,7 @@ struct FitArgs {
   double alpha_t = -1;
   double sigma_rel = 0;
   std::string moduli = "C11,C22,C12,C23,C44,C55";
+  std::string model_error = "residuals";
 };
 
 std::string command_line(const FitArgs& a) {
@@ -45,6 +46,7 @@ std::string command_line(const FitArgs& a) {
   if (a.alpha_t >= 0) s << " --alpha-t " << a.alpha_t;
   if (a.sigma_rel > 0) s << " --sigma-rel " << a.sigma_rel;
   if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
+  if (a.model_error != FitArgs{}.model_error) s << " --model-error " << a.model_error;
   return s.str();
 }
 
@@ -77,6 +79,7 @@ void run_fit(const FitArgs& a) {
       o.use_modulus[static_cast<std::size_t>(m)] = true;
     }
   }
+  o.model_error = model_error_method_from_string(a.model_error);
   o.command_line = command_line(a);
   o.validate();
 
@@ -116,6 +119,24 @@ void run_fit(const FitArgs& a) {
   std::printf("\n");
   if (sum.sigma_estimated && o.loss == FitLoss::None)
     std::printf("  (sigma estimated from the residuals: chi2 = dof by construction)\n");
+  if (sum.model_error) {
+    const auto& R = sum.model_error->matrix;
+    std::printf("  model-error covariance (%s, %d rows): sd and correlation\n", sum.model_error->method.c_str(),
+                sum.model_error->n_rows);
+    for (int j = 0; j < 6; ++j) {
+      if (!o.use_modulus[static_cast<std::size_t>(j)]) continue;
+      std::printf("    %-4s %6.2f %%  ", kModulusNames[j], 100 * std::sqrt(R(j, j)));
+      for (int k = 0; k < 6; ++k)
+        if (o.use_modulus[static_cast<std::size_t>(k)]) std::printf(" %+.2f", R(j, k) / std::sqrt(R(j, j) * R(k, k)));
+      std::printf("\n");
+    }
+    for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {
+      std::printf("    fold mu = %g, mean relative prediction error:", sum.lofo_frictions[f]);
+      for (std::size_t j = 0; j < 6; ++j)
+        if (o.use_modulus[j]) std::printf(" %s %+.2f %%", kModulusNames[j], 100 * sum.lofo_mean_error[f][j]);
+      std::printf("\n");
+    }
+  }
 
   const Table1Row* t1 = table1_for(cal.shape);
   // Table 1 in this fit's gauge (sum_w r = 1), so that the difference in
@@ -211,6 +232,13 @@ void add_fit(CLI::App& app) {
                   "Known relative error of every modulus (e.g. 0.01 = 1 %); then chi2 tests the fit "
                   "(default: sigma per modulus estimated from the residuals)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--model-error", a->model_error,
+                  "Model-error covariance carried in the calibration (the correlated 6 x 6 misfit of Eq. 29 "
+                  "that invert/validate add to the data covariance): residuals = from the fit's residuals, "
+                  "dof-corrected; lofo = from leave-one-friction-out predictions (needs >= 3 frictions; "
+                  "includes the variation between frictions); none")
+      ->check(CLI::IsMember({"none", "residuals", "lofo"}))
+      ->capture_default_str();
   cmd->add_option("--moduli", a->moduli,
                   "Comma-separated moduli to fit; only C44 may be left out, with --constraints")
       ->capture_default_str();

@@ -29,7 +29,7 @@ struct InvertArgs {
   double E = kNotGiven, sigma_E = 0.0, nu = kNotGiven, sigma_nu = 0.0, hertz_prefactor = 1.0;
   int samples = 0;
   std::uint64_t seed = 1;
-  bool no_cal_cov = false, json = false;
+  bool no_cal_cov = false, json = false, no_model_error = false;
 };
 }  // namespace
 
@@ -114,6 +114,9 @@ void add_invert(CLI::App& app) {
   cmd->add_flag("--no-calibration-covariance", a->no_cal_cov,
                 "Do not propagate the calibration's parameter covariance (default: propagated when the "
                 "calibration has one; published calibrations have none)");
+  cmd->add_flag("--no-model-error", a->no_model_error,
+                "Do not add the calibration's model-error covariance (the correlated misfit of Eq. 29 its fit "
+                "estimated; docs/inverse.md) to the data covariance (default: added when the calibration has one)");
   cmd->add_option("--out", a->out, "Write the results CSV here (atomically, only if every row succeeded)");
   cmd->add_flag("--json", a->json, "Print one JSON document on stdout instead of the table");
 
@@ -160,6 +163,7 @@ void add_invert(CLI::App& app) {
     req.options.monte_carlo_samples = a->samples;
     req.options.seed = a->seed;
     req.options.propagate_calibration = !a->no_cal_cov;
+    req.options.model_error = !a->no_model_error;
 
     const InvertRun run = run_invert(req);
     if (!a->out.empty()) write_file_atomic(a->out, results_to_csv(run.results));

@@ -24,6 +24,7 @@ struct ValidateArgs {
   double sigma_rel = 0;
   bool json = false;
   bool no_calibration_covariance = false;
+  bool no_model_error = false;
   double alpha_t = -1;
 };
 
@@ -35,6 +36,7 @@ void run_validate(const ValidateArgs& a) {
   if (a.sigma_rel > 0) o.sigma_rel = a.sigma_rel;
   if (a.alpha_t >= 0) o.alpha_t = a.alpha_t;
   o.propagate_calibration = !a.no_calibration_covariance;
+  o.model_error = !a.no_model_error;
   const ValidateSummary s = validate(cal, trajs, o);
   // The per-row table is written before anything is printed, atomically: a
   // failed run leaves neither a partial file nor a misleading summary.
@@ -69,12 +71,17 @@ void add_validate(CLI::App& app) {
                   "Per-row CSV to write (atomically; docs/formats.md, 'Validation CSV'); default: none");
   cmd->add_option("--sigma-rel", a->sigma_rel,
                   "Relative standard error of every measured modulus for the inversion (e.g. 0.01 = 1 %). "
-                  "Default: the per-modulus sigma the calibration's fit recorded, else estimated from the "
-                  "pre-peak prediction residuals")
+                  "With a model-error covariance in the calibration: measurement noise added to it (default 0). "
+                  "Otherwise default: the per-modulus sigma the calibration's fit recorded, else estimated "
+                  "from the pre-peak prediction residuals")
       ->check(CLI::Range(1e-12, 0.999999));
   cmd->add_flag("--no-calibration-covariance", a->no_calibration_covariance,
                 "Do not add the calibration covariance to the inversion's data covariance "
                 "(default: added when the calibration has one)");
+  cmd->add_flag("--no-model-error", a->no_model_error,
+                "Ignore the calibration's model-error covariance and invert with independent per-modulus "
+                "sigmas (default: when the calibration has one, it is the rows' error, correlated across "
+                "moduli, and --sigma-rel is measurement noise on top of it)");
   cmd->add_option("--alpha-t", a->alpha_t,
                   "Require the calibration to hold for this stiffness ratio k_t/k_n (default: not checked "
                   "beyond agreement with the trajectories' alpha_t metadata)")

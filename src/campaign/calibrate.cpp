@@ -32,10 +32,7 @@ namespace {
 
 constexpr const char* kCampaignSchema = "polyelastic.campaign/1";
 
-// The shapes the DEM engine can run today. The shape is passed through to the
-// engine's options unchanged, so this is the one place to extend when the
-// polyhedral engine lands.
-bool engine_runs_shape(const std::string& shape) { return shape == "sphere"; }
+bool is_sphere(const std::string& shape) { return shape == "sphere"; }
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
@@ -49,7 +46,7 @@ struct Cancelled {};
 }  // namespace
 
 const std::vector<std::string>& preset_names() {
-  static const std::vector<std::string> names = {"quick", "standard", "paper"};
+  static const std::vector<std::string> names = {"quick", "quick-poly", "standard", "paper"};
   return names;
 }
 
@@ -72,6 +69,16 @@ Preset campaign_preset(const std::string& name) {
     s.instances = 24;
     s.max_strain = 0.12;
     p.seeds = 3;
+  } else if (name == "quick-poly") {
+    // Polyhedra cost ~40 contact points per pair and a smaller time step
+    // (polyhedron_dt_limit_tau): the quick scene with N = 150 and one seed
+    // (cost measured for dodecahedra: README, "calibrate").
+    s.particles = 150;
+    s.pressure = 1e-4;
+    s.inertial_number = 3e-3;
+    s.instances = 24;
+    s.max_strain = 0.12;
+    p.seeds = 1;
   } else if (name == "standard") {
     // The paper's loading (I < 1e-3, eps_q to 0.3, 16 instances) on packings
     // of 1000 at p/E* = 1e-4 (the DEM acceptance runs), two seeds.
@@ -90,7 +97,7 @@ Preset campaign_preset(const std::string& name) {
     s.max_strain = 0.3;
     p.seeds = 1;
   } else {
-    throw ConfigError("--preset '" + name + "': expected quick, standard or paper");
+    throw ConfigError("--preset '" + name + "': expected quick, quick-poly, standard or paper");
   }
   s.alpha_t = 0.8;
   return p;
@@ -122,7 +129,18 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
   p.engine.alpha_t = o.scene.alpha_t;  // recorded in the snapshot; compaction is frictionless
   p.engine.threads = 1;
   p.out_dir = dir;
-  p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
+  if (is_sphere(o.shape)) {
+    p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
+  } else {
+    // As `simulate isotropic --shape`: the default rounding r_s, a gas whose
+    // bounding spheres stay below the sequential-addition limit, and 0.9 of
+    // the time-step limit of the shape's contact points with their lever arms
+    // (the triaxial run takes the snapshot's step).
+    p.shape = o.shape;
+    p.phi_gas = 0.2;
+    p.engine.dt_fraction =
+        std::min(p.engine.dt_fraction, 0.9 * dem::polyhedron_dt_limit_tau(o.shape, p.rounding, p.engine));
+  }
   return p;
 }
 
@@ -151,10 +169,8 @@ dem::TriaxialOptions run_options(const CalibrateOptions& o, double mu, const std
 
 void CalibrateOptions::validate() const {
   if (shape.empty()) throw ConfigError("--shape is empty");
-  if (!engine_runs_shape(shape))
-    throw ConfigError("--shape '" + shape +
-                      "': the DEM engine runs only 'sphere' so far (polyhedra are being added to the "
-                      "engine); the other commands (fit, invert, validate) accept any shape");
+  if (!is_sphere(shape) && scene.polydispersity != 0)
+    throw ConfigError("--polydispersity applies to spheres only (polyhedral scenes are monodisperse)");
   if (frictions.empty()) throw ConfigError("--frictions: give at least one friction coefficient");
   for (std::size_t i = 0; i < frictions.size(); ++i) {
     const double mu = frictions[i];

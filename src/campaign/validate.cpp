@@ -17,6 +17,7 @@ const char* to_string(SigmaSource s) {
     case SigmaSource::kGiven: return "given";
     case SigmaSource::kCalibration: return "calibration";
     case SigmaSource::kResiduals: return "pre-peak residuals";
+    case SigmaSource::kModelError: return "calibration model-error covariance";
   }
   return "unknown";
 }
@@ -178,7 +179,16 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   }
 
   // Sigma of each modulus for the inversion (docs/validate.md, "Which sigma").
-  if (o.sigma_rel) {
+  const bool use_model_error = o.model_error && cal.model_error.has_value();
+  if (use_model_error) {
+    // The simulated moduli have no measurement error beyond what the fit's
+    // model-error covariance already describes (it was estimated from the
+    // same kind of rows): D_meas = 0, or --sigma-rel on top when given.
+    S.sigma_rel.fill(o.sigma_rel ? *o.sigma_rel : 0.0);
+    S.sigma_source = SigmaSource::kModelError;
+    for (std::size_t j = 0; j < kNumTIModuli; ++j)
+      S.model_error_sd[j] = std::sqrt(cal.model_error->matrix(static_cast<int>(j), static_cast<int>(j)));
+  } else if (o.sigma_rel) {
     S.sigma_rel.fill(*o.sigma_rel);
     S.sigma_source = SigmaSource::kGiven;
   } else if (const auto rec = recorded_sigma(cal)) {
@@ -215,8 +225,11 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   InverseOptions io;
   io.confidence = o.confidence;
   io.propagate_calibration = o.propagate_calibration;
+  io.model_error = use_model_error;
   const Inverter inv(cal, io);
   S.calibration_propagated = inv.propagates_calibration();
+  S.model_error_used = inv.uses_model_error();
+  if (S.model_error_used) S.model_error_method = cal.model_error->method;
   for (std::size_t k = 0; k < S.rows.size(); ++k) {
     ValidateRow& r = S.rows[k];
     const TrajectoryRow& tr = trajs[r.file].rows[r.row];
@@ -313,10 +326,21 @@ std::string validate_summary_table(const ValidateSummary& S) {
                   pct(p, p.mean, true).c_str(), pct(p, p.max_abs, false).c_str(), pct(p, p.rms, false).c_str());
     o << b;
   }
-  o << "\ninversion of C11..C55 with Phi given; sigma_rel (" << to_string(S.sigma_source) << "):";
-  for (std::size_t j = 0; j < kNumTIModuli; ++j) {
-    std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.sigma_rel[j]);
+  if (S.model_error_used) {
+    o << "\ninversion of C11..C55 with Phi given; model-error covariance of the calibration ("
+      << S.model_error_method << "), sd:";
+    for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+      std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.model_error_sd[j]);
+      o << b;
+    }
+    std::snprintf(b, sizeof b, ", correlated; measurement sigma_rel %.3g%%", 100 * S.sigma_rel[0]);
     o << b;
+  } else {
+    o << "\ninversion of C11..C55 with Phi given; sigma_rel (" << to_string(S.sigma_source) << "):";
+    for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+      std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.sigma_rel[j]);
+      o << b;
+    }
   }
   o << "; calibration covariance " << (S.calibration_propagated ? "propagated" : "not propagated") << "\n";
   std::snprintf(b, sizeof b, "%-10s %6s %8s %10s %10s %10s %10s %10s %10s %9s\n", "rows", "n", "inverted",
@@ -368,6 +392,8 @@ std::string validate_summary_json(const ValidateSummary& S) {
   for (std::size_t k = 0; k < kNumTIModuli; ++k) sig[kModulusNames[k]] = S.sigma_rel[k];
   j["sigma_rel"] = sig;
   j["calibration_propagated"] = S.calibration_propagated;
+  j["model_error_used"] = S.model_error_used;
+  if (S.model_error_used) j["model_error_method"] = S.model_error_method;
   json fw = json::object();
   for (std::size_t k = 0; k < kNumModuli; ++k)
     fw[kModulusNames[k]] = json{{"pre_peak", err(S.pre_peak_error[k])}, {"post_peak", err(S.post_peak_error[k])}};

@@ -5,6 +5,8 @@
 #include <ctime>
 #include <set>
 
+#include <Eigen/Eigenvalues>
+
 #include <nlohmann/json.hpp>
 
 #include "internal.hpp"
@@ -31,6 +33,22 @@ const char* to_string(RowSelection s) {
     case RowSelection::All: return "all";
   }
   return "pre-peak";
+}
+
+const char* to_string(ModelErrorMethod m) {
+  switch (m) {
+    case ModelErrorMethod::None: return "none";
+    case ModelErrorMethod::TrainingResiduals: return "residuals";
+    case ModelErrorMethod::LeaveOneFrictionOut: return "lofo";
+  }
+  return "none";
+}
+
+ModelErrorMethod model_error_method_from_string(const std::string& s) {
+  if (s == "none") return ModelErrorMethod::None;
+  if (s == "residuals") return ModelErrorMethod::TrainingResiduals;
+  if (s == "lofo") return ModelErrorMethod::LeaveOneFrictionOut;
+  throw ConfigError("unknown model-error method '" + s + "' (expected none, residuals or lofo)");
 }
 
 FitMethod fit_method_from_string(const std::string& s) {
@@ -225,6 +243,48 @@ double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
   return std::sqrt(std::max(0.0, c.dot(cov * c)));
 }
 
+
+// Relative gradient of modulus j at (x, a): d ln C_j / d p.
+ParameterVector relative_gradient(const ModelParameters& mp, int j, double x, double a) {
+  const auto id = static_cast<Modulus>(j);
+  return mp.gradient_parameters(id, x, a) / mp.modulus(id, x, a);
+}
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / sqrt((N - H_j)(N - H_k)).
+Mat6 residual_model_error(const FitData& data, const ModelParameters& mp, const std::array<double, 6>& lev) {
+  Mat6 S = Mat6::Zero();
+  const std::size_t N = data.rows();
+  for (std::size_t i = 0; i < N; ++i) {
+    Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int j = 0; j < 6; ++j) {
+      if (!data.use[j]) continue;
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      e[j] = (data.y[i][j] - mu) / mu;
+    }
+    S.noalias() += e * e.transpose();
+  }
+  Mat6 R = Mat6::Zero();
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 6; ++k) {
+      if (!data.use[j] || !data.use[k]) continue;
+      const double dj = static_cast<double>(N) - lev[j], dk = static_cast<double>(N) - lev[k];
+      if (!(dj > 0 && dk > 0)) throw NumericalError("too few rows to estimate the model-error covariance");
+      R(j, k) = S(j, k) / std::sqrt(dj * dk);
+    }
+  return 0.5 * (R + R.transpose());
+}
+
+bool positive_semidefinite(const Mat6& R) {
+  Mat6 C = Mat6::Zero();
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k)
+      if (R(i, i) > 0 && R(k, k) > 0) C(i, k) = R(i, k) / std::sqrt(R(i, i) * R(k, k));
+  Eigen::SelfAdjointEigenSolver<Mat6> es(C);
+  return es.eigenvalues()[0] >= -1e-9;
+}
+
 }  // namespace
 
 Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const FitOptions& o,
@@ -356,7 +416,84 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   sum.ti_s = c.dot(res.p);
   sum.ti_s_sigma = linear_sigma(res.cov, c);
 
+  // Model-error covariance (fit.hpp, "Model error").
+  std::string model_error_note;
+  if (o.model_error == ModelErrorMethod::TrainingResiduals) {
+    ModelErrorCovariance me;
+    me.method = "training-residuals";
+    me.n_rows = static_cast<int>(data.rows());
+    me.matrix = residual_model_error(data, mp, res.leverage);
+    sum.model_error = me;
+  } else if (o.model_error == ModelErrorMethod::LeaveOneFrictionOut) {
+    std::vector<double> mus;
+    for (const auto& t : trajectories) {
+      const auto mu = t.meta_number("mu");
+      if (!mu)
+        throw InputError(t.path, 0, "leave-one-friction-out needs the friction of every trajectory ('mu' metadata)");
+      mus.push_back(*mu);
+    }
+    if (frictions.size() < 3)
+      throw InputError(trajectories.front().path, 0,
+                       "leave-one-friction-out needs at least 3 frictions in the fit (found " +
+                           std::to_string(frictions.size()) + "): each fold must still span the model");
+    FitOptions fo = o;
+    fo.model_error = ModelErrorMethod::None;
+    fo.command_line.clear();
+    Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
+    int n_pred = 0;
+    for (double mu_out : frictions) {
+      std::vector<Trajectory> train;
+      std::vector<const Trajectory*> test;
+      for (std::size_t f = 0; f < trajectories.size(); ++f)
+        (std::abs(mus[f] - mu_out) <= 1e-12 * std::max(1.0, mu_out) ? test.push_back(&trajectories[f])
+                                                                    : train.push_back(trajectories[f]));
+      const Calibration cf = fit_calibration(train, fo);
+      std::array<double, 6> mean{};
+      int n_fold = 0;
+      for (const Trajectory* t : test) {
+        const FileSelection sel = select_rows(*t, o);
+        for (std::size_t i = 0; i < t->rows.size(); ++i) {
+          if (!sel.used[i]) continue;
+          const TrajectoryRow& r = t->rows[i];
+          const auto y = r.moduli();
+          Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+          Eigen::Matrix<double, 6, kNumModelParameters> G = Eigen::Matrix<double, 6, kNumModelParameters>::Zero();
+          for (int j = 0; j < 6; ++j) {
+            if (!data.use[static_cast<std::size_t>(j)]) continue;
+            const double muj = cf.params.modulus(static_cast<Modulus>(j), r.phi_zc(), r.ac);
+            e[j] = (y[static_cast<std::size_t>(j)] - muj) / muj;
+            G.row(j) = relative_gradient(cf.params, j, r.phi_zc(), r.ac).transpose();
+            mean[static_cast<std::size_t>(j)] += e[j];
+          }
+          S.noalias() += e * e.transpose();
+          if (cf.covariance) Sp.noalias() += G * (*cf.covariance) * G.transpose();
+          ++n_fold;
+        }
+      }
+      for (auto& v : mean) v /= std::max(n_fold, 1);
+      sum.lofo_frictions.push_back(mu_out);
+      sum.lofo_mean_error.push_back(mean);
+      n_pred += n_fold;
+    }
+    if (n_pred < 7) throw InputError(trajectories.front().path, 0, "too few rows for leave-one-friction-out");
+    ModelErrorCovariance me;
+    me.method = "leave-one-friction-out";
+    me.n_rows = n_pred;
+    const Mat6 raw = S / n_pred, corrected = (S - Sp) / n_pred;
+    if (positive_semidefinite(corrected)) {
+      me.matrix = 0.5 * (corrected + corrected.transpose());
+      model_error_note = "second moment of the out-of-fold relative prediction errors less the fold fits' "
+                         "parameter part G Sigma_fold G^T";
+    } else {
+      me.matrix = 0.5 * (raw + raw.transpose());
+      model_error_note = "second moment of the out-of-fold relative prediction errors (the fold fits' "
+                         "parameter part was not subtracted: the difference is not positive semi-definite)";
+    }
+    sum.model_error = me;
+  }
+
   Calibration cal;
+  cal.model_error = sum.model_error;
   cal.shape = shapes.empty() ? "unknown" : *shapes.begin();
   cal.alpha_t = alpha_t;
   cal.params = mp;
@@ -407,6 +544,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   prov["sigma_rel"] = sig;
   if (o.loss != FitLoss::None)
     prov["loss_scale"] = o.loss_scale > 0 ? o.loss_scale : (o.loss == FitLoss::Huber ? 1.345 : 2.385);
+  prov["model_error"] = to_string(o.model_error);
+  if (!model_error_note.empty()) prov["model_error_detail"] = model_error_note;
+  if (!sum.lofo_frictions.empty()) {
+    nlohmann::json folds = nlohmann::json::array();
+    for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {
+      nlohmann::json me;
+      for (std::size_t j = 0; j < 6; ++j)
+        if (data.use[j]) me[kModulusNames[j]] = sum.lofo_mean_error[f][j];
+      folds.push_back({{"mu", sum.lofo_frictions[f]}, {"mean_relative_error", me}});
+    }
+    prov["lofo_folds"] = folds;
+  }
   prov["s_K"] = {{"value", sum.s_K}, {"sigma", sum.s_K_sigma}};
   prov["eq6_residual_r"] = {{"value", sum.ti_r}, {"sigma", sum.ti_r_sigma}};
   prov["eq6_residual_s"] = {{"value", sum.ti_s}, {"sigma", sum.ti_s_sigma}};

@@ -28,6 +28,9 @@ struct FitResult {
   ParameterVector p = ParameterVector::Zero();
   Matrix14 cov = Matrix14::Zero();
   std::array<double, 6> sigma_rel{};
+  /// Leverage sum per modulus at the optimum (trace of the hat matrix over
+  /// that modulus' data): the fit's degrees of freedom taken from it.
+  std::array<double, 6> leverage{};
   int n_free = 0;
   double chi2 = 0;
   int iterations = 0;

@@ -203,6 +203,17 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   // Final weights and covariance with the final sigma and model.
   set_weights(p);
   covariance(&cov);
+  {
+    // Leverage sums per modulus at the optimum: the degrees of freedom the
+    // parameters take from each modulus (model-error covariance, fit.cpp).
+    const ModelParameters mp = ModelParameters::from_vector(p);
+    res.leverage.fill(0.0);
+    for (const auto& b : blocks) {
+      const ParameterVector g = mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+      const double wgt = weight[b.i * 6 + b.j];
+      res.leverage[b.j] += wgt * wgt * g.dot(cov * g);
+    }
+  }
 
   res.p = p;
   res.cov = cov;

@@ -81,6 +81,7 @@ FitResult fit_two_stage(const FitData& data, const FitOptions& o) {
     res.sigma_rel = estimate_sigma(data, res.p, lev, false);
   }
   res.n_free = kNumModelParameters - 2;
+  res.leverage.fill(2.0);
 
   // Linear propagation: d theta / d y_ik for every datum, weighted by its
   // variance (sigma_k mu_ik)^2.

@@ -5,6 +5,7 @@
 #include <memory>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <gsl/gsl_cdf.h>
@@ -229,6 +230,15 @@ struct Problem {
   bool hertz = false;
   double sigma_lnc = 0, sigma_lnrho = 0;
   double x_lo = 0, a_lo = -0.5, a_hi = 1.0;
+  // Model error of Eq. 29 (Calibration::model_error): relative 6 x 6
+  // covariance of C11..C55; T maps the six onto the given moduli (K by the
+  // Eq. 23 weights). sigma0 = sqrt(sigma^2 + R_ii y_i^2): the diagonal weights
+  // of the start, which also allow sigma = 0 (no measurement noise beyond the
+  // model error) when R is there.
+  bool has_R = false;
+  Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxK, 6> T;
+  std::array<double, kMaxK> sigma0{};
 };
 
 double scale_h(const Problem& P, double x) { return P.hertz ? 1.0 / std::cbrt(x) : 1.0; }
@@ -268,7 +278,7 @@ double clamp(double v, double lo, double hi) { return std::min(std::max(v, lo), 
 void closed_form_start(const Problem& P, double& x, double& a) {
   double p = 0, q = 0, u = 0, v = 0, t = 0;
   for (int i = 0; i < P.k; ++i) {
-    const double w = 1.0 / (P.sigma[i] * P.sigma[i]);
+    const double w = 1.0 / (P.sigma0[i] * P.sigma0[i]);
     p += w * P.y[i] * P.r[i];
     q += w * P.y[i] * P.s[i];
     u += w * P.r[i] * P.r[i];
@@ -328,7 +338,32 @@ struct Whitener {
 
   void set_diagonal(const Problem& P) {
     full = false;
-    for (int i = 0; i < P.k; ++i) inv_sigma[i] = 1.0 / P.sigma[i];
+    for (int i = 0; i < P.k; ++i) inv_sigma[i] = 1.0 / P.sigma0[i];
+  }
+  // With a model-error covariance the base part of V is a full matrix
+  // B = D + R (R = T diag(f) R6 diag(f) T^T, f the model values; Eq. 29's
+  // misfit as correlated error). It is of the size of the data part (both
+  // scale with the moduli), so its Cholesky factor L is well conditioned;
+  // then V = L (I + U U^T) L^T with U = L^-1 F, W = (I + S^2)^-1/2 Q^T L^-1.
+  bool set_full(const Problem& P, const MatKF& F, const MatK& base) {
+    full = true;
+    Eigen::LLT<MatK> llt(base);
+    if (llt.info() != Eigen::Success) return false;
+    const MatK Linv = llt.matrixL().solve(MatK::Identity(P.k, P.k));
+    if (F.cols() == 0) {
+      w = Linv;
+      return w.allFinite();
+    }
+    const MatKF U = Linv * F;
+    Eigen::JacobiSVD<MatKF> svd(U, Eigen::ComputeFullU);
+    const auto& sv = svd.singularValues();
+    w = svd.matrixU().transpose();
+    for (int i = 0; i < P.k; ++i) {
+      const double si = i < sv.size() ? sv[i] : 0.0;
+      w.row(i) /= std::sqrt(1.0 + si * si);
+    }
+    w = (w * Linv).eval();
+    return w.allFinite();
   }
   bool set_full(const Problem& P, const MatKF& F) {
     full = true;
@@ -491,6 +526,18 @@ MatKF covariance_factor(const Problem& P, const ModelParameters& mp,
   return F;
 }
 
+// D + R at (x, a): the measurement variances and the model error of Eq. 29
+// linearized with the model values f_j = h B (r_j + s_j a) of C11..C55.
+MatK base_covariance(const Problem& P, const ModelParameters& mp, double x, double a) {
+  Eigen::Matrix<double, 6, 1> f;
+  const double h = scale_h(P, x);
+  for (int j = 0; j < 6; ++j) f[j] = h * mp.modulus(static_cast<Modulus>(j), x, a);
+  const Eigen::Matrix<double, 6, 6> Ra = f.asDiagonal() * P.R6 * f.asDiagonal();
+  MatK B = P.T * Ra * P.T.transpose();
+  for (int i = 0; i < P.k; ++i) B(i, i) += P.sigma[i] * P.sigma[i];
+  return 0.5 * (B + B.transpose());
+}
+
 struct FitOutcome {
   double x = 0, a = 0, chi2 = 0;
   Eigen::Matrix2d H = Eigen::Matrix2d::Zero();  // whitened J^T J at the estimate
@@ -512,14 +559,18 @@ FitOutcome fit(const Problem& P, const ModelParameters& mp,
   W.set_diagonal(P);
   bool conv = false;
   out.iterations = levenberg_marquardt(P, W, x, a, max_it, tol, conv);
-  if (cov_sqrt || P.sigma_lnc > 0 || P.sigma_lnrho > 0) {
+  if (cov_sqrt || P.sigma_lnc > 0 || P.sigma_lnrho > 0 || P.has_R) {
+    auto whiten = [&]() {
+      const MatKF F = covariance_factor(P, mp, cov_sqrt, x, a);
+      return P.has_R ? W.set_full(P, F, base_covariance(P, mp, x, a)) : W.set_full(P, F);
+    };
     for (int outer = 0; outer < 20; ++outer) {
-      if (!W.set_full(P, covariance_factor(P, mp, cov_sqrt, x, a))) return out;
+      if (!whiten()) return out;
       const double x0 = x, a0 = a;
       out.iterations += levenberg_marquardt(P, W, x, a, max_it, tol, conv);
       if (std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10) break;
     }
-    if (!W.set_full(P, covariance_factor(P, mp, cov_sqrt, x, a))) return out;
+    if (!whiten()) return out;
   }
   VecK e;
   MatK2 J;
@@ -555,6 +606,11 @@ Inverter::Inverter(const Calibration& calibration, const InverseOptions& options
   cov_.setZero();
   cov_sqrt_.setZero();
   use_cov_ = opt_.propagate_calibration && cal_.covariance.has_value();
+  use_model_error_ = opt_.model_error && cal_.model_error.has_value();
+  if (use_model_error_) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(cal_.model_error->matrix);
+    model_error_sqrt_ = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+  }
   if (use_cov_) {
     cov_ = *cal_.covariance;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> es(cov_);
@@ -602,13 +658,34 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   P.a_lo = opt_.ac_lower;
   P.a_hi = opt_.ac_upper;
   set_model(P, cal_.params);
+  P.has_R = use_model_error_;
+  if (P.has_R) {
+    P.R6 = cal_.model_error->matrix;
+    P.T.setZero(P.k, 6);
+    for (int i = 0; i < P.k; ++i) {
+      if (P.id[i] == Modulus::K) {
+        // K = Eq. 23 of C11..C23: its model error is that combination of theirs.
+        static constexpr double kW[6] = {1.0 / 9, 2.0 / 9, 4.0 / 9, 2.0 / 9, 0.0, 0.0};  // Eq. 23
+        for (int j = 0; j < 6; ++j) P.T(i, j) = kW[j];
+      } else {
+        P.T(i, static_cast<int>(P.id[i])) = 1.0;
+      }
+    }
+  }
+  for (int i = 0; i < P.k; ++i) {
+    const double rii = P.has_R ? P.T.row(i) * P.R6 * P.T.row(i).transpose() : 0.0;
+    P.sigma0[i] = std::sqrt(P.sigma[i] * P.sigma[i] + rii * P.y[i] * P.y[i]);
+  }
   if (P.k == 0) {
     res.status = InverseStatus::kFailed;
     res.message = "no modulus given";
     return res;
   }
   for (int i = 0; i < P.k; ++i) {
-    if (!(P.y[i] > 0 && std::isfinite(P.y[i]) && P.sigma[i] > 0 && std::isfinite(P.sigma[i]))) {
+    // sigma = 0 (no noise beyond the model error) is allowed when the model
+    // error gives the modulus a variance of its own.
+    if (!(P.y[i] > 0 && std::isfinite(P.y[i]) && P.sigma[i] >= 0 && std::isfinite(P.sigma[i]) &&
+          P.sigma0[i] > 0)) {
       res.status = InverseStatus::kFailed;
       res.message = std::string("invalid value or sigma of ") + name(P.id[i]);
       return res;
@@ -736,6 +813,18 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
       const double fr = 1 + P.sigma_lnrho * gsl_ran_gaussian(rng.get(), 1.0);
       for (int i = 0; i < P.k; ++i)
         Q.y[i] = fhat[i] * fc * (P.rho_mask[i] > 0 ? fr : 1.0) + P.sigma[i] * gsl_ran_gaussian(rng.get(), 1.0);
+      if (P.has_R) {
+        // One correlated model-error draw of C11..C55 for the state, relative to the fitted model.
+        Eigen::Matrix<double, 6, 1> xi, f6;
+        for (int j = 0; j < 6; ++j) {
+          xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
+          f6[j] = scale_h(P, F.x) * cal_.params.modulus(static_cast<Modulus>(j), F.x, P.fit_ac ? F.a : 0.0);
+        }
+        const Eigen::Matrix<double, 6, 1> d = f6.cwiseProduct(model_error_sqrt_ * xi);
+        for (int i = 0; i < P.k; ++i) Q.y[i] += P.T.row(i).dot(d);
+      }
+      Q.has_R = false;
+      Q.sigma = P.sigma0;
       double phi_s = 0;
       if (have_phi) {
         do {

@@ -211,6 +211,68 @@ void check_covariance(const Reader& rd, const CovMatrix& M) {
   }
 }
 
+
+// "model_error": {"order": [C11 ...], "matrix": 6 x 6, "method": ..., "rows": N}.
+ModelErrorCovariance parse_model_error(const Reader& rd, const json& v) {
+  if (!v.is_object()) rd.fail("model_error", "expected null or an object {order, matrix, method, rows}");
+  rd.only_keys(v, "model_error", {"order", "matrix", "method", "rows"});
+  ModelErrorCovariance me;
+  me.method = rd.string(v, "method", "model_error");
+  if (me.method != "training-residuals" && me.method != "leave-one-friction-out")
+    rd.fail("model_error.method", "'" + me.method + "' is not training-residuals or leave-one-friction-out");
+  if (v.contains("rows")) me.n_rows = rd.count_or_null(v, "rows", "model_error");
+  const json& order = rd.member(v, "order", "model_error");
+  if (!order.is_array() || order.size() != kNumTIModuli)
+    rd.fail("model_error.order", "expected an array of the 6 moduli C11 C22 C12 C23 C44 C55");
+  std::array<int, kNumTIModuli> idx{};
+  for (std::size_t i = 0; i < kNumTIModuli; ++i) {
+    if (!order[i].is_string()) rd.fail("model_error.order", "entries must be strings");
+    const std::string nm = order[i].get<std::string>();
+    int k = -1;
+    for (std::size_t q = 0; q < kNumTIModuli; ++q)
+      if (nm == kModulusNames[q]) k = static_cast<int>(q);
+    if (k < 0) rd.fail("model_error.order", "unknown modulus '" + nm + "' (K is not stored: it follows from Eq. 23)");
+    for (std::size_t q = 0; q < i; ++q)
+      if (idx[q] == k) rd.fail("model_error.order", "modulus '" + nm + "' twice");
+    idx[i] = k;
+  }
+  const json& mat = rd.member(v, "matrix", "model_error");
+  if (!mat.is_array() || mat.size() != kNumTIModuli) rd.fail("model_error.matrix", "expected a 6 x 6 array");
+  Eigen::Matrix<double, 6, 6> M;
+  for (std::size_t i = 0; i < kNumTIModuli; ++i) {
+    if (!mat[i].is_array() || mat[i].size() != kNumTIModuli)
+      rd.fail("model_error.matrix", "row " + std::to_string(i) + " is not an array of 6 numbers");
+    for (std::size_t k = 0; k < kNumTIModuli; ++k)
+      M(idx[i], idx[k]) = rd.as_number(mat[i][k], "model_error.matrix[" + std::to_string(i) + "][" +
+                                                       std::to_string(k) + "]");
+  }
+  for (int i = 0; i < 6; ++i) {
+    if (M(i, i) < 0) rd.fail("model_error.matrix", std::string("negative variance of ") + kModulusNames[i]);
+    for (int k = 0; k < 6; ++k) {
+      const double sc = std::sqrt(std::abs(M(i, i) * M(k, k)));
+      if (std::abs(M(i, k) - M(k, i)) > kSymmetryTol * std::max(sc, 1e-300))
+        rd.fail("model_error.matrix", std::string("not symmetric: entries (") + kModulusNames[i] + ", " +
+                                          kModulusNames[k] + ") and (" + kModulusNames[k] + ", " +
+                                          kModulusNames[i] + ") differ");
+      if (sc == 0 && M(i, k) != 0)
+        rd.fail("model_error.matrix", std::string("entry (") + kModulusNames[i] + ", " + kModulusNames[k] +
+                                          ") is non-zero although a variance is zero");
+    }
+  }
+  // Positive semi-definite on the correlation scale (a modulus left out of the
+  // fit has a zero row and column).
+  Eigen::Matrix<double, 6, 6> R = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k)
+      if (M(i, i) > 0 && M(k, k) > 0) R(i, k) = 0.5 * (M(i, k) + M(k, i)) / std::sqrt(M(i, i) * M(k, k));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(R);
+  if (es.eigenvalues()[0] < -kEigenvalueTol)
+    rd.fail("model_error.matrix", "not positive semi-definite: the correlation matrix has eigenvalue " +
+                                      std::to_string(es.eigenvalues()[0]));
+  me.matrix = 0.5 * (M + M.transpose());
+  return me;
+}
+
 }  // namespace
 
 Calibration parse_calibration(const std::string& text, const std::string& path) {
@@ -228,7 +290,7 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   if (!guard.duplicate.empty()) rd.fail(guard.duplicate, "appears twice");
   if (!j.is_object()) rd.fail("(top level)", "expected a JSON object");
   rd.only_keys(j, "", {"schema", "shape", "alpha_t", "estar_definition", "n", "m", "r", "s",
-                       "covariance", "fit", "published", "provenance"});
+                       "covariance", "model_error", "fit", "published", "provenance"});
   const std::string schema = rd.string(j, "schema");
   if (schema != kCalibrationSchema)
     rd.fail("schema", "'" + schema + "' is not " + kCalibrationSchema + " (unknown schema)");
@@ -283,6 +345,8 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
     check_covariance(rd, M);
     c.covariance = 0.5 * (M + M.transpose());  // exactly symmetric for downstream Cholesky/LDLT
   }
+
+  if (j.contains("model_error") && !j["model_error"].is_null()) c.model_error = parse_model_error(rd, j["model_error"]);
 
   const json& f = rd.member(j, "fit", "");
   if (!f.is_object()) rd.fail("fit", "expected an object");
@@ -358,6 +422,22 @@ std::string calibration_to_json(const Calibration& c) {
     j["covariance"] = cov;
   } else {
     j["covariance"] = nullptr;
+  }
+  if (c.model_error) {
+    json me;
+    std::vector<std::string> order;
+    for (std::size_t i = 0; i < kNumTIModuli; ++i) order.emplace_back(kModulusNames[i]);
+    me["order"] = order;
+    json mat = json::array();
+    for (int i = 0; i < 6; ++i) {
+      json row = json::array();
+      for (int k = 0; k < 6; ++k) row.push_back(c.model_error->matrix(i, k));
+      mat.push_back(row);
+    }
+    me["matrix"] = mat;
+    me["method"] = c.model_error->method;
+    me["rows"] = c.model_error->n_rows;
+    j["model_error"] = me;
   }
   json f;
   f["method"] = c.fit.method;

@@ -78,14 +78,26 @@ TEST(CalibrateOptions, RejectsWhatCannotRun) {
   CalibrateOptions o = tiny(temp_dir("opts"));
   o.validate();
   {
+    // Polyhedral shapes run (dodecahedra of data/shapes), monodisperse only.
     CalibrateOptions b = o;
     b.shape = "dodecahedron";
+    b.validate();
+    b.scene.polydispersity = 0.2;
     try {
       b.validate();
-      FAIL() << "unsupported shape accepted";
+      FAIL() << "polydisperse polyhedra accepted";
     } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("only 'sphere'"), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("dodecahedron"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("spheres only"), std::string::npos) << e.what();
+    }
+  }
+  {
+    CalibrateOptions b = o;
+    b.shape = "blob";
+    try {
+      b.validate();
+      FAIL() << "unknown shape accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("blob"), std::string::npos) << e.what();
     }
   }
   auto rejects = [&](auto change, const char* what) {
@@ -204,9 +216,9 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
 }
 
 TEST(CalibrateCli, UnsupportedShapeAndHelp) {
-  const auto bad = test::run_exe("calibrate --shape cube --out " + temp_dir("cli"));
+  const auto bad = test::run_exe("calibrate --shape blob --out " + temp_dir("cli"));
   EXPECT_EQ(bad.status, 2) << bad.err;
-  EXPECT_NE(bad.err.find("only 'sphere'"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("blob"), std::string::npos) << bad.err;
   const auto help = test::run_exe("calibrate --help");
   EXPECT_EQ(help.status, 0);
   for (const char* word : {"--preset", "--holdout", "--jobs", "--frictions", "resumes", "trajectory-mu"})

@@ -1,5 +1,5 @@
 polyelastic_test(inverse
-  SOURCES test_inverse.cpp test_measurements.cpp test_cli.cpp test_lab.cpp
+  SOURCES test_inverse.cpp test_measurements.cpp test_cli.cpp test_lab.cpp test_model_error.cpp
   DEPS polyelastic::inverse GSL::gsl)
 # test_cli.cpp runs the real executable.
 add_dependencies(test_inverse polyelastic)

@@ -26,6 +26,8 @@ enum class SigmaSource {
   kGiven,        ///< ValidateOptions::sigma_rel (--sigma-rel), the same for every modulus
   kCalibration,  ///< the calibration's provenance "sigma_rel" (recorded by `polyelastic fit`)
   kResiduals,    ///< estimated from the forward prediction residuals of the pre-peak rows
+  kModelError,   ///< the calibration's model-error covariance (correlated); sigma_rel is then the
+                 ///< measurement part on top of it (0 unless --sigma-rel)
 };
 const char* to_string(SigmaSource s);
 
@@ -37,6 +39,10 @@ struct ValidateOptions {
   /// Add the calibration covariance to the data covariance in the inversion
   /// (InverseOptions::propagate_calibration).
   bool propagate_calibration = true;
+  /// Use the calibration's model-error covariance (when it has one) as the
+  /// rows' error, correlated across moduli (docs/validate.md); false = the
+  /// per-modulus independent sigmas of before.
+  bool model_error = true;
   double confidence = 0.95;  ///< two-sided level of the intervals whose coverage is reported
   /// When set, the calibration must hold for this alpha_t (and so must every
   /// trajectory that states one); the calibration's alpha_t is checked against
@@ -94,6 +100,9 @@ struct ValidateSummary {
   std::array<double, kNumTIModuli> sigma_rel{}; ///< sigma used per modulus (C11..C55)
   SigmaSource sigma_source = SigmaSource::kResiduals;
   bool calibration_propagated = false;  ///< calibration covariance entered the intervals
+  bool model_error_used = false;        ///< the calibration's model-error covariance entered V
+  std::string model_error_method;       ///< its method, when used
+  std::array<double, kNumTIModuli> model_error_sd{};  ///< sqrt of its diagonal (relative)
   double confidence = 0.95;
   /// Per modulus (kModulusNames order, K last): forward errors.
   std::array<ErrorStats, kNumModuli> pre_peak_error{}, post_peak_error{};

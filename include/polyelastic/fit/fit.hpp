@@ -30,6 +30,24 @@
 // construction and the covariance is the Gauss-Newton inverse with the
 // estimated sigmas, which is what "scaled by the residual variance" means for
 // a fit with several variance components.
+//
+// Model error. The misfit of Eq. 29 is not measurement noise: the residuals
+// of one row are strongly correlated across the moduli (one state's fabric
+// beyond a_c moves all of them), and the states of a friction the fit has
+// not seen differ systematically. The calibration therefore carries the 6 x 6
+// covariance of the relative residual of one state, R (ModelErrorCovariance),
+// which the inverter adds to the data covariance. TrainingResiduals estimates
+//   R_jk = sum_i e_ij e_ik / sqrt((N - H_j)(N - H_k)),
+// e_ij = (C_obs - C_model)/C_model, H_j the leverage sums above: the diagonal
+// is exactly sigma_j^2, the off-diagonal the same degrees-of-freedom
+// correction (the seemingly-unrelated-regressions estimator of the
+// cross-equation covariance). LeaveOneFrictionOut refits without each friction
+// in turn and takes the second moment (about 0, so that a bias counts) of the
+// relative errors of the predictions for the rows left out: an out-of-sample
+// estimate that contains the variation between frictions, the situation of
+// inverting a state of a friction outside the fit. The fold fit's parameter
+// uncertainty G Sigma_fold G^T (G the relative gradients) is subtracted from
+// each row's e e^T, as its counterpart of the leverage correction.
 #include <array>
 #include <cstddef>
 #include <optional>
@@ -43,6 +61,12 @@
 namespace polyelastic {
 
 enum class FitMethod { Joint, TwoStage };
+/// How the model-error covariance of Eq. 29 (Calibration::model_error) is estimated.
+enum class ModelErrorMethod {
+  None,                 ///< not estimated (the calibration carries none)
+  TrainingResiduals,    ///< from the fit's own residuals, dof-corrected (default)
+  LeaveOneFrictionOut,  ///< from predictions of each friction by a fit to the others
+};
 enum class FitLoss { None, Huber, Cauchy };
 enum class RowSelection {
   PrePeak,    ///< rows up to and including the maximum of q_over_p, per file (default)
@@ -53,6 +77,9 @@ enum class RowSelection {
 const char* to_string(FitMethod m);
 const char* to_string(FitLoss l);
 const char* to_string(RowSelection s);
+const char* to_string(ModelErrorMethod m);
+/// "none" | "residuals" | "lofo"; ConfigError otherwise.
+ModelErrorMethod model_error_method_from_string(const std::string& s);
 /// "joint" | "two-stage", "none" | "huber" | "cauchy"; ConfigError otherwise.
 FitMethod fit_method_from_string(const std::string& s);
 FitLoss fit_loss_from_string(const std::string& s);
@@ -78,6 +105,8 @@ struct FitOptions {
   /// alpha_t the calibration is for; nullopt = taken from the files' metadata.
   /// When both are present they must agree (1e-9).
   std::optional<double> alpha_t;
+  /// Model-error covariance carried in the calibration (see "Model error" above).
+  ModelErrorMethod model_error = ModelErrorMethod::TrainingResiduals;
   int max_iterations = 200;   ///< Ceres iterations per solve
   int max_reweightings = 50;  ///< outer IRLS / variance-estimation iterations
   /// Recorded in the calibration's provenance (the command that ran the fit).
@@ -127,6 +156,13 @@ struct FitSummary {
   /// Largest |K_file - K_Eq23(C)| / K_Eq23 over the used rows: K is never
   /// fitted (see above), this only tells whether the file's K is Eq. 23's.
   double k_column_max_rel_dev = 0;
+  /// The model-error covariance written to the calibration (relative, C11..C55),
+  /// when estimated; for leave-one-friction-out also the folds' frictions.
+  std::optional<ModelErrorCovariance> model_error;
+  std::vector<double> lofo_frictions;
+  /// Leave-one-friction-out: mean relative prediction error per fold and modulus
+  /// (the between-friction bias), in the order of lofo_frictions.
+  std::vector<std::array<double, 6>> lofo_mean_error;
 };
 
 /// Fits Eq. 29 to the selected rows of all trajectories jointly (Ceres, or the

@@ -125,6 +125,13 @@ struct InverseOptions {
   /// Add the calibration covariance to the data covariance (linearized,
   /// V = D + J_p Sigma_p J_p^T); has no effect when the calibration has none.
   bool propagate_calibration = true;
+  /// Add the calibration's model-error covariance (Calibration::model_error,
+  /// the correlated misfit of Eq. 29 estimated by the fit) to the data
+  /// covariance: V = D_meas + R_model + J_p Sigma_p J_p^T, R_model =
+  /// diag(f) R diag(f) with f the model moduli. No effect when the
+  /// calibration has none. With it, a modulus' sigma may be 0 (a measurement
+  /// whose only error is the model's, as in validation on simulations).
+  bool model_error = true;
   /// 0: linearized uncertainty. N > 0: N Monte-Carlo resamples of the data
   /// (and of the calibration parameters when propagated) per measurement.
   int monte_carlo_samples = 0;
@@ -210,6 +217,8 @@ class Inverter {
 
   /// True when the calibration covariance enters the uncertainties.
   bool propagates_calibration() const { return use_cov_; }
+  /// True when the calibration's model-error covariance enters V.
+  bool uses_model_error() const { return use_model_error_; }
   const Calibration& calibration() const { return cal_; }
   const InverseOptions& options() const { return opt_; }
   /// Lower bound of Phi Z_c: where K = E*(n + m x) vanishes (-n/m), or 0.
@@ -219,6 +228,8 @@ class Inverter {
   Calibration cal_;
   InverseOptions opt_;
   bool use_cov_ = false;
+  bool use_model_error_ = false;
+  Eigen::Matrix<double, 6, 6> model_error_sqrt_ = Eigen::Matrix<double, 6, 6>::Zero();
   double x_lo_ = 0;
   double z_ = 1.96;  ///< two-sided normal quantile of the confidence level
   Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> cov_;

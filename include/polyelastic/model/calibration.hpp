@@ -28,6 +28,20 @@ struct FitDiagnostics {
   std::string loss = "none";              ///< robust loss used
 };
 
+/// Model-error covariance of Eq. 29 (optional "model_error" in the file): the
+/// covariance of the relative misfit e_j = (C_j - C_j,model) / C_j,model of
+/// one state, C11 C22 C12 C23 C44 C55 in that order, between moduli of the
+/// SAME state (states are independent). The fit estimates it from its
+/// residuals (docs/calibrate.md, "Model error"); the inverter adds
+/// diag(f) matrix diag(f) to the data covariance (docs/inverse.md).
+struct ModelErrorCovariance {
+  Eigen::Matrix<double, 6, 6> matrix = Eigen::Matrix<double, 6, 6>::Zero();
+  /// "training-residuals" (in-sample, dof-corrected) or "leave-one-friction-out"
+  /// (out-of-sample predictions of each friction from the others).
+  std::string method = "training-residuals";
+  int n_rows = 0;  ///< states it was estimated from (0 = unknown)
+};
+
 struct Calibration {
   std::string shape;                    ///< "sphere", "dodecahedron", ...
   double alpha_t = 0.8;                 ///< k_t / k_n the parameters hold for
@@ -37,6 +51,9 @@ struct Calibration {
   /// unknown (published values, EMT).
   std::optional<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> covariance;
   FitDiagnostics fit;
+  /// Correlated model error of Eq. 29; nullopt when unknown (files without the
+  /// key, published values, EMT).
+  std::optional<ModelErrorCovariance> model_error;
   bool published = false;               ///< values copied from a publication
   std::string provenance_json = "{}";   ///< free-form JSON object (source, command, date, ...)
 };
@@ -51,7 +68,9 @@ struct Calibration {
 /// 14 x 14 in a permutation of parameter_names(), not symmetric, or not
 /// positive SEMI-definite. Semi-definite is accepted on purpose: a fit with
 /// the consistency constraints or with parameters held fixed has an exactly
-/// singular covariance (see check_covariance in calibration.cpp).
+/// singular covariance (see check_covariance in calibration.cpp). The optional
+/// "model_error" must be 6 x 6 over C11..C55 (any order), symmetric, positive
+/// semi-definite, with a known method; files without it read as before.
 Calibration read_calibration(const std::string& path);
 /// Same from JSON text (path used in messages).
 Calibration parse_calibration(const std::string& text, const std::string& path);

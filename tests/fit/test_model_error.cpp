@@ -1,0 +1,147 @@
+// The fit's model-error covariance (fit.hpp, "Model error"): recovered from
+// residuals with a known correlated relative scatter; its diagonal is the
+// dof-corrected sigma_j^2 exactly; leave-one-friction-out sees a variation
+// between frictions that the in-sample residuals hide.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Cholesky>
+
+#include "polyelastic/common/error.hpp"
+#include "polyelastic/fit/fit.hpp"
+#include "polyelastic/model/calibration.hpp"
+#include "synthetic.hpp"
+
+using namespace polyelastic;
+
+namespace {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+Mat6 known_model_error() {
+  const double sd[6] = {0.02, 0.04, 0.08, 0.06, 0.05, 0.04};
+  const double l[6] = {0.3, 0.95, -0.8, 0.2, 0.92, 0.95};  // one-factor correlation l_j l_k
+  Mat6 R;
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 6; ++k) R(j, k) = sd[j] * sd[k] * (j == k ? 1.0 : l[j] * l[k]);
+  return R;
+}
+
+// Noiseless synthetic paths, then C_j *= 1 + (L xi)_j per row (R = L L^T);
+// `tilt` scales the a_c dependence per friction: C_j *= 1 + tilt (mu - 0.3) s_j a_c / (r_j + s_j a_c)
+// is a friction-dependent s_ij, the between-friction variation Eq. 29 does not have.
+std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, double tilt = 0) {
+  const ModelParameters p = synthetic::consistent_dodecahedra();
+  std::array<double, 6> zero{};
+  auto trajs = synthetic::make_campaign(p, synthetic::campaign_paths(n_pre, 0, 0.0), zero, seed);
+  const Mat6 L = Eigen::LLT<Mat6>(R).matrixL();
+  synthetic::Rng rng(seed + 17);
+  for (auto& t : trajs) {
+    const double mu = *t.meta_number("mu");
+    for (auto& r : t.rows) {
+      Eigen::Matrix<double, 6, 1> xi;
+      for (int j = 0; j < 6; ++j) xi[j] = rng.gauss();
+      const Eigen::Matrix<double, 6, 1> e = L * xi;
+      double* c[6] = {&r.C11, &r.C22, &r.C12, &r.C23, &r.C44, &r.C55};
+      const auto rr = p.r.as_array(), ss = p.s.as_array();
+      for (int j = 0; j < 6; ++j) {
+        const double g = rr[static_cast<std::size_t>(j)] + ss[static_cast<std::size_t>(j)] * r.ac;
+        *c[j] *= (1 + e[j]) * (1 + tilt * (mu - 0.3) * ss[static_cast<std::size_t>(j)] * r.ac / g);
+      }
+      r.K = (r.C11 + 2 * r.C22 + 4 * r.C12 + 2 * r.C23) / 9;
+    }
+  }
+  return trajs;
+}
+
+}  // namespace
+
+// 4 paths x 100 rows = 400 rows. Sampling sd of a variance estimate:
+// sqrt(2/400) = 7 % relative; of a correlation rho: (1 - rho^2)/sqrt(400).
+// Bands at 4 sd.
+TEST(FitModelError, RecoversKnownCorrelatedResidualCovariance) {
+  const Mat6 R = known_model_error();
+  FitOptions o;
+  FitSummary s;
+  const Calibration c = fit_calibration(campaign(R, 100, 4242), o, &s);
+  ASSERT_TRUE(c.model_error.has_value());
+  EXPECT_EQ(c.model_error->method, "training-residuals");
+  EXPECT_EQ(c.model_error->n_rows, 400);
+  const Mat6& E = c.model_error->matrix;
+  for (int j = 0; j < 6; ++j) {
+    EXPECT_NEAR(E(j, j) / R(j, j), 1.0, 4 * std::sqrt(2.0 / 400)) << kModulusNames[j];
+    for (int k = j + 1; k < 6; ++k) {
+      const double rho = R(j, k) / std::sqrt(R(j, j) * R(k, k));
+      const double est = E(j, k) / std::sqrt(E(j, j) * E(k, k));
+      EXPECT_NEAR(est, rho, 4 * (1 - rho * rho) / std::sqrt(400.0) + 0.01)
+          << kModulusNames[j] << "-" << kModulusNames[k];
+    }
+  }
+}
+
+// The diagonal is the fit's own sigma_j^2: the same residuals and the same
+// leverage correction RSS_j / (N - H_j), also with few rows where the
+// correction is large (20 rows, 12 free parameters).
+TEST(FitModelError, DiagonalIsTheDofCorrectedSigma) {
+  FitOptions o;
+  FitSummary s;
+  const Calibration c = fit_calibration(campaign(known_model_error(), 5, 99), o, &s);
+  ASSERT_TRUE(c.model_error.has_value());
+  for (int j = 0; j < 6; ++j)
+    EXPECT_NEAR(c.model_error->matrix(j, j), s.sigma_rel[static_cast<std::size_t>(j)] *
+                                                 s.sigma_rel[static_cast<std::size_t>(j)],
+                1e-12 * c.model_error->matrix(j, j))
+        << kModulusNames[j];
+}
+
+// Without any friction effect, leave-one-friction-out estimates the same
+// scatter (out-of-sample errors less the folds' parameter part); with a
+// friction-dependent s_ij, it is larger than the in-sample estimate, whose fit
+// absorbs the average. The folds' mean errors show the sign change with mu.
+TEST(FitModelError, LeaveOneFrictionOutSeesBetweenFrictionVariation) {
+  const Mat6 R = known_model_error();
+  FitOptions o;
+  o.model_error = ModelErrorMethod::LeaveOneFrictionOut;
+  FitSummary s;
+  const Calibration c = fit_calibration(campaign(R, 100, 4242), o, &s);
+  ASSERT_TRUE(c.model_error.has_value());
+  EXPECT_EQ(c.model_error->method, "leave-one-friction-out");
+  ASSERT_EQ(s.lofo_frictions.size(), 4u);
+  for (int j = 0; j < 6; ++j)
+    EXPECT_NEAR(c.model_error->matrix(j, j) / R(j, j), 1.0, 4 * std::sqrt(2.0 / 400) + 0.05) << kModulusNames[j];
+
+  const auto tilted = campaign(R, 100, 4242, 1.0);
+  FitOptions in;
+  const Calibration ci = fit_calibration(tilted, in);
+  FitSummary st;
+  const Calibration cl = fit_calibration(tilted, o, &st);
+  const int c11 = 0;  // s11 a_c / g11 is the largest tilt
+  std::printf("tilted: C11 model-error sd in-sample %.4f, leave-one-friction-out %.4f (noise %.4f)\n",
+              std::sqrt(ci.model_error->matrix(c11, c11)), std::sqrt(cl.model_error->matrix(c11, c11)),
+              std::sqrt(R(c11, c11)));
+  EXPECT_GT(cl.model_error->matrix(c11, c11), 1.2 * ci.model_error->matrix(c11, c11));
+  EXPECT_LT(st.lofo_mean_error.front()[c11] * st.lofo_mean_error.back()[c11], 0.0);
+}
+
+TEST(FitModelError, LeaveOneFrictionOutNeedsThreeFrictions) {
+  auto trajs = campaign(known_model_error(), 20, 5);
+  trajs.resize(2);
+  FitOptions o;
+  o.model_error = ModelErrorMethod::LeaveOneFrictionOut;
+  EXPECT_THROW(fit_calibration(trajs, o), InputError);
+}
+
+TEST(FitModelError, RoundTripsThroughTheCalibrationFile) {
+  FitOptions o;
+  const Calibration c = fit_calibration(campaign(known_model_error(), 20, 5), o);
+  const Calibration back = parse_calibration(calibration_to_json(c), "mem");
+  ASSERT_TRUE(back.model_error.has_value());
+  EXPECT_EQ(back.model_error->n_rows, c.model_error->n_rows);
+  EXPECT_TRUE(back.model_error->matrix == c.model_error->matrix);
+  o.model_error = ModelErrorMethod::None;
+  const Calibration n = fit_calibration(campaign(known_model_error(), 20, 5), o);
+  EXPECT_FALSE(n.model_error.has_value());
+  EXPECT_EQ(calibration_to_json(n).find("model_error\": {"), std::string::npos);
+}

@@ -1,0 +1,162 @@
+// Model error of Eq. 29 as a correlated covariance in the inverter
+// (V = D_meas + R_model + J_p Sigma_p J_p^T, docs/inverse.md): a synthetic
+// case whose moduli scatter about Eq. 29 with a known, strongly correlated
+// relative covariance R (shaped like the residuals of the quick sphere
+// campaign: C22, C44, C55 moving together, C12 against them). The intervals
+// computed with R cover the truth at the nominal rate; with only the diagonal
+// of R (the same marginal sigmas, treated as independent) they do not.
+#include <cmath>
+#include <memory>
+
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+
+#include "polyelastic/inverse/inverse.hpp"
+#include "test_support.hpp"
+
+using namespace polyelastic;
+
+namespace {
+
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+// One-factor correlation: corr_jk = l_j l_k (j != k), positive definite for
+// |l_j| < 1. Loadings give C22-C44 0.87, C22-C55 0.90, C44-C55 0.87,
+// C12-C22 -0.76, C12-C44 -0.74, close to the quick campaign's residuals.
+Mat6 correlated_model_error(double scale) {
+  const double sd[6] = {0.03, 0.06, 0.15, 0.12, 0.10, 0.07};
+  const double l[6] = {0.3, 0.95, -0.8, 0.2, 0.92, 0.95};
+  Mat6 R;
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 6; ++k) R(j, k) = scale * scale * sd[j] * sd[k] * (j == k ? 1.0 : l[j] * l[k]);
+  return R;
+}
+
+struct Coverage {
+  int n = 0, zc = 0, ac = 0, failed = 0;
+  double chi2 = 0;
+};
+
+bool covers(const Estimate& e, double truth) { return e.available && e.lower <= truth && truth <= e.upper; }
+
+// States drawn as in the round-trip test; moduli C_j = f_j (1 + (L xi)_j), R = L L^T.
+Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_used, int N, unsigned long seed,
+             int mc_samples = 0) {
+  Calibration cal = truth_cal;
+  cal.published = false;
+  cal.model_error = ModelErrorCovariance{R_used, "training-residuals", 1000};
+  InverseOptions opt;
+  opt.monte_carlo_samples = mc_samples;
+  const Inverter inv(cal, opt);
+  EXPECT_TRUE(inv.uses_model_error());
+  const Mat6 L = Eigen::LLT<Mat6>(R_true).matrixL();
+  std::unique_ptr<gsl_rng, void (*)(gsl_rng*)> rng(gsl_rng_alloc(gsl_rng_mt19937), gsl_rng_free);
+  gsl_rng_set(rng.get(), seed);
+  Coverage c;
+  for (int t = 0; t < N; ++t) {
+    const double x = gsl_ran_flat(rng.get(), 4.0, 8.0);
+    const double a = gsl_ran_flat(rng.get(), 0.0, 0.4);
+    const double phi = gsl_ran_flat(rng.get(), 0.55, 0.65);
+    Eigen::Matrix<double, 6, 1> xi;
+    for (int j = 0; j < 6; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
+    const Eigen::Matrix<double, 6, 1> e = L * xi;
+    Measurement m;
+    m.id = "t" + std::to_string(t);
+    m.phi = phi;
+    for (int j = 0; j < 6; ++j) {
+      const auto id = static_cast<Modulus>(j);
+      m.set(id, cal.params.modulus(id, x, a) * (1 + e[j]), 0.0);  // no error beyond the model's
+    }
+    const InverseResult r = inv.invert(m, static_cast<std::uint64_t>(t));
+    if (r.status != InverseStatus::kConverged) {
+      ++c.failed;
+      continue;
+    }
+    ++c.n;
+    c.zc += covers(r.zc, x / phi);
+    c.ac += covers(r.ac, a);
+    c.chi2 += r.chi2;
+  }
+  return c;
+}
+
+}  // namespace
+
+// Binomial spread of a 95 % coverage over N = 2000 states: sd = sqrt(0.95 *
+// 0.05 / 2000) = 0.49 %; the band [92.8 %, 97.2 %] is +-4.5 sd (the linearized
+// interval itself is exact only to first order in the 3-15 % errors).
+TEST(ModelError, FullCovarianceCoversAtNominalRateAndDiagonalDoesNot) {
+  const Calibration cal = test::dodecahedra_calibration();
+  const Mat6 R = correlated_model_error(1.0);
+  const int N = 2000;
+  const Coverage full = run(cal, R, R, N, 20261213);
+  const Mat6 D = Mat6(R.diagonal().asDiagonal());
+  const Coverage diag = run(cal, R, D, N, 20261213);  // the same states and draws
+  std::printf("correlated model error, %d states: full R coverage Z_c %.3f a_c %.3f mean chi2 %.2f (dof 4); "
+              "diagonal of R: Z_c %.3f a_c %.3f mean chi2 %.2f\n",
+              N, double(full.zc) / full.n, double(full.ac) / full.n, full.chi2 / full.n, double(diag.zc) / diag.n,
+              double(diag.ac) / diag.n, diag.chi2 / diag.n);
+  ASSERT_EQ(full.failed, 0);
+  ASSERT_EQ(diag.failed, 0);
+  EXPECT_NEAR(double(full.zc) / full.n, 0.95, 0.022);
+  EXPECT_NEAR(double(full.ac) / full.n, 0.95, 0.022);
+  // chi2 ~ chi2_4 when V is right: mean 4, sd of the mean sqrt(8/2000) = 0.063.
+  EXPECT_NEAR(full.chi2 / full.n, 4.0, 0.3);
+  // The diagonal treatment is wrong in shape, not scale: a_c, which the
+  // correlated C22/C44/C55 errors move together, is covered far below 95 %
+  // (more than 10 binomial sd below it).
+  EXPECT_LT(double(diag.ac) / diag.n, 0.95 - 10 * 0.0049);
+}
+
+// The same with errors a tenth as large: the first-order (linearized)
+// intervals are then exact to well within the binomial spread.
+TEST(ModelError, SmallCorrelatedErrorCoversWithinBinomialSpread) {
+  const Calibration cal = test::dodecahedra_calibration();
+  const Mat6 R = correlated_model_error(0.1);
+  const Coverage full = run(cal, R, R, 2000, 777);
+  const Coverage diag = run(cal, R, Mat6(R.diagonal().asDiagonal()), 2000, 777);
+  EXPECT_NEAR(double(full.zc) / full.n, 0.95, 0.016);  // +-3.3 sd
+  EXPECT_NEAR(double(full.ac) / full.n, 0.95, 0.016);
+  EXPECT_LT(double(diag.ac) / diag.n, 0.95 - 10 * 0.0049);
+}
+
+// Monte-Carlo intervals draw the model error from R too.
+TEST(ModelError, MonteCarloDrawsTheModelError) {
+  const Calibration cal = test::dodecahedra_calibration();
+  const Mat6 R = correlated_model_error(0.5);
+  const Coverage mc = run(cal, R, R, 300, 99, 400);
+  ASSERT_EQ(mc.failed, 0);
+  // 300 states: sd of a 95 % coverage 1.26 %; +-4 sd.
+  EXPECT_NEAR(double(mc.zc) / mc.n, 0.95, 0.05);
+  EXPECT_NEAR(double(mc.ac) / mc.n, 0.95, 0.05);
+}
+
+// Zero measurement sigma needs the model error: without it the row is refused.
+TEST(ModelError, ZeroSigmaWithoutModelErrorIsRefused) {
+  const Calibration cal = test::dodecahedra_calibration();
+  const Inverter inv(cal, InverseOptions{});
+  Measurement m = test::exact_measurement(cal.params, 6.0, 0.2);
+  for (int j = 0; j < 6; ++j) m.sigma[static_cast<std::size_t>(j)] = 0.0;
+  const InverseResult r = inv.invert(m);
+  EXPECT_EQ(r.status, InverseStatus::kFailed);
+  EXPECT_NE(r.message.find("invalid value or sigma"), std::string::npos) << r.message;
+}
+
+// K given with C11..C23: its model error is the Eq. 23 combination of theirs,
+// so V is singular without measurement noise on K; with it the row inverts.
+TEST(ModelError, KIsCoveredThroughEq23) {
+  Calibration cal = test::dodecahedra_calibration();
+  cal.model_error = ModelErrorCovariance{correlated_model_error(1.0), "training-residuals", 100};
+  const Inverter inv(cal, InverseOptions{});
+  Measurement m = test::exact_measurement(cal.params, 6.0, 0.2, true);
+  for (int j = 0; j < 6; ++j) m.sigma[static_cast<std::size_t>(j)] = 0.0;
+  m.sigma[static_cast<std::size_t>(Modulus::K)] = 0.01 * m.value[static_cast<std::size_t>(Modulus::K)];
+  const InverseResult r = inv.invert(m);
+  ASSERT_EQ(r.status, InverseStatus::kConverged) << r.message;
+  EXPECT_NEAR(r.phi_zc.value, 6.0, 1e-6);
+  EXPECT_NEAR(r.ac.value, 0.2, 1e-6);
+  EXPECT_EQ(r.dof, 5);
+}
