@@ -38,6 +38,14 @@ std::vector<StabilityCase> stability_cases(int particles) {
   });
   add("near-monodisperse w = 0.02", [](StabilityCase& c) { c.polydispersity = 0.02; });
   add("wide polydisperse w = 0.8", [](StabilityCase& c) { c.polydispersity = 0.8; });
+  // The combination that blew up in an earlier engine (overlap bound at step
+  // 146370, N = 100): softest pressure, widest sizes, frictional compaction.
+  add("soft 1e-2 + w 0.8 + mu 1", [](StabilityCase& c) {
+    c.pressure = 1e-2;
+    c.polydispersity = 0.8;
+    c.mu = 1;
+    c.frictional_compaction = true;
+  });
   return v;
 }
 

@@ -823,8 +823,9 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
         const Eigen::Matrix<double, 6, 1> d = f6.cwiseProduct(model_error_sqrt_ * xi);
         for (int i = 0; i < P.k; ++i) Q.y[i] += P.T.row(i).dot(d);
       }
-      Q.has_R = false;
-      Q.sigma = P.sigma0;
+      // The model error stays in the refit's weights (it is data error, like
+      // sigma): the point estimate is the full-V estimate, and so must each
+      // resample's be, or the spread is that of another, less efficient estimator.
       double phi_s = 0;
       if (have_phi) {
         do {

@@ -83,7 +83,7 @@ TEST(FitModelError, RecoversKnownCorrelatedResidualCovariance) {
 
 // The diagonal is the fit's own sigma_j^2: the same residuals and the same
 // leverage correction RSS_j / (N - H_j), also with few rows where the
-// correction is large (20 rows, 12 free parameters).
+// correction is large (20 rows, 13 free parameters).
 TEST(FitModelError, DiagonalIsTheDofCorrectedSigma) {
   FitOptions o;
   FitSummary s;
@@ -92,7 +92,10 @@ TEST(FitModelError, DiagonalIsTheDofCorrectedSigma) {
   for (int j = 0; j < 6; ++j)
     EXPECT_NEAR(c.model_error->matrix(j, j), s.sigma_rel[static_cast<std::size_t>(j)] *
                                                  s.sigma_rel[static_cast<std::size_t>(j)],
-                1e-12 * c.model_error->matrix(j, j))
+                // sigma_j comes from the last reweighting, whose leverages are one
+                // iterate behind the final ones: equal to the loop's convergence
+                // bound (|d sigma / sigma| < 1e-7, i.e. 2e-7 on sigma^2).
+                3e-7 * c.model_error->matrix(j, j))
         << kModulusNames[j];
 }
 
