@@ -16,6 +16,7 @@
 #include "paper_table1.hpp"
 #include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/farm/farm.hpp"
 #include "polyelastic/fit/fit.hpp"
 
 namespace polyelastic::app {
@@ -45,6 +46,7 @@ struct CalibrateArgs {
   std::string moduli = "linear";
   bool all_rows = false, quiet = false;
   std::string out;
+  std::vector<std::string> from_packings;
 };
 
 std::string command_line(const CalibrateArgs& a) {
@@ -68,6 +70,10 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.moduli != "linear") s << " --moduli " << a.moduli;
   if (a.probe_relax_time > 0) s << " --probe-relax-time " << a.probe_relax_time;
   if (a.all_rows) s << " --all-rows";
+  if (!a.from_packings.empty()) {
+    s << " --from-packings";
+    for (const auto& f : a.from_packings) s << " " << f;
+  }
   s << " --out " << a.out;
   return s.str();
 }
@@ -75,15 +81,20 @@ std::string command_line(const CalibrateArgs& a) {
 // Event lines scroll; the status line (runs, strain per run, ETA) is
 // rewritten in place and cleared before the next event line.
 bool g_status_shown = false;
+// Farmed over R > 1 ranks: event lines carry the rank; only rank 0 shows the
+// status line (of its own runs), the others would overwrite it.
+int g_rank = 0, g_ranks = 1;
 
 void print_progress(const CampaignProgress& p) {
   if (p.event != CampaignProgress::Event::kStatus) {
     if (g_status_shown) std::fprintf(stderr, "\r%-160s\r", "");
     g_status_shown = false;
-    std::fprintf(stderr, "%s\n", p.message.c_str());
+    if (g_ranks > 1) std::fprintf(stderr, "[rank %d/%d] %s\n", g_rank, g_ranks, p.message.c_str());
+    else std::fprintf(stderr, "%s\n", p.message.c_str());
     std::fflush(stderr);
     return;
   }
+  if (g_rank > 0) return;
   g_status_shown = true;
   std::ostringstream s;
   s << "[" << p.runs_done << "/" << p.runs_total << " runs done]";
@@ -139,6 +150,14 @@ void run_calibrate(const CalibrateArgs& a) {
   const Preset pre = campaign_preset(a.preset);
   o.scene = pre.scene;
   o.seeds = a.seeds > 0 ? a.seeds : pre.seeds;
+  if (!a.from_packings.empty()) {
+    if (a.seeds > 0 && a.seeds != static_cast<int>(a.from_packings.size()))
+      throw ConfigError("--seeds " + std::to_string(a.seeds) + " with " + std::to_string(a.from_packings.size()) +
+                        " --from-packings: one packing per seed (leave --seeds out)");
+    if (a.particles > 0) throw ConfigError("--particles with --from-packings: N is the packings'");
+    o.seeds = static_cast<int>(a.from_packings.size());
+    o.from_packings = a.from_packings;
+  }
   if (a.first_seed < 1) throw ConfigError("--first-seed must be >= 1");
   o.first_seed = static_cast<std::uint64_t>(a.first_seed);
   if (a.particles > 0) o.scene.particles = a.particles;
@@ -158,28 +177,64 @@ void run_calibrate(const CalibrateArgs& a) {
   o.cancel = &g_stop;
   o.validate();
 
+  // Started by mpirun / srun: farm the runs over the ranks (MPI is set up here
+  // and finalised when `group` goes); otherwise this process alone.
+  const std::unique_ptr<farm::Group> group = farm::world_group(nullptr, nullptr);
+  o.group = group.get();
+  g_rank = group->rank();
+  g_ranks = group->size();
+
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  const CalibrateSummary s = calibrate(o, a.quiet ? std::function<void(const CampaignProgress&)>{} : print_progress);
+  CalibrateSummary s;
+  try {
+    s = calibrate(o, a.quiet ? std::function<void(const CampaignProgress&)>{} : print_progress);
+  } catch (const std::exception& e) {
+    if (g_ranks == 1) throw;
+    // Other ranks may be waiting in a collective: end them all, with the
+    // status the error would have given one process.
+    const int code = dynamic_cast<const InputError*>(&e) || dynamic_cast<const ConfigError*>(&e) ? 2
+                     : dynamic_cast<const NumericalError*>(&e)                                  ? 3
+                                                                                                : 1;
+    std::fprintf(stderr, "polyelastic calibrate [rank %d/%d]: %s\n", g_rank, g_ranks, e.what());
+    std::fflush(stderr);
+    group->abort(code);
+  }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (!a.quiet && g_status_shown) std::fprintf(stderr, "\n");
+  if (s.rank > 0) {
+    // Rank 0 prints the campaign; the others say what they did.
+    int mine = 0, done = 0;
+    for (std::size_t i = 0; i < s.runs.size(); ++i)
+      if (static_cast<int>(i) % s.ranks == s.rank) {
+        ++mine;
+        done += s.runs[i].status == "done" || s.runs[i].status == "reused";
+      }
+    std::printf("polyelastic calibrate [rank %d/%d]: %d of my %d runs complete; status: %s (%s)\n", s.rank,
+                s.ranks, done, mine, to_string(s.status), s.message.c_str());
+    if (s.status == CampaignStatus::kInterrupted) throw CLI::RuntimeError(130);
+    if (s.status != CampaignStatus::kCompleted) throw NumericalError(s.message);
+    return;
+  }
 
   const CampaignScene& sc = o.scene;
   std::printf("polyelastic calibrate: shape %s, preset %s: N = %d, p/E* = %g, I < %g, alpha_t = %g, "
               "%d instances to eps_q = %g, %d seed(s), moduli %s\n",
-              o.shape.c_str(), o.preset.c_str(), sc.particles, sc.pressure, sc.inertial_number, sc.alpha_t,
-              sc.instances, sc.max_strain, o.seeds, sc.moduli.c_str());
+              o.shape.c_str(), o.preset.c_str(), s.scene.particles, sc.pressure, sc.inertial_number, sc.alpha_t, sc.instances, sc.max_strain, o.seeds, sc.moduli.c_str());
+  if (!o.from_packings.empty())
+    std::printf("packings given (--from-packings, no compaction): %s ...\n", o.from_packings.front().c_str());
+  if (s.ranks > 1)
+    std::printf("farmed over %d MPI ranks (run i on rank i mod %d); rank 0 fits\n", s.ranks, s.ranks);
   std::printf("\n  %-16s %-9s %-12s %5s %8s %9s  %s\n", "run", "role", "status", "rows", "resumed", "wall s",
               "trajectory");
   for (const auto& r : s.runs)
     std::printf("  %-16s %-9s %-12s %5d %8d %9.1f  %s%s%s\n", r.label.c_str(), r.held_out ? "held out" : "fit",
                 r.status.c_str(), r.rows, r.resumed_from, r.wall_seconds, r.trajectory.c_str(),
                 r.message.empty() ? "" : "  ", r.message.c_str());
-  std::printf("\ntime: packings %.1f s (summed), packings + runs %.1f s wall on %d job(s), fit %.1f s, "
+  std::printf("\ntime: packings %.1f s (summed), packings + runs %.1f s wall on %d job(s) per rank, fit %.1f s, "
               "total %.1f s (all calls on this folder: %.1f s)\n",
-              s.packing_seconds, s.simulation_seconds,
-              o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+              s.packing_seconds, s.simulation_seconds, s.jobs,
               s.fit_seconds, s.wall_seconds, s.cumulative_seconds);
   std::printf("status: %s (%s)\n", to_string(s.status), s.message.c_str());
   if (s.status == CampaignStatus::kInterrupted) throw CLI::RuntimeError(130);
@@ -213,7 +268,9 @@ void add_calibrate(CLI::App& app) {
       "linear-response moduli at every instance, then the joint fit of Eq. 29 to the pre-peak rows of\n"
       "the frictions not held out. Writes DIR/calibration.json and DIR/trajectory-mu<mu>-seed<k>.csv\n"
       "(held-out runs included), DIR/campaign.json (scene, runs, times) and DIR/work/ (checkpoints).\n"
-      "Runs go in parallel (--jobs). Interrupted (Ctrl-C, SIGTERM, kill), the same command resumes every\n"
+      "Runs go in parallel (--jobs), and over processes under MPI: mpirun -np R (or srun -n R) polyelastic\n"
+      "calibrate ... gives rank r the packings of seeds r, r+R, ... and the runs r, r+R, ...; rank 0 fits;\n"
+      "the result equals the one-process campaign's. Interrupted (Ctrl-C, SIGTERM, kill), the same command resumes every\n"
       "run from its last checkpoint and ends with the same calibration; finished runs are not redone.\n"
       "Units: d = mean diameter, E* = k_n/d, tau = sqrt(m/k_n). Presets (README, 'calibrate', has the\n"
       "cost here): quick = N 500, 3 seeds, p/E* 1e-4, I < 3e-3, 24 instances to eps_q 0.12;\n"
@@ -253,8 +310,15 @@ void add_calibrate(CLI::App& app) {
                   "Relaxation per strain probe, in tau (--moduli probe; default 100)");
   cmd->add_flag("--all-rows", a->all_rows, "Fit every row (default: rows up to and including the peak of q/p)");
   cmd->add_option("--jobs", a->jobs,
-                  "Runs in parallel, one single-threaded engine each (default 0 = hardware threads)")
+                  "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
+                  "under mpirun/srun with R > 1 ranks: 1 per rank)")
       ->capture_default_str();
+  cmd->add_option("--from-packings", a->from_packings,
+                  "Isotropic sphere packings to start the runs from instead of compacting, one per seed "
+                  "(seeds 1, 2, ... in the order given): polyelastic snapshots or LAMMPS/LIGGGHTS text dumps "
+                  "(ITEM: ATOMS id type x y z radius, lengths in d, at rest). N is theirs; give --pressure "
+                  "p/E* they were made at (it is the runs' lateral stress)")
+      ->expected(1, -1);
   cmd->add_option("--out", a->out, "Campaign folder (created; holding a campaign: resumed)")->required();
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
   cmd->callback([a]() { run_calibrate(*a); });

@@ -78,12 +78,15 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--pressure-tol", o->pressure_tol, "Static criterion: |p/p_target - 1| below this")
       ->capture_default_str();
   cmd->add_option("--max-steps", o->max_steps, "Give up after this many steps")->capture_default_str();
+  cmd->add_option("--state-interval", o->state_interval,
+                  "Time between the rows of DIR/state.csv (and the --vtk frames), in tau")->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,
-                  "VTK XML files (ParaView) of the final packing and its contact-force network in DIR/vtk/ "
-                  "(any EVERY > 0; 0 = none; isotropic compaction writes its final state only)")
+                  "VTK XML files (ParaView): every EVERY state rows (one per --state-interval tau) the running "
+                  "compaction as DIR/vtk/compaction-NNNN-*.vtp with DIR/vtk/compaction-{particles,contacts}.pvd, "
+                  "and the final packing and its contact-force network as DIR/vtk/isotropic-*.vtp (0 = none)")
       ->capture_default_str();
   cmd->add_flag("--json", *json, "Print one JSON object with the result as the last stdout line");
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
@@ -110,7 +113,10 @@ void add_isotropic(CLI::App& sim) {
                      r.ke_ratio, r.unbalanced);
         std::fflush(stderr);
       };
-    const dem::IsotropicSummary s = dem::run_isotropic(*o, progress);
+    interop::VtkSeriesOptions vs;
+    vs.every = std::max(1, *vtk);
+    const dem::IsotropicSummary s =
+        *vtk > 0 ? interop::run_isotropic_with_vtk(*o, vs, progress) : dem::run_isotropic(*o, progress);
     if (!*quiet) std::fprintf(stderr, "\n");
     const auto& m = s.micro;
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
@@ -135,8 +141,9 @@ void add_isotropic(CLI::App& sim) {
     std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
     if (*vtk > 0 && !s.snapshot_path.empty()) {
       const auto e = interop::export_vtk(s.snapshot_path, *out + "/vtk/isotropic");
-      std::printf("vtk           %s, %s, %s\n", e.paths.particles.c_str(), e.paths.contacts.c_str(),
-                  e.paths.cell.c_str());
+      std::printf("vtk           %s, %s, %s; compaction: %s/vtk/compaction-particles.pvd, "
+                  "compaction-contacts.pvd\n",
+                  e.paths.particles.c_str(), e.paths.contacts.c_str(), e.paths.cell.c_str(), out->c_str());
     }
     if (*json) {
       nlohmann::json j;

@@ -16,3 +16,8 @@ target_link_libraries(poly_engine_scene PRIVATE polyelastic::dem polyelastic_war
 # OpenMP: linear response 1 vs 2 threads (branch interop).
 add_executable(bench_scaleout bench_scaleout.cpp)
 target_link_libraries(bench_scaleout PRIVATE polyelastic::probe polyelastic::io benchmark::benchmark polyelastic_warnings)
+# Branch farm: bench/support/packings.hpp (the packing list shared by bench_linear_response and
+# bench_scaleout); bench_scaleout also times the engine and the neighbour build, 1 vs 2 threads.
+target_include_directories(bench_linear_response PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(bench_scaleout PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bench_scaleout PRIVATE polyelastic::dem)

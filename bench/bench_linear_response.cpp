@@ -1,16 +1,15 @@
 // Time of the static linear response (probe/linear_response.hpp) on LAMMPS
 // packings given at run time (they are made by scripts/bench-linear-response.sh,
-// not committed): POLYELASTIC_BENCH_PACKINGS="a.dump,b.dump".
+// not committed): POLYELASTIC_BENCH_PACKINGS="a.dump,b.dump" (bench/support/packings.hpp).
 // For each packing: LDLT and CG, frictional (alpha_t = 0.8, rotations) and
 // frictionless (alpha_t = 0, translations only) responses.
 #include <benchmark/benchmark.h>
 
-#include <cstdlib>
-#include <sstream>
 #include <string>
 
 #include "polyelastic/io/lammps_dump.hpp"
 #include "polyelastic/probe/linear_response.hpp"
+#include "support/packings.hpp"
 
 using namespace polyelastic;
 
@@ -38,12 +37,7 @@ void run(benchmark::State& state, const ContactNetwork& net, probe::LinearSolver
 }  // namespace
 
 int main(int argc, char** argv) {
-  const char* env = std::getenv("POLYELASTIC_BENCH_PACKINGS");
-  std::stringstream list(env ? env : "");
-  std::string path;
-  while (std::getline(list, path, ',')) {
-    if (path.empty()) continue;
-    const auto packing = io::read_lammps_dump(path);
+  bench::for_each_packing([](const io::SpherePacking& packing) {
     for (double alpha : {0.8, 0.0}) {
       io::SphereNetworkOptions o;
       o.alpha_t = alpha;
@@ -58,7 +52,7 @@ int main(int argc, char** argv) {
             ->MeasureProcessCPUTime()
             ->UseRealTime();
     }
-  }
+  });
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -22,6 +22,7 @@
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/triaxial.hpp"
+#include "polyelastic/interop/packing_files.hpp"
 #include "polyelastic/model/trajectory.hpp"
 
 namespace polyelastic {
@@ -172,6 +173,11 @@ void CalibrateOptions::validate() const {
   if (holdout.size() >= frictions.size())
     throw ConfigError("--holdout: every friction is held out, nothing is left to fit");
   if (seeds < 1 || seeds > 1000) throw ConfigError("--seeds must be in [1, 1000]");
+  if (!from_packings.empty() && static_cast<int>(from_packings.size()) != seeds)
+    throw ConfigError("--from-packings: " + std::to_string(from_packings.size()) + " packing(s) for " +
+                      std::to_string(seeds) + " seed(s): give one packing per seed");
+  for (const auto& f : from_packings)
+    if (f.empty()) throw ConfigError("--from-packings: an empty file name");
   if (first_seed < 1) throw ConfigError("--first-seed must be >= 1");
   if (jobs < 0) throw ConfigError("--jobs must be >= 0 (0: one per hardware thread)");
   if (out_dir.empty()) throw ConfigError("--out: a campaign folder is required");
@@ -188,9 +194,9 @@ void CalibrateOptions::validate() const {
 
 namespace {
 
-nlohmann::json scene_json(const CalibrateOptions& o) {
+nlohmann::json scene_json(const CalibrateOptions& o, const std::vector<std::string>& sources) {
   const CampaignScene& s = o.scene;
-  return {{"shape", o.shape},
+  nlohmann::json j = {{"shape", o.shape},
           {"particles", s.particles},
           {"p_over_estar", s.pressure},
           {"inertial_number_bound", s.inertial_number},
@@ -201,6 +207,9 @@ nlohmann::json scene_json(const CalibrateOptions& o) {
           {"relax_max_time_tau", s.relax_max_time},
           {"moduli", s.moduli},
           {"probe_relax_time_tau", s.moduli == "probe" ? s.probe_relax_time : 0.0}};
+  // Packings given (--from-packings): their runs are valid for those files only.
+  if (!sources.empty()) j["from_packings"] = sources;
+  return j;
 }
 
 // A folder used before must hold a campaign of the same scene: its packings
@@ -225,14 +234,20 @@ nlohmann::json check_existing(const std::string& path, const nlohmann::json& sce
                         (old.contains(it.key()) ? old[it.key()].dump() : "(none)") + ", the options give " +
                         it.value().dump() + "; rerun with the same options to resume it, or use another --out");
   }
+  for (auto it = old.begin(); it != old.end(); ++it)
+    if (!scene.contains(it.key()))
+      throw ConfigError(path + ": this folder holds a campaign with " + it.key() + " = " + it.value().dump() +
+                        ", the options give none; rerun with the same options to resume it, or use another --out");
   return j;
 }
 
 // Status, progress and ETA of the runs, shared by the workers.
 class Monitor {
  public:
-  Monitor(const std::function<void(const CampaignProgress&)>& fn, int runs_total)
-      : fn_(fn), t0_(Clock::now()), total_(runs_total), fraction_(runs_total, 0.0), start_(runs_total, -1.0) {}
+  // runs_all: ids 0 .. runs_all - 1; runs_total: of them, the runs of this
+  // rank (the others keep fraction 0 and do not count).
+  Monitor(const std::function<void(const CampaignProgress&)>& fn, int runs_all, int runs_total)
+      : fn_(fn), t0_(Clock::now()), total_(runs_total), fraction_(runs_all, 0.0), start_(runs_all, -1.0) {}
 
   void event(CampaignProgress::Event e, const std::string& msg) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -412,25 +427,80 @@ bool packing_done(const std::string& path, const CalibrateOptions& o, std::uint6
          get("seed") == std::to_string(seed) && s.scene.particles.size() == o.scene.particles;
 }
 
+// A packing imported before (--from-packings) is reused when it came from the
+// same file.
+bool imported_done(const std::string& path, const std::string& source) {
+  if (!fs::exists(path)) return false;
+  const dem::Snapshot s = dem::read_snapshot(path);
+  auto it = s.metadata.find("campaign_source");
+  return it != s.metadata.end() && it->second == source;
+}
+
+std::string what_of(const std::exception_ptr& e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const Cancelled&) {
+    return "interrupted";
+  } catch (const std::exception& x) {
+    return x.what();
+  } catch (...) {
+    return "unknown error";
+  }
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw InputError(path, 0, "cannot read file (written by another rank of this campaign)");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  try {
+    return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, std::string("not a JSON file: ") + e.what());
+  }
+}
+
 }  // namespace
 
-CalibrateSummary calibrate(const CalibrateOptions& opt,
+CalibrateSummary calibrate(const CalibrateOptions& options,
                            const std::function<void(const CampaignProgress&)>& progress) {
-  opt.validate();
+  options.validate();
+  CalibrateOptions opt = options;
   const auto t0 = Clock::now();
   CalibrateSummary sum;
+  farm::SerialGroup serial_group;
+  farm::Group& group = opt.group ? *opt.group : serial_group;
+  const int rank = group.rank(), ranks = group.size();
+  sum.rank = rank;
+  sum.ranks = ranks;
   const std::string dir = opt.out_dir;
   fs::create_directories(dir + "/work");
-  const std::string manifest_path = dir + "/campaign.json";
-  const nlohmann::json scene = scene_json(opt);
-  const nlohmann::json previous = check_existing(manifest_path, scene);
+  // Packings given: every rank reads them (read only) for their size, which
+  // becomes the scene's N; the rank that owns a seed imports its file.
+  std::vector<std::string> sources;
+  for (const auto& f : opt.from_packings) {
+    if (!fs::exists(f)) throw InputError(f, 0, "--from-packings: no such file");
+    sources.push_back(fs::absolute(f).lexically_normal().string());
+    const int n = interop::read_any_packing(f).scene.particles.size();
+    if (sources.size() == 1) opt.scene.particles = n;
+    else if (n != opt.scene.particles)
+      throw InputError(f, 0, "--from-packings: " + std::to_string(n) + " particles, the first packing has " +
+                                 std::to_string(opt.scene.particles) + " (one scene per campaign)");
+  }
+  // Rank 0 writes the campaign's manifest; every other rank its own record
+  // of its runs, which rank 0 merges in (no file is written by two ranks).
+  const std::string manifest_path =
+      rank == 0 ? dir + "/campaign.json" : dir + "/work/campaign-rank" + std::to_string(rank) + ".json";
+  const nlohmann::json scene = scene_json(opt, sources);
+  sum.scene = opt.scene;
+  const nlohmann::json previous = check_existing(dir + "/campaign.json", scene);
   const auto previous_of = [&](const char* key) {
     if (previous.contains("timing") && previous["timing"].contains(key) && previous["timing"][key].is_number())
       return previous["timing"][key].get<double>();
     return 0.0;
   };
-  const double previous_seconds = previous_of("cumulative_seconds");
-  const double previous_cpu = previous_of("cumulative_cpu_seconds");
+  const double previous_seconds = rank == 0 ? previous_of("cumulative_seconds") : 0.0;
+  const double previous_cpu = rank == 0 ? previous_of("cumulative_cpu_seconds") : 0.0;
   // Process CPU time (all threads): on a shared machine the wall time says
   // more about the load than about the campaign.
   const std::clock_t cpu0 = std::clock();
@@ -459,7 +529,13 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
   for (std::uint64_t seed : seeds)
     sum.packings.push_back(dir + "/work/packing-seed" + std::to_string(seed) + "/snapshot.txt");
 
+  const int jobs = opt.jobs > 0   ? opt.jobs
+                   : ranks > 1    ? 1  // one engine per rank: ranks are placed one per core
+                                  : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  sum.jobs = jobs;
+  std::string rank_error;  // this rank's error, recorded for rank 0
   auto write_manifest = [&](const std::string& status) {
+    if (rank > 0 && status == "running") return;  // a rank's record is written once, at its end
     nlohmann::json j;
     j["schema"] = kCampaignSchema;
     j["status"] = status;
@@ -469,6 +545,11 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
     j["holdout"] = opt.holdout;
     j["seeds"] = seeds;
     j["command"] = opt.command_line;
+    j["ranks"] = ranks;
+    if (rank > 0) {
+      j["rank"] = rank;
+      j["error"] = rank_error;
+    }
     nlohmann::json runs = nlohmann::json::array();
     for (const auto& r : sum.runs)
       runs.push_back({{"label", r.label},
@@ -490,20 +571,48 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
                    {"cumulative_seconds", (status == "running" ? 0.0 : seconds_since(t0)) + previous_seconds},
                    {"cpu_seconds", cpu_seconds()},
                    {"cumulative_cpu_seconds", (status == "running" ? 0.0 : cpu_seconds()) + previous_cpu},
-                   {"jobs", opt.jobs > 0 ? opt.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))}};
+                   {"jobs", jobs}};
     sum.cumulative_seconds = previous_seconds + seconds_since(t0);
     write_file_atomic(manifest_path, j.dump(2) + "\n");
   };
   write_manifest("running");
 
-  Monitor mon(progress, static_cast<int>(sum.runs.size()));
-  Scheduler sched;
-  std::vector<int> packing_task(seeds.size());
+  // Farming (farm.hpp): run i belongs to rank i mod R, the packing of seed k
+  // to rank k mod R, the rank of that seed's first run (runs are
+  // friction-major). One rank: packings and runs in one schedule, a run
+  // starting as soon as its packing is there. R ranks: the packings first,
+  // then (after a barrier that is also the vote "did a packing fail or stop")
+  // the runs; a rank needing a packing made elsewhere would otherwise have to
+  // wait for it, or make it again.
+  const int n_runs = static_cast<int>(sum.runs.size());
+  std::vector<bool> owns_run(sum.runs.size(), false);
+  for (int i : farm::runs_of_rank(n_runs, rank, ranks)) owns_run[i] = true;
+  const auto owns_packing = [&](std::size_t k) { return static_cast<int>(k % ranks) == rank; };
+  Monitor mon(progress, n_runs, static_cast<int>(std::count(owns_run.begin(), owns_run.end(), true)));
+  Scheduler sched, sched_runs;
+  std::vector<int> packing_task(seeds.size(), -1);
   std::vector<double> packing_seconds(seeds.size(), 0.0);
   const auto t_sim = Clock::now();
   for (std::size_t k = 0; k < seeds.size(); ++k) {
+    if (!owns_packing(k)) continue;
     packing_task[k] = sched.add([&, k] {
       const std::string snap = sum.packings[k];
+      if (!sources.empty()) {
+        // Given packing: imported as the seed's snapshot (the runs start from it).
+        if (imported_done(snap, sources[k])) {
+          mon.event(CampaignProgress::Event::kPacking,
+                    "packing seed " + std::to_string(seeds[k]) + ": reused " + snap + " (from " + sources[k] + ")");
+          return;
+        }
+        dem::Snapshot in = interop::read_any_packing(sources[k]);
+        in.metadata["campaign_source"] = sources[k];
+        fs::create_directories(fs::path(snap).parent_path());
+        dem::write_snapshot(snap, in);
+        mon.event(CampaignProgress::Event::kPacking, "packing seed " + std::to_string(seeds[k]) + ": " +
+                                                         sources[k] + " (" + std::to_string(in.scene.particles.size()) +
+                                                         " spheres, no compaction)");
+        return;
+      }
       if (packing_done(snap, opt, seeds[k])) {
         mon.event(CampaignProgress::Event::kPacking,
                   "packing seed " + std::to_string(seeds[k]) + ": reused " + snap);
@@ -533,9 +642,10 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
     });
   }
   for (std::size_t i = 0; i < sum.runs.size(); ++i) {
+    if (!owns_run[i]) continue;
     const std::size_t k = static_cast<std::size_t>(
         std::find(seeds.begin(), seeds.end(), sum.runs[i].seed) - seeds.begin());
-    sched.add(
+    (ranks == 1 ? sched : sched_runs).add(
         [&, i, k] {
           RunRecord& r = sum.runs[i];
           if (fs::exists(r.trajectory)) {
@@ -601,12 +711,76 @@ CalibrateSummary calibrate(const CalibrateOptions& opt,
             mon.end_run(id, false, r.label + ": " + dem::to_string(ts.status) + ": " + ts.message);
           }
         },
-        packing_task[k]);
+        ranks == 1 ? packing_task[k] : -1);
   }
-  const int jobs = opt.jobs > 0 ? opt.jobs : std::max(1u, std::thread::hardware_concurrency());
-  const std::exception_ptr err = sched.run(jobs, cancelled);
+  std::exception_ptr err = sched.run(jobs, cancelled);
+  bool others_stopped = false;  // a rank ended early (failed or interrupted): nobody fits
+  if (ranks > 1) {
+    // Collective 1: the packings are on disk everywhere, or some rank failed
+    // or was stopped making one (then nobody starts the runs).
+    if (group.barrier_any(err != nullptr || cancelled())) others_stopped = true;
+    else err = sched_runs.run(jobs, cancelled);
+  }
   for (std::size_t k = 0; k < seeds.size(); ++k) sum.packing_seconds += packing_seconds[k];
   sum.simulation_seconds = seconds_since(t_sim);
+  if (ranks > 1) {
+    // Collective 2: every rank's runs are complete (and their files written),
+    // or not. Ranks > 0 record their runs for rank 0 first.
+    const bool mine_complete =
+        !err && !others_stopped && !cancelled() && [&] {
+          for (std::size_t i = 0; i < sum.runs.size(); ++i)
+            if (owns_run[i] && sum.runs[i].status != "done" && sum.runs[i].status != "reused") return false;
+          return true;
+        }();
+    if (rank > 0) {
+      if (err) rank_error = what_of(err);
+      write_manifest(mine_complete ? "completed" : err ? "error" : "interrupted");
+    }
+    const bool all_complete = !group.barrier_any(!mine_complete);
+    if (rank > 0) {
+      if (err) std::rethrow_exception(err);  // after the collectives: the others are not left waiting
+      sum.status = all_complete ? CampaignStatus::kCompleted
+                   : mine_complete ? CampaignStatus::kInterrupted
+                                   : (std::any_of(sum.runs.begin(), sum.runs.end(),
+                                                  [](const RunRecord& r) { return r.status == "failed"; })
+                                          ? CampaignStatus::kRunFailed
+                                          : CampaignStatus::kInterrupted);
+      sum.message = all_complete ? "this rank's runs are complete; rank 0 fits"
+                                 : "a rank's runs are not complete (rank 0's campaign.json says which); "
+                                   "run the same command again to resume";
+      sum.wall_seconds = seconds_since(t0);
+      return sum;
+    }
+    // Rank 0: the other ranks' runs, as they recorded them.
+    for (int r = 1; r < ranks; ++r) {
+      const std::string path = dir + "/work/campaign-rank" + std::to_string(r) + ".json";
+      const nlohmann::json j = read_json_file(path);
+      if (j.value("error", std::string()) != "" && rank_error.empty())
+        rank_error = "rank " + std::to_string(r) + ": " + j["error"].get<std::string>();
+      if (j.contains("timing") && j["timing"].contains("packings"))
+        sum.packing_seconds += j["timing"]["packings"].get<double>();
+      const auto& runs = j.at("runs");
+      for (std::size_t i = 0; i < sum.runs.size(); ++i) {
+        if (static_cast<int>(i % ranks) != r) continue;
+        RunRecord& rec = sum.runs[i];
+        for (const auto& x : runs)
+          if (x.value("label", std::string()) == rec.label) {
+            rec.status = x.value("status", rec.status);
+            rec.message = x.value("message", rec.message);
+            rec.rows = x.value("rows", rec.rows);
+            rec.resumed_from = x.value("resumed_from", rec.resumed_from);
+            rec.wall_seconds = x.value("wall_seconds", rec.wall_seconds);
+          }
+      }
+    }
+    if (!err && !rank_error.empty()) {
+      sum.status = CampaignStatus::kRunFailed;
+      sum.message = rank_error;
+      sum.wall_seconds = seconds_since(t0);
+      write_manifest("error");
+      return sum;
+    }
+  }
 
   if (err) {
     try {

@@ -29,6 +29,7 @@ void EngineOptions::validate() const {
   need(drag >= 0 && std::isfinite(drag), "drag must be >= 0");
   need(max_overlap > 0, "overlap bound must be positive");
   need(threads >= 1, "threads must be >= 1");
+  need(parallel_min_particles >= 0, "parallel_min_particles must be >= 0");
 #ifndef _OPENMP
   need(threads == 1, "this build has no OpenMP: threads must be 1");
 #endif
@@ -179,9 +180,10 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   if (poly_) update_angular_velocities();
   f_.assign(3 * n, 0.0);
   t_.assign(3 * n, 0.0);
-  if (opt_.threads > 1) {
-    fbuf_.assign(opt_.threads - 1, std::vector<double>(3 * n, 0.0));
-    tbuf_.assign(opt_.threads - 1, std::vector<double>(3 * n, 0.0));
+  threads_ = (poly_ || n >= opt_.parallel_min_particles) ? opt_.threads : 1;
+  if (threads_ > 1) {
+    fbuf_.assign(threads_ - 1, std::vector<double>(3 * n, 0.0));
+    tbuf_.assign(threads_ - 1, std::vector<double>(3 * n, 0.0));
   }
   set_velocity_gradient(scene_.velocity_gradient);
   NeighborList::shift_table(scene_.cell, shift_);
@@ -278,7 +280,7 @@ void Engine::rebuild() {
     else old_h.swap(history_);
   }
   wrap_positions(scene_.cell, p.x.data(), n);
-  if (!nlist_.build(scene_.cell, p.x.data(), p.radius.data(), n, opt_.skin)) {
+  if (!nlist_.build(scene_.cell, p.x.data(), p.radius.data(), n, opt_.skin, threads_)) {
     failure_ = nlist_.error();
     return;
   }
@@ -304,7 +306,7 @@ void Engine::rebuild() {
   if (poly_) carry_over(pstate_, old_p);
   else if (frictional_) carry_over(history_, old_h);
   // Thread ranges with equal numbers of pairs.
-  const int T = opt_.threads;
+  const int T = threads_;
   chunk_.assign(T + 1, n);
   chunk_[0] = 0;
   const int* s = nlist_.start();
@@ -343,7 +345,7 @@ PairLoopInput Engine::loop_input() const {
 template <bool kDiag, class Loop>
 void Engine::run_pair_loop(bool torques, Loop&& loop) {
   const int n = n_particles();
-  const int T = opt_.threads;
+  const int T = threads_;
   std::fill(f_.begin(), f_.end(), 0.0);
   if (torques) std::fill(t_.begin(), t_.end(), 0.0);
   PairAccum sum;

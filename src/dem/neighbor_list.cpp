@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace polyelastic::dem {
 
 void wrap_positions(const PeriodicCell& cell, double* x, int n) {
@@ -31,7 +35,7 @@ void NeighborList::shift_table(const PeriodicCell& cell, std::array<V3, 27>& tab
 }
 
 bool NeighborList::build(const PeriodicCell& cell, const double* x, const double* radius, int n,
-                         double skin) {
+                         double skin, int threads) {
   ++builds_;
   skin_ = skin;
   double rmax = 0;
@@ -87,42 +91,79 @@ bool NeighborList::build(const PeriodicCell& cell, const double* x, const double
   }
   const Eigen::Matrix3d& h = cell.h();
   const double* hm = h.data();  // column-major
-  std::vector<std::pair<int, std::uint8_t>> row;
-  for (int i = 0; i < n; ++i) {
-    row.clear();
-    const int bi = bin_of_[i];
-    const int bx = bi / (nb[1] * nb[2]), by = (bi / nb[2]) % nb[1], bz = bi % nb[2];
-    for (int ox : off[0])
-      for (int oy : off[1])
-        for (int oz : off[2]) {
-          const int cx = (bx + ox + nb[0]) % nb[0], cy = (by + oy + nb[1]) % nb[1],
-                    cz = (bz + oz + nb[2]) % nb[2];
-          const int b = (cx * nb[1] + cy) * nb[2] + cz;
-          for (int q = bin_start_[b]; q < bin_start_[b + 1]; ++q) {
-            const int j = bin_items_[q];
-            if (j <= i) continue;
-            double ds[3];
-            int m[3];
-            for (int k = 0; k < 3; ++k) {
-              ds[k] = s_[3 * j + k] - s_[3 * i + k];
-              m[k] = -static_cast<int>(std::nearbyint(ds[k]));
-              ds[k] += m[k];
+  // Rows [i0, i1) into (jv, iv); row sizes into start_[i + 1]. Every row is
+  // sorted by j, so a list assembled from consecutive row ranges is the same
+  // list, pair for pair, whichever thread filled which range.
+  const auto fill_rows = [&](int i0, int i1, std::vector<int>& jv, std::vector<std::uint8_t>& iv) {
+    std::vector<std::pair<int, std::uint8_t>> row;
+    for (int i = i0; i < i1; ++i) {
+      row.clear();
+      const int bi = bin_of_[i];
+      const int bx = bi / (nb[1] * nb[2]), by = (bi / nb[2]) % nb[1], bz = bi % nb[2];
+      for (int ox : off[0])
+        for (int oy : off[1])
+          for (int oz : off[2]) {
+            const int cx = (bx + ox + nb[0]) % nb[0], cy = (by + oy + nb[1]) % nb[1],
+                      cz = (bz + oz + nb[2]) % nb[2];
+            const int b = (cx * nb[1] + cy) * nb[2] + cz;
+            for (int q = bin_start_[b]; q < bin_start_[b + 1]; ++q) {
+              const int j = bin_items_[q];
+              if (j <= i) continue;
+              double ds[3];
+              int m[3];
+              for (int k = 0; k < 3; ++k) {
+                ds[k] = s_[3 * j + k] - s_[3 * i + k];
+                m[k] = -static_cast<int>(std::nearbyint(ds[k]));
+                ds[k] += m[k];
+              }
+              const double dx = hm[0] * ds[0] + hm[3] * ds[1] + hm[6] * ds[2];
+              const double dy = hm[1] * ds[0] + hm[4] * ds[1] + hm[7] * ds[2];
+              const double dz = hm[2] * ds[0] + hm[5] * ds[1] + hm[8] * ds[2];
+              const double rc = radius[i] + radius[j] + skin;
+              if (dx * dx + dy * dy + dz * dz < rc * rc)
+                row.emplace_back(j, static_cast<std::uint8_t>(image_index(m[0], m[1], m[2])));
             }
-            const double dx = hm[0] * ds[0] + hm[3] * ds[1] + hm[6] * ds[2];
-            const double dy = hm[1] * ds[0] + hm[4] * ds[1] + hm[7] * ds[2];
-            const double dz = hm[2] * ds[0] + hm[5] * ds[1] + hm[8] * ds[2];
-            const double rc = radius[i] + radius[j] + skin;
-            if (dx * dx + dy * dy + dz * dz < rc * rc)
-              row.emplace_back(j, static_cast<std::uint8_t>(image_index(m[0], m[1], m[2])));
           }
-        }
-    std::sort(row.begin(), row.end());
-    for (const auto& [j, img] : row) {
-      j_.push_back(j);
-      image_.push_back(img);
+      std::sort(row.begin(), row.end());
+      for (const auto& [j, img] : row) {
+        jv.push_back(j);
+        iv.push_back(img);
+      }
+      start_[i + 1] = static_cast<int>(row.size());
     }
-    start_[i + 1] = static_cast<int>(j_.size());
+  };
+  int T = std::max(1, threads);
+#ifndef _OPENMP
+  T = 1;
+#endif
+  if (T == 1) {
+    fill_rows(0, n, j_, image_);
+  } else {
+    part_j_.resize(T);
+    part_image_.resize(T);
+    for (int t = 0; t < T; ++t) {
+      part_j_[t].clear();
+      part_image_[t].clear();
+    }
+#ifdef _OPENMP
+#pragma omp parallel num_threads(T)
+    {
+      const int id = omp_get_thread_num();
+      const int nt = omp_get_num_threads();  // may be fewer than asked for
+      fill_rows(static_cast<int>(static_cast<long>(n) * id / nt),
+                static_cast<int>(static_cast<long>(n) * (id + 1) / nt), part_j_[id], part_image_[id]);
+    }
+    std::size_t total = 0;
+    for (const auto& p : part_j_) total += p.size();
+    j_.reserve(total);
+    image_.reserve(total);
+    for (int t = 0; t < T; ++t) {
+      j_.insert(j_.end(), part_j_[t].begin(), part_j_[t].end());
+      image_.insert(image_.end(), part_image_[t].begin(), part_image_[t].end());
+    }
+#endif
   }
+  for (int i = 0; i < n; ++i) start_[i + 1] += start_[i];
   return true;
 }
 

@@ -300,6 +300,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       row = state_of(eng, phase);
       csv += csv_row(row);
       if (progress) progress(row);
+      if (opt.on_state) opt.on_state(eng, row);
     }
     if (s % per_check == 0) {
       last_good = eng.scene();

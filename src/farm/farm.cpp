@@ -28,7 +28,10 @@ class MpiGroup final : public Group {
     int inited = 0;
     MPI_Initialized(&inited);
     if (!inited) {
-      MPI_Init(argc, argv);
+      // Worker threads of a rank (calibrate --jobs) never call MPI: only the
+      // main thread does, which FUNNELED allows.
+      int provided = 0;
+      MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
       owner_ = true;
     }
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
@@ -50,6 +53,10 @@ class MpiGroup final : public Group {
     return any != 0;
   }
   std::string kind() const override { return "mpi"; }
+  [[noreturn]] void abort(int code) override {
+    MPI_Abort(MPI_COMM_WORLD, code);
+    std::_Exit(code);  // MPI_Abort does not return; this keeps [[noreturn]] honest
+  }
 
  private:
   int rank_ = 0, size_ = 1;
@@ -58,6 +65,8 @@ class MpiGroup final : public Group {
 #endif
 
 }  // namespace
+
+void SerialGroup::abort(int code) { std::_Exit(code); }
 
 std::vector<int> runs_of_rank(int n_runs, int rank, int size) {
   if (size < 1) throw ConfigError("farm: the number of ranks must be >= 1");

@@ -26,17 +26,19 @@ double meta_number(const dem::Snapshot& s, const std::string& path, const char* 
   return v;
 }
 
-std::string frame_name(int k) {
+// Frames of a series: <stem>-NNNN-*.vtp ("instance" for the triaxial
+// instances, "compaction" for the state rows of the isotropic compaction).
+std::string frame_name(int k, const std::string& stem = "instance") {
   char b[32];
-  std::snprintf(b, sizeof b, "instance-%04d", k);
-  return b;
+  std::snprintf(b, sizeof b, "-%04d", k);
+  return stem + b;
 }
 
-// Instance counts of the frames present in `folder` (instance-NNNN-particles.vtp).
-std::vector<int> frames_in(const fs::path& folder) {
+// Frame numbers present in `folder` (<stem>-NNNN-particles.vtp).
+std::vector<int> frames_in(const fs::path& folder, const std::string& stem = "instance") {
   std::vector<int> k;
   if (!fs::is_directory(folder)) return k;
-  const std::string head = "instance-", tail = "-particles.vtp";
+  const std::string head = stem + "-", tail = "-particles.vtp";
   for (const auto& e : fs::directory_iterator(folder)) {
     const std::string n = e.path().filename().string();
     if (n.size() <= head.size() + tail.size() || n.rfind(head, 0) != 0 ||
@@ -50,16 +52,18 @@ std::vector<int> frames_in(const fs::path& folder) {
   return k;
 }
 
-void write_collections(const fs::path& folder) {
-  const std::vector<int> frames = frames_in(folder);
+// pvd_prefix: "" gives particles.pvd and contacts.pvd (the triaxial series).
+void write_collections(const fs::path& folder, const std::string& stem = "instance",
+                       const std::string& pvd_prefix = "") {
+  const std::vector<int> frames = frames_in(folder, stem);
   std::vector<vis::PvdEntry> parts, links;
   for (int k : frames) {
-    parts.push_back({static_cast<double>(k), frame_name(k) + "-particles.vtp"});
-    if (fs::exists(folder / (frame_name(k) + "-contacts.vtp")))
-      links.push_back({static_cast<double>(k), frame_name(k) + "-contacts.vtp"});
+    parts.push_back({static_cast<double>(k), frame_name(k, stem) + "-particles.vtp"});
+    if (fs::exists(folder / (frame_name(k, stem) + "-contacts.vtp")))
+      links.push_back({static_cast<double>(k), frame_name(k, stem) + "-contacts.vtp"});
   }
-  write_file_atomic((folder / "particles.pvd").string(), vis::pvd(parts));
-  write_file_atomic((folder / "contacts.pvd").string(), vis::pvd(links));
+  write_file_atomic((folder / (pvd_prefix + "particles.pvd")).string(), vis::pvd(parts));
+  write_file_atomic((folder / (pvd_prefix + "contacts.pvd")).string(), vis::pvd(links));
 }
 
 }  // namespace
@@ -75,6 +79,30 @@ void VtkSeriesOptions::validate() const {
   export_options.validate();
 }
 
+namespace {
+
+// Frame and analysed network of `scene`, the state `eng` runs (velocities are
+// the peculiar ones; time in tau).
+LoadedPacking frame_of(const dem::Engine& eng, const dem::Scene& scene, const ExportOptions& opt) {
+  LoadedPacking out;
+  out.network = eng.contact_network();
+  out.micro = analyze(out.network, opt.micro);
+  vis::ParticleFrame& f = out.frame;
+  const dem::SphereParticles& p = scene.particles;
+  f.cell = scene.cell;
+  f.time = scene.time / eng.time_unit();
+  for (int i = 0; i < p.size(); ++i) {
+    f.positions.emplace_back(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
+    f.velocities.emplace_back(p.v[3 * i], p.v[3 * i + 1], p.v[3 * i + 2]);
+    f.angular_velocities.emplace_back(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]);
+    f.radii.push_back(p.radius[i]);
+  }
+  add_polyhedra(scene, f);  // export_vtk.hpp: a no-op for sphere-only scenes
+  return out;
+}
+
+}  // namespace
+
 LoadedPacking load_snapshot_for_vtk(const dem::Snapshot& snap, const std::string& path, const ExportOptions& opt) {
   opt.validate();
   dem::EngineOptions eo;
@@ -86,22 +114,39 @@ LoadedPacking load_snapshot_for_vtk(const dem::Snapshot& snap, const std::string
   eo.density = meta_number(snap, path, "density", eo.density);
   eo.dt_fraction = meta_number(snap, path, "dt_tau", eo.dt_fraction);
   const dem::Engine eng(snap.scene, eo);
-  LoadedPacking out;
+  LoadedPacking out = frame_of(eng, snap.scene, opt);
   out.kind = "snapshot";
-  out.network = eng.contact_network();
-  out.micro = analyze(out.network, opt.micro);
-  vis::ParticleFrame& f = out.frame;
-  const dem::SphereParticles& p = snap.scene.particles;
-  f.cell = snap.scene.cell;
-  f.time = snap.scene.time / eng.time_unit();
-  for (int i = 0; i < p.size(); ++i) {
-    f.positions.emplace_back(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
-    f.velocities.emplace_back(p.v[3 * i], p.v[3 * i + 1], p.v[3 * i + 2]);
-    f.angular_velocities.emplace_back(p.w[3 * i], p.w[3 * i + 1], p.w[3 * i + 2]);
-    f.radii.push_back(p.radius[i]);
-  }
-  add_polyhedra(snap.scene, f);  // export_vtk.hpp: a no-op for sphere-only scenes
   return out;
+}
+
+LoadedPacking load_engine_for_vtk(const dem::Engine& eng, const ExportOptions& opt) {
+  opt.validate();
+  LoadedPacking out = frame_of(eng, eng.scene(), opt);
+  out.kind = "engine";
+  return out;
+}
+
+dem::IsotropicSummary run_isotropic_with_vtk(dem::IsotropicOptions opt, const VtkSeriesOptions& vtk,
+                                             const dem::ProgressFn& progress) {
+  vtk.validate();
+  opt.validate();
+  if (opt.out_dir.empty()) throw ConfigError("--vtk needs an output directory (--out)");
+  const fs::path folder = vtk.folder.empty() ? fs::path(opt.out_dir) / "vtk" : fs::path(vtk.folder);
+  fs::create_directories(folder);
+  for (int k : frames_in(folder, "compaction"))  // a new compaction: its own frames only
+    for (const char* part : {"-particles.vtp", "-contacts.vtp", "-cell.vtp"})
+      fs::remove(folder / (frame_name(k, "compaction") + part));
+  int rows = 0;
+  const bool c = vtk.export_options.contacts;
+  opt.on_state = [&](const dem::Engine& eng, const dem::StateRow&) {
+    if (++rows % vtk.every != 0) return;
+    const LoadedPacking lp = load_engine_for_vtk(eng, vtk.export_options);
+    vis::write_frame((folder / frame_name(rows, "compaction")).string(), lp.frame, c ? &lp.network : nullptr,
+                     c ? &lp.micro : nullptr, vtk.export_options.vtk);
+  };
+  const dem::IsotropicSummary s = dem::run_isotropic(opt, progress);
+  write_collections(folder, "compaction", "compaction-");
+  return s;
 }
 
 LoadedPacking load_for_vtk(const std::string& path, const ExportOptions& opt) {

@@ -193,21 +193,51 @@ TEST(Engine, CriticalTimeStepIsStableForTwelveContactsPerSphere) {
 
 #ifdef _OPENMP
 TEST(Engine, TwoThreadsMatchOneThreadToRounding) {
+  // Pair loop and neighbour build on 2 threads (parallel_min_particles = 0:
+  // no serial fallback at this size), under compression and shear so that the
+  // list is rebuilt (threaded) many times during the run.
   EngineOptions opt;
   opt.mu = 0.3;
+  opt.skin = 0.05;
   Scene s = agitated_gas(400, 0.34, 0.2, 9, 0.01);
   EngineOptions o2 = opt;
   o2.threads = 2;
+  o2.parallel_min_particles = 0;
   Engine a(s, opt), b(s, o2);
-  a.run(300);
-  b.run(300);
-  double dx = 0, dv = 0;
+  Eigen::Matrix3d L = Eigen::Matrix3d::Zero();
+  L(0, 1) = 1e-3;
+  L(0, 0) = L(1, 1) = L(2, 2) = -2e-4;
+  a.set_velocity_gradient(L / a.time_unit());
+  b.set_velocity_gradient(L / b.time_unit());
+  a.run(3000);
+  b.run(3000);
+  ASSERT_FALSE(a.failed()) << a.failure();
+  ASSERT_FALSE(b.failed()) << b.failure();
+  EXPECT_GT(b.neighbor_builds(), 3);
+  EXPECT_EQ(a.neighbor_builds(), b.neighbor_builds());
+  EXPECT_GT(b.n_contacts(), 0);
+  double dx = 0, dv = 0, dw = 0;
   for (int k = 0; k < 3 * a.n_particles(); ++k) {
     dx = std::max(dx, std::abs(a.particles().x[k] - b.particles().x[k]));
     dv = std::max(dv, std::abs(a.particles().v[k] - b.particles().v[k]));
+    dw = std::max(dw, std::abs(a.particles().w[k] - b.particles().w[k]));
   }
   EXPECT_LT(dx, 1e-12);
   EXPECT_LT(dv, 1e-12);
+  EXPECT_LT(dw, 1e-12);
   EXPECT_NEAR(a.pressure(), b.pressure(), 1e-12 * std::abs(a.pressure()) + 1e-18);
+
+  // Below parallel_min_particles a sphere scene runs on one thread: bit for
+  // bit the serial run.
+  EngineOptions o3 = opt;
+  o3.threads = 2;
+  o3.parallel_min_particles = 1000;
+  Engine c(s, o3);
+  c.set_velocity_gradient(L / c.time_unit());
+  c.run(3000);
+  EXPECT_EQ(a.particles().x, c.particles().x);
+  EXPECT_EQ(a.particles().v, c.particles().v);
+  o3.parallel_min_particles = -1;
+  EXPECT_THROW(o3.validate(), ConfigError);
 }
 #endif

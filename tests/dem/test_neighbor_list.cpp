@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "polyelastic/dem/neighbor_list.hpp"
@@ -57,6 +58,16 @@ TEST(NeighborList, EqualsBruteForceInSheardAndDeformedCells) {
     const auto brute = brute_force_pairs(cfg.cell, cfg.x.data(), cfg.r.data(), n, 0.2);
     EXPECT_EQ(list_pairs(nl), brute) << "cell " << c;
     EXPECT_GT(brute.size(), 100u);
+    // Rows found on 2 and 3 threads: the same list, pair for pair, with the
+    // same images (threads fill consecutive row ranges).
+    for (int threads : {2, 3}) {
+      NeighborList nt;
+      ASSERT_TRUE(nt.build(cfg.cell, cfg.x.data(), cfg.r.data(), n, 0.2, threads)) << nt.error();
+      ASSERT_EQ(nt.n_pairs(), nl.n_pairs()) << "cell " << c << ", " << threads << " threads";
+      EXPECT_TRUE(std::equal(nl.start(), nl.start() + n + 1, nt.start())) << "cell " << c;
+      EXPECT_TRUE(std::equal(nl.neighbor(), nl.neighbor() + nl.n_pairs(), nt.neighbor())) << "cell " << c;
+      EXPECT_TRUE(std::equal(nl.image(), nl.image() + nl.n_pairs(), nt.image())) << "cell " << c;
+    }
     // The stored image gives the minimum-image branch vector.
     std::array<V3, 27> shift;
     NeighborList::shift_table(cfg.cell, shift);

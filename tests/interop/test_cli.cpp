@@ -125,6 +125,66 @@ TEST(SimulateIsotropic, VtkOfTheFinalPackingMatchesItsSnapshot) {
   EXPECT_GT(j[links]["n_lines"].get<int>(), 64);
 }
 
+TEST(SimulateIsotropic, VtkFramesDuringTheCompaction) {
+  // --vtk 2 with a state row every 100 tau: a frame every second row, in
+  // row order in the collection, each with every particle; the cell shrinks
+  // from frame to frame (the compaction).
+  const std::string dir = tmpdir("isotropic_frames");
+  const auto r = polyelastic::test::run_exe("simulate isotropic --particles 64 --pressure 1e-3 --seed 4 --quiet --vtk 2 "
+                                            "--state-interval 100 --out '" + dir + "/iso'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  int rows = -1;  // data rows of state.csv (after the header)
+  {
+    std::ifstream f(dir + "/iso/state.csv");
+    for (std::string line; std::getline(f, line);)
+      if (!line.empty() && line[0] != '#') ++rows;
+  }
+  ASSERT_GE(rows, 4);
+  std::vector<std::string> frames;
+  for (int k = 2; k <= rows; k += 2) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/iso/vtk/compaction-%04d", k);
+    frames.push_back(dir + name);
+    EXPECT_TRUE(std::filesystem::exists(frames.back() + "-particles.vtp")) << frames.back();
+    EXPECT_TRUE(std::filesystem::exists(frames.back() + "-contacts.vtp")) << frames.back();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/iso/vtk/compaction-0001-particles.vtp"));
+  char over[64];
+  std::snprintf(over, sizeof over, "/iso/vtk/compaction-%04d-particles.vtp", rows / 2 * 2 + 2);
+  EXPECT_FALSE(std::filesystem::exists(dir + over));
+  std::ifstream pvd(dir + "/iso/vtk/compaction-particles.pvd");
+  std::stringstream ps;
+  ps << pvd.rdbuf();
+  std::size_t at = 0;
+  for (const auto& f : frames) {
+    const std::string name = std::filesystem::path(f + "-particles.vtp").filename().string();
+    const std::size_t p = ps.str().find(name, at);
+    EXPECT_NE(p, std::string::npos) << name << " missing or out of order in the collection";
+    if (p != std::string::npos) at = p;
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir + "/iso/vtk/isotropic-particles.vtp"));  // the final packing, as before
+  POLYELASTIC_REQUIRE_VTK(py);
+  const std::string first = frames.front() + "-particles.vtp", last = frames.back() + "-particles.vtp";
+  const std::string first_cell = frames.front() + "-cell.vtp", last_cell = frames.back() + "-cell.vtp";
+  const auto j = polyelastic::test::read_vtp(py, {first, last});
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j[first]["n_points"], 64);
+  EXPECT_EQ(j[last]["n_points"], 64);
+  const auto c = polyelastic::test::read_vtp(py, {first_cell, last_cell});
+  ASSERT_FALSE(c.is_null());
+  const auto extent = [](const nlohmann::json& cell) {  // along x; points are x y z x y z ...
+    double lo = 1e300, hi = -1e300;
+    const auto& p = cell["points"];
+    for (std::size_t k = 0; k < p.size(); k += 3) {
+      lo = std::min(lo, p[k].get<double>());
+      hi = std::max(hi, p[k].get<double>());
+    }
+    return hi - lo;
+  };
+  EXPECT_GT(extent(c[first_cell]), 0);
+  EXPECT_LT(extent(c[last_cell]), extent(c[first_cell]));
+}
+
 namespace {
 // The polyhedral Scene of branch polyengine, as far as the VTK export uses it.
 struct MockPolyScene {

@@ -14,3 +14,15 @@ if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
   set_tests_properties(farm_mpi_2ranks PROPERTIES TIMEOUT 120
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 endif()
+# Branch farm: calibrate --from-packings (LAMMPS dumps of data/packings), and
+# calibrate farmed over 2 MPI ranks against the one-process campaign
+# (calibrate_mpi.sh; skipped, with a message, without mpirun or an MPI build).
+polyelastic_test(farm_campaign SOURCES test_from_packings.cpp DEPS polyelastic::campaign polyelastic::io)
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
+  set(_farm_mpiexec ${MPIEXEC_EXECUTABLE})
+else()
+  set(_farm_mpiexec mpirun-absent-or-polyelastic-built-without-MPI)
+endif()
+add_test(NAME calibrate_mpi_2ranks
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_mpi.sh $<TARGET_FILE:polyelastic> ${_farm_mpiexec})
+set_tests_properties(calibrate_mpi_2ranks PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -22,6 +22,22 @@
 // and ends with the same trajectories, bit for bit, hence the same
 // calibration. Finished runs and packings are not redone. Independent runs go
 // in parallel (one single-threaded engine per worker thread).
+//
+// Farming over processes (issue 7; farm/farm.hpp): with CalibrateOptions::group
+// of R ranks (`mpirun -np R polyelastic calibrate ...`, Slurm `srun -n R ...`)
+// rank r makes the packings of seeds k = r, r + R, ... (k counted from 0) and,
+// after a barrier, runs r, r + R, ... of the friction-major run list; every
+// rank writes only its own files (the packing and run folders it owns, and
+// DIR/work/campaign-rank<r>.json for r > 0); after a second barrier rank 0
+// merges the ranks' records into DIR/campaign.json and fits. Every run is the
+// same single-threaded run whichever rank does it, so an R-rank campaign gives
+// the single-process campaign's trajectories, line for line, and its
+// calibration. Resuming works as for one process, with any R.
+//
+// Given packings (CalibrateOptions::from_packings): no compaction; packing k is
+// imported as DIR/work/packing-seed<k>/snapshot.txt (project snapshots are
+// copied exactly; LAMMPS/LIGGGHTS dumps start at rest) and the runs start from
+// it.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -30,6 +46,7 @@
 #include <vector>
 
 #include "polyelastic/campaign/validate.hpp"
+#include "polyelastic/farm/farm.hpp"
 #include "polyelastic/fit/fit.hpp"
 #include "polyelastic/model/calibration.hpp"
 
@@ -71,9 +88,18 @@ struct CalibrateOptions {
   std::string preset = "quick";  ///< name recorded in campaign.json
   CampaignScene scene = campaign_preset("quick").scene;
   FitOptions fit;                ///< default: joint Ceres fit of the pre-peak rows
-  int jobs = 0;                  ///< worker threads; 0 = std::thread::hardware_concurrency()
+  int jobs = 0;                  ///< worker threads per rank; 0 = hardware threads (1 rank) or 1 (R > 1 ranks)
   std::string out_dir;           ///< the campaign folder (created)
   std::string command_line;      ///< recorded in the calibration's provenance
+  /// Isotropic packings to start from instead of compacting, one per seed in
+  /// seed order (seeds must equal their number): project snapshots or LAMMPS /
+  /// LIGGGHTS text dumps of spheres in units of d (interop/packing_files.hpp).
+  /// N is taken from them (all the same); scene.pressure must be the pressure
+  /// they were made at (it is the lateral stress of the runs).
+  std::vector<std::string> from_packings;
+  /// The processes the campaign is farmed over (see above); nullptr: this
+  /// process alone. Not owned.
+  farm::Group* group = nullptr;
 
   /// Set (e.g. from a signal handler) to stop: every run ends at its last
   /// checkpoint, nothing else is written, the summary says Interrupted.
@@ -115,7 +141,13 @@ struct CampaignProgress {
 };
 
 struct CalibrateSummary {
+  /// Rank 0 (or one process): the campaign's status. Rank r > 0: kCompleted
+  /// when every rank's runs are complete (rank 0 then fits; no calibration
+  /// here), else the status of this rank's runs.
   CampaignStatus status = CampaignStatus::kInterrupted;
+  int rank = 0, ranks = 1;       ///< of the farm (0 of 1: one process)
+  CampaignScene scene;           ///< the scene run (N from the packings when they were given)
+  int jobs = 1;                  ///< worker threads of this rank
   std::string message;
   std::vector<RunRecord> runs;   ///< friction-major, then seed
   std::vector<std::string> packings;  ///< snapshot per seed

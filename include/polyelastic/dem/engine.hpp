@@ -47,6 +47,12 @@ struct EngineOptions {
   /// OMP_WAIT_POLICY=passive: spinning threads at the two barriers per step
   /// then cost far more than they save (measured: bench/RESULTS.md).
   int threads = 1;
+  /// Sphere scenes with fewer particles run the pair loop and the neighbour
+  /// build on one thread whatever `threads` says: below a few thousand spheres
+  /// a step is too short to pay for the thread barriers (2 threads: 0.77x at
+  /// N = 1000, 1.30x at N = 8000; bench/RESULTS.md). Polyhedral scenes (far
+  /// more work per pair) always use `threads`. 0 = no serial fallback.
+  int parallel_min_particles = 4000;
 
   /// Throws ConfigError naming the option that is out of range.
   void validate() const;
@@ -178,6 +184,7 @@ class Engine {
   std::vector<double> f_, t_;        // contact forces and torques
   std::vector<std::vector<double>> fbuf_, tbuf_;  // per extra thread
   std::vector<int> chunk_;           // thread ranges over i (balanced by pair count)
+  int threads_ = 1;                  // threads used (opt_.threads or 1: parallel_min_particles)
   std::vector<double> inv_mass_, inv_inertia_;
   double uniform_sqrt_meff_ = 0;     // > 0 when all masses are equal
   std::shared_ptr<const SpheroPolyhedron> poly_;  // polyhedral scenes

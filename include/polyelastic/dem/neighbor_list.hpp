@@ -36,8 +36,11 @@ class NeighborList {
   /// wrapped into the primary cell) and radii. Pairs with |l| < R_i + R_j + skin
   /// are kept. Returns false (list left empty, error() says why) if the cut-off
   /// is not below half the smallest cell width, where the minimum image is not
-  /// unique, or if a position is not finite.
-  bool build(const PeriodicCell& cell, const double* x, const double* radius, int n, double skin);
+  /// unique, or if a position is not finite. threads > 1: the rows are found
+  /// on that many OpenMP threads (consecutive row ranges), giving the same
+  /// list, pair for pair and in the same order, as one thread.
+  bool build(const PeriodicCell& cell, const double* x, const double* radius, int n, double skin,
+             int threads = 1);
 
   /// True when the displacement/deformation bound above is exceeded.
   bool needs_rebuild(const PeriodicCell& cell, const double* x) const;
@@ -69,6 +72,8 @@ class NeighborList {
   // scratch
   std::vector<int> bin_of_, bin_start_, bin_items_;
   std::vector<double> s_;
+  std::vector<std::vector<int>> part_j_;            // per thread (threads > 1)
+  std::vector<std::vector<std::uint8_t>> part_image_;
 };
 
 /// Brute-force O(N^2) reference: every pair i < j with |minimum image| < R_i + R_j + skin,

@@ -41,6 +41,8 @@ Scene random_gas(int n, double phi, double polydispersity, std::uint64_t seed,
 Scene random_polyhedra_gas(int n, double phi, const std::string& shape, double rounding,
                            std::uint64_t seed, double density = 1.0);
 
+struct StateRow;
+
 struct IsotropicOptions {
   /// "sphere", or a polyhedron (name in data/shapes or vertex file) with
   /// rounding radius r_s in units of the equal-volume diameter d.
@@ -64,6 +66,10 @@ struct IsotropicOptions {
   double state_interval = 50.0;  ///< tau between rows of the state CSV
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
+  /// Called with the running engine after every state row (every
+  /// state_interval tau, after the progress callback): a hook that leaves the
+  /// protocol alone, for frames of the compaction (simulate isotropic --vtk).
+  std::function<void(const Engine&, const StateRow&)> on_state;
 
   static EngineOptions default_engine();
   static ServoOptions default_servo();

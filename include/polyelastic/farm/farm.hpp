@@ -32,6 +32,10 @@ class Group {
   /// Waits for every rank; returns true on every rank if any rank passed true.
   virtual bool barrier_any(bool flag) = 0;
   virtual std::string kind() const = 0;  ///< "serial" or "mpi"
+  /// Ends every rank of the group with exit status `code` (MPI_Abort): for an
+  /// error on one rank while the others may be waiting in a collective, where
+  /// returning normally would leave them blocked. Apps only.
+  [[noreturn]] virtual void abort(int code) = 0;
 };
 
 /// One process: rank 0 of 1.
@@ -41,6 +45,7 @@ class SerialGroup final : public Group {
   int size() const override { return 1; }
   bool barrier_any(bool flag) override { return flag; }
   std::string kind() const override { return "serial"; }
+  [[noreturn]] void abort(int code) override;
 };
 
 /// True when the library was built with MPI.

@@ -12,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "polyelastic/dem/engine.hpp"
+#include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/triaxial.hpp"
 #include "polyelastic/common/error.hpp"
@@ -109,5 +111,18 @@ struct VtkSeriesOptions {
 /// count). A resumed run adds its frames to those already in the folder.
 /// Returns the summary of the whole run (rows of this call, summed wall time).
 dem::TriaxialSummary run_triaxial_with_vtk(dem::TriaxialOptions opt, const VtkSeriesOptions& vtk);
+
+/// The frame and analysed network of a running engine (as load_snapshot_for_vtk
+/// gives them for the engine's snapshot).
+LoadedPacking load_engine_for_vtk(const dem::Engine& eng, const ExportOptions& opt = {});
+
+/// run_isotropic writing, every `vtk.every` state rows (a row every
+/// opt.state_interval tau), the running state as
+/// <folder>/compaction-NNNN-*.vtp (NNNN: the state row, counted from 1) and
+/// the collections <folder>/compaction-particles.pvd, compaction-contacts.pvd
+/// (timestep = the row). Frames from an earlier call in the folder are
+/// replaced. The final packing is the run's snapshot, as without frames.
+dem::IsotropicSummary run_isotropic_with_vtk(dem::IsotropicOptions opt, const VtkSeriesOptions& vtk,
+                                             const dem::ProgressFn& progress = {});
 
 }  // namespace polyelastic::interop
