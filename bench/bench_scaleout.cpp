@@ -14,6 +14,7 @@
 // Run with OMP_WAIT_POLICY=passive on a shared machine.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>

@@ -1,8 +1,10 @@
 #include "polyelastic/farm/farm.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <exception>
+#include <thread>
 
 #include "polyelastic/common/error.hpp"
 
@@ -48,8 +50,18 @@ class MpiGroup final : public Group {
   int size() const override { return size_; }
   bool barrier_any(bool flag) override {
     // One collective is both the barrier and the "did anything fail" vote.
+    // Non-blocking and polled with sleeps: a blocking MPI_Allreduce spins at
+    // 100 % of a core for as long as the slowest rank runs (a whole campaign
+    // run, on cores the other ranks need when oversubscribed).
     int mine = flag ? 1 : 0, any = 0;
-    MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Request req;
+    MPI_Iallreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD, &req);
+    int done = 0;
+    for (int wait_ms = 1;; wait_ms = std::min(2 * wait_ms, 50)) {
+      MPI_Test(&req, &done, MPI_STATUS_IGNORE);
+      if (done) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
+    }
     return any != 0;
   }
   std::string kind() const override { return "mpi"; }

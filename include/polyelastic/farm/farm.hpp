@@ -30,6 +30,7 @@ class Group {
   virtual int rank() const = 0;
   virtual int size() const = 0;
   /// Waits for every rank; returns true on every rank if any rank passed true.
+  /// (MPI: a waiting rank sleeps between polls rather than spinning a core.)
   virtual bool barrier_any(bool flag) = 0;
   virtual std::string kind() const = 0;  ///< "serial" or "mpi"
   /// Ends every rank of the group with exit status `code` (MPI_Abort): for an
