@@ -436,6 +436,16 @@ bool imported_done(const std::string& path, const std::string& source) {
   return it != s.metadata.end() && it->second == source;
 }
 
+bool is_cancel(const std::exception_ptr& e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const Cancelled&) {
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
 std::string what_of(const std::exception_ptr& e) {
   try {
     std::rethrow_exception(e);
@@ -732,13 +742,15 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
             if (owns_run[i] && sum.runs[i].status != "done" && sum.runs[i].status != "reused") return false;
           return true;
         }();
+    // A packing stopped by a signal is an interruption, not an error.
+    const bool failed_here = err && !is_cancel(err);
     if (rank > 0) {
-      if (err) rank_error = what_of(err);
-      write_manifest(mine_complete ? "completed" : err ? "error" : "interrupted");
+      if (failed_here) rank_error = what_of(err);
+      write_manifest(mine_complete ? "completed" : failed_here ? "error" : "interrupted");
     }
     const bool all_complete = !group.barrier_any(!mine_complete);
     if (rank > 0) {
-      if (err) std::rethrow_exception(err);  // after the collectives: the others are not left waiting
+      if (failed_here) std::rethrow_exception(err);  // after the collectives: the others are not left waiting
       sum.status = all_complete ? CampaignStatus::kCompleted
                    : mine_complete ? CampaignStatus::kInterrupted
                                    : (std::any_of(sum.runs.begin(), sum.runs.end(),
@@ -773,7 +785,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
           }
       }
     }
-    if (!err && !rank_error.empty()) {
+    if (!failed_here && !rank_error.empty()) {
       sum.status = CampaignStatus::kRunFailed;
       sum.message = rank_error;
       sum.wall_seconds = seconds_since(t0);
