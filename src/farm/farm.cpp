@@ -1,8 +1,10 @@
 #include "polyelastic/farm/farm.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <exception>
+#include <thread>
 
 #include "polyelastic/common/error.hpp"
 
@@ -28,7 +30,10 @@ class MpiGroup final : public Group {
     int inited = 0;
     MPI_Initialized(&inited);
     if (!inited) {
-      MPI_Init(argc, argv);
+      // Worker threads of a rank (calibrate --jobs) never call MPI: only the
+      // main thread does, which FUNNELED allows.
+      int provided = 0;
+      MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
       owner_ = true;
     }
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
@@ -45,11 +50,25 @@ class MpiGroup final : public Group {
   int size() const override { return size_; }
   bool barrier_any(bool flag) override {
     // One collective is both the barrier and the "did anything fail" vote.
+    // Non-blocking and polled with sleeps: a blocking MPI_Allreduce spins at
+    // 100 % of a core for as long as the slowest rank runs (a whole campaign
+    // run, on cores the other ranks need when oversubscribed).
     int mine = flag ? 1 : 0, any = 0;
-    MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Request req;
+    MPI_Iallreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD, &req);
+    int done = 0;
+    for (int wait_ms = 1;; wait_ms = std::min(2 * wait_ms, 50)) {
+      MPI_Test(&req, &done, MPI_STATUS_IGNORE);
+      if (done) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
+    }
     return any != 0;
   }
   std::string kind() const override { return "mpi"; }
+  [[noreturn]] void abort(int code) override {
+    MPI_Abort(MPI_COMM_WORLD, code);
+    std::_Exit(code);  // MPI_Abort does not return; this keeps [[noreturn]] honest
+  }
 
  private:
   int rank_ = 0, size_ = 1;
@@ -58,6 +77,8 @@ class MpiGroup final : public Group {
 #endif
 
 }  // namespace
+
+void SerialGroup::abort(int code) { std::_Exit(code); }
 
 std::vector<int> runs_of_rank(int n_runs, int rank, int size) {
   if (size < 1) throw ConfigError("farm: the number of ranks must be >= 1");
