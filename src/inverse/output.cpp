@@ -47,6 +47,11 @@ std::string uncertainty_note(const Inverter& inv) {
          "): intervals reflect measurement errors only";
   else
     s += "; calibration covariance NOT propagated (asked)";
+  if (inv.uses_model_error())
+    s += "; model-error covariance of Eq. 29 (" + inv.calibration().model_error->method +
+         ", correlated across moduli) added";
+  else if (inv.calibration().model_error)
+    s += "; model-error covariance NOT added (asked)";
   return s;
 }
 
@@ -118,6 +123,7 @@ std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
                   {"sigma_abs", o.sigma_abs},
                   {"estar", o.estar},
                   {"calibration_covariance_propagated", inv.propagates_calibration()},
+                  {"model_error_used", inv.uses_model_error()},
                   {"monte_carlo_samples", o.monte_carlo_samples},
                   {"seed", o.seed},
                   {"confidence", o.confidence},

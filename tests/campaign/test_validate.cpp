@@ -54,8 +54,18 @@ TEST(Validate, HeldOutShippedFrictionForwardAndCoverage) {
   const Calibration cal = fitted_on_shipped();
   const ValidateSummary s = validate(cal, {read_trajectory(example("0.2"))}, ValidateOptions{});
   ASSERT_EQ(s.status, ValidateStatus::kOk);
-  EXPECT_EQ(s.sigma_source, SigmaSource::kCalibration);
+  // The fit writes its model-error covariance by default; validate uses it.
+  EXPECT_EQ(s.sigma_source, SigmaSource::kModelError);
+  EXPECT_TRUE(s.model_error_used);
   EXPECT_TRUE(s.calibration_propagated);
+  {
+    // Without it: the per-modulus sigma recorded by the fit, as before.
+    ValidateOptions vo;
+    vo.model_error = false;
+    const ValidateSummary d = validate(cal, {read_trajectory(example("0.2"))}, vo);
+    EXPECT_EQ(d.sigma_source, SigmaSource::kCalibration);
+    EXPECT_FALSE(d.model_error_used);
+  }
   // 40 pre-peak rows (peak = row 39), 15 post-peak rows, as generated.
   EXPECT_EQ(s.pre_peak.n_rows, 40u);
   EXPECT_EQ(s.post_peak.n_rows, 15u);
