@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <random>
 #include <fstream>
+#include <map>
 #include <string>
 #include <tuple>
 #include <unistd.h>
@@ -17,6 +18,7 @@
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/geometry/polyhedron_contact.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 
 using namespace polyelastic;
@@ -306,7 +308,35 @@ struct EnergyTrace {
   double max_drift = 0;     // max |E/E0 - 1| over the run, switches included
   int switches = 0;         // steps where the set of contact points changed
   int steps_in_contact = 0;
+  double switch_abs = 0;          // sum over switch steps of |dE| / E0
+  double switch_unexplained = 0;  // ... of |dE - k_n/2 (sum d_new^2 - sum d_gone^2)| / E0
+  double max_new_overlap = 0;     // largest overlap of a point when it appears (units of d)
 };
+
+// Overlap of every contact point, keyed by (i, j, feature pair), from the
+// geometry itself (pairs within the bounding spheres, minimum image).
+std::map<std::tuple<int, int, std::uint64_t>, double> point_overlaps(const Engine& e) {
+  std::map<std::tuple<int, int, std::uint64_t>, double> m;
+  const SpheroPolyhedron& sp = *e.polyhedron();
+  const auto& p = e.particles();
+  std::vector<ContactFeature> out;
+  auto pose = [&](int i) {
+    Pose ps;
+    ps.position = Eigen::Vector3d(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
+    ps.orientation = Eigen::Quaterniond(p.q[4 * i], p.q[4 * i + 1], p.q[4 * i + 2], p.q[4 * i + 3]);
+    return ps;
+  };
+  for (int i = 0; i < p.size(); ++i)
+    for (int j = i + 1; j < p.size(); ++j) {
+      const Pose pa = pose(i);
+      Pose pb = pose(j);
+      pb.position = pa.position + e.cell().minimum_image(pb.position - pa.position);
+      out.clear();
+      polyhedron_contacts(sp, pa, sp, pb, out);
+      for (const auto& c : out) m[{i, j, c.id.key()}] = c.overlap;
+    }
+  return m;
+}
 
 // Energy of a free run step by step. The sub-element model is a sum of point
 // springs whose set changes when a feature pair starts or stops qualifying
@@ -324,14 +354,29 @@ EnergyTrace trace_energy(Engine& e, int steps) {
     return k;
   };
   auto prev_keys = keys();
+  auto prev_ov = point_overlaps(e);
   double prev = e0, smooth = 0;
   for (int s = 0; s < steps; ++s) {
     e.run(1);
     if (e.failed()) return {INFINITY, INFINITY, 0, 0};
     const double E = e.kinetic_energy() + e.elastic_energy();
     auto now = keys();
-    if (now == prev_keys) smooth += E - prev;
-    else ++t.switches;
+    if (now == prev_keys) {
+      smooth += E - prev;
+    } else {
+      ++t.switches;
+      // The jump a switch makes is the spring energy of the points that came
+      // or went (k_n = 1, frictionless: the normal springs only).
+      const auto ov = point_overlaps(e);
+      double du = 0;
+      for (const auto& [k, d] : ov)
+        if (!prev_ov.count(k)) du += 0.5 * d * d, t.max_new_overlap = std::max(t.max_new_overlap, d);
+      for (const auto& [k, d] : prev_ov)
+        if (!ov.count(k)) du -= 0.5 * d * d;
+      t.switch_abs += std::abs(E - prev) / e0;
+      t.switch_unexplained += std::abs(E - prev - du) / e0;
+    }
+    prev_ov = point_overlaps(e);
     t.steps_in_contact += !now.empty();
     t.max_drift = std::max(t.max_drift, std::abs(E / e0 - 1));
     prev = E;
@@ -345,19 +390,34 @@ EnergyTrace trace_energy(Engine& e, int steps) {
 
 TEST(PolyhedralEngine, EnergyIsConservedForATumblingClusterWithoutDamping) {
   // 8 dodecahedra (r_s = 0.05) tumbling and colliding in a periodic cell, no
-  // dashpot, no friction, 20000 steps at dt = 0.01 tau. Bound 1e-3 on the
-  // drift between point-set changes; the total drift, switches included, is
-  // printed (the model's discontinuity, see trace_energy).
+  // dashpot, no friction, 20000 steps at dt = 0.01 tau.
+  //
+  // Measured (facets, 2026-12-13; docs/polyhedral-contact-continuity.md): drift
+  // between point-set changes 8.4e-6; max |E/E0 - 1| with them 6.0e-2 over 251
+  // changes; the energy changes of the switch steps sum to 0.162 E0 of which all
+  // but 0.016 E0 is the spring energy of the points that appeared or vanished
+  // (the rest is the integrator's first-order error across the force jump).
+  // So the jumps are the sub-element rules' (a point born with finite overlap
+  // in a multi-point contact: an edge-edge crossing reaching an end while the
+  // end vertex is on a face, a second crossing born at a corner, ...), not an
+  // integration or force error. Bounds: smooth drift 1e-4 (12x the measurement),
+  // unexplained share of the switch energy 0.2 (2x), total excursion 0.1 (1.7x:
+  // this bounds the model's discontinuity as it is, it is not a target).
   EngineOptions o = static_options(0.0);
   o.dt_fraction = 0.01;
   o.max_overlap = 0.1;
   Engine e(tumbling_cluster("dodecahedron", 8, 2.9, 11), o);
   const EnergyTrace t = trace_energy(e, 20000);
   std::printf("[ energy ] 8 dodecahedra, mu = 0: drift between point-set changes %.3e; max |E/E0 - 1| "
-              "with them %.3e; %d steps in contact, %d point-set changes\n",
-              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+              "with them %.3e; %d steps in contact, %d point-set changes; switch steps: sum |dE| %.3e E0, "
+              "not explained by the points' springs %.3e E0; largest overlap of a new point %.4f d\n",
+              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches, t.switch_abs, t.switch_unexplained,
+              t.max_new_overlap);
   EXPECT_GT(t.steps_in_contact, 2000);  // the test is about collisions
-  EXPECT_LT(t.drift_smooth, 1e-3);
+  EXPECT_GT(t.switches, 0);
+  EXPECT_LT(t.drift_smooth, 1e-4);
+  EXPECT_LT(t.switch_unexplained, 0.2 * t.switch_abs);
+  EXPECT_LT(t.max_drift, 0.1);
 }
 
 TEST(PolyhedralEngine, EnergyIsConservedForAVibratingTumblingChainWithStickingFriction) {
