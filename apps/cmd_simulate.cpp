@@ -26,7 +26,8 @@ namespace {
 void add_isotropic(CLI::App& sim) {
   auto* cmd = sim.add_subcommand(
       "isotropic",
-      "Random gas -> isotropic compaction -> relaxation at the target pressure held by a servo.\n"
+      "Random gas -> isotropic compaction -> relaxation at the target pressure held by a servo\n"
+      "(with FIRE velocity mixing by default, --relax).\n"
       "Writes DIR/snapshot.txt (docs/formats.md, Snapshot) and DIR/state.csv.\n"
       "Units: d = mean diameter, k_n, rho = 1; E* = k_n/d; tau = sqrt(m/k_n), m = rho pi d^3/6.");
   auto o = std::make_shared<dem::IsotropicOptions>();
@@ -78,6 +79,18 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--pressure-tol", o->pressure_tol, "Static criterion: |p/p_target - 1| below this")
       ->capture_default_str();
   cmd->add_option("--max-steps", o->max_steps, "Give up after this many steps")->capture_default_str();
+  auto relax = std::make_shared<std::string>(dem::to_string(o->relax));
+  cmd->add_option("--relax", *relax,
+                  "Hold-phase relaxation: 'fire' (servo holds p, FIRE velocity mixing relaxes the "
+                  "particles) or 'servo' (servo at the weak --drag only); bench/RESULTS.md compares them")
+      ->capture_default_str();
+  cmd->add_option("--fire-max-dt", o->fire.max_dt_factor,
+                  "FIRE: largest step as a multiple of --dt (>= 1; capped at the stability limit)")
+      ->capture_default_str();
+  cmd->add_option("--fire-alpha", o->fire.alpha_start, "FIRE: initial mixing parameter alpha, in (0, 1)")
+      ->capture_default_str();
+  cmd->add_option("--fire-nmin", o->fire.n_min, "FIRE: steps with P > 0 before dt grows and alpha shrinks")
+      ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);
@@ -90,6 +103,7 @@ void add_isotropic(CLI::App& sim) {
   cmd->callback([=]() {
     if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
     o->shape = *shape;
+    o->relax = dem::parse_relax(*relax);
     const bool poly = *shape != "sphere";
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (poly && phi_gas_opt->count() == 0) o->phi_gas = 0.2;
@@ -132,6 +146,8 @@ void add_isotropic(CLI::App& sim) {
     std::printf("steps         %lld (dt = %.4g tau, t = %.6g tau), %.2f s wall\n",
                 static_cast<long long>(s.steps), s.dt, s.time, s.wall_seconds);
     std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
+    std::printf("hold          %s: %lld steps, %lld FIRE restarts\n", dem::to_string(o->relax),
+                static_cast<long long>(s.hold_steps), static_cast<long long>(s.fire_restarts));
     std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
     if (*vtk > 0 && !s.snapshot_path.empty()) {
       const auto e = interop::export_vtk(s.snapshot_path, *out + "/vtk/isotropic");
@@ -156,6 +172,9 @@ void add_isotropic(CLI::App& sim) {
       j["dt_tau"] = s.dt;
       j["time_tau"] = s.time;
       j["wall_seconds"] = s.wall_seconds;
+      j["relax"] = dem::to_string(o->relax);
+      j["hold_steps"] = s.hold_steps;
+      j["fire_restarts"] = s.fire_restarts;
       j["ke_ratio"] = s.ke_ratio;
       j["unbalanced"] = s.unbalanced;
       j["seed"] = o->seed;

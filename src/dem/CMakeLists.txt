@@ -1,5 +1,5 @@
 polyelastic_module(dem
-  SOURCES engine.cpp neighbor_list.cpp servo.cpp protocol.cpp snapshot.cpp
+  SOURCES engine.cpp neighbor_list.cpp servo.cpp protocol.cpp snapshot.cpp fire.cpp
   DEPS polyelastic::geometry polyelastic::micro)
 # OpenMP is optional: the force and neighbour loops use it when found.
 find_package(OpenMP QUIET)

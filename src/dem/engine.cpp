@@ -150,6 +150,7 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   const double dtc = poly_ ? critical_time_step_polyhedron(opt_, mmin, inertia_body_.minCoeff(),
                                                              poly_->bounding_radius)
                             : critical_time_step(opt_, mmin);
+  dt_critical_ = dtc;
   if (dt_ > dtc) {
     char buf[256];
     std::snprintf(buf, sizeof buf,
@@ -536,10 +537,11 @@ void Engine::run(std::int64_t nsteps) {
   // c = exp(-drag h); it is not part of f_, so the unbalanced-force ratio sees
   // contact forces only. Between two steps the closing half kick and the next
   // opening one use the same forces and fuse into v <- c^2 v + (1 + c) h f/m.
-  const double h = 0.5 * dt_;
-  const double c = opt_.drag > 0 ? std::exp(-opt_.drag / tau_ * h) : 1.0;
+  double h = 0.5 * dt_;
+  double c = opt_.drag > 0 ? std::exp(-opt_.drag / tau_ * h) : 1.0;
+  const bool hooked = static_cast<bool>(hook_);
   for (std::int64_t s = 0; s < nsteps; ++s) {
-    if (s == 0) kick(h, c);
+    if (s == 0 || hooked) kick(h, c);
     drift();
     if (nlist_.needs_rebuild(scene_.cell, p.x.data())) {
       rebuild();
@@ -549,7 +551,7 @@ void Engine::run(std::int64_t nsteps) {
     // overlap bound every step, the finiteness of the forces once per call.
     const bool last = s + 1 == nsteps;
     compute_forces(last);
-    if (!last) kick((1 + c) * h, c * c);
+    if (!last && !hooked) kick((1 + c) * h, c * c);
     else kick(h, c);
     scene_.time += dt_;
     ++scene_.steps;
@@ -574,7 +576,58 @@ void Engine::run(std::int64_t nsteps) {
       failure_ = buf;
       return;
     }
+    if (hooked) {
+      hook_(*this);
+      h = 0.5 * dt_;  // the hook may have changed the step
+      c = opt_.drag > 0 ? std::exp(-opt_.drag / tau_ * h) : 1.0;
+    }
   }
+}
+
+Engine::DofSums Engine::dof_sums() const {
+  const SphereParticles& p = scene_.particles;
+  const int n3 = 3 * p.size();
+  DofSums d;
+  const double* v = p.v.data();
+  const double* f = f_.data();
+  for (int k = 0; k < n3; ++k) {
+    d.power += f[k] * v[k];
+    d.vv += v[k] * v[k];
+    d.ff += f[k] * f[k];
+  }
+  if (poly_ || frictional_) {
+    const double* w = p.w.data();
+    const double* r = poly_ ? p.angmom.data() : p.w.data();
+    const double* t = t_.data();
+    for (int k = 0; k < n3; ++k) {
+      d.power += t[k] * w[k];
+      d.rr += r[k] * r[k];
+      d.tt += t[k] * t[k];
+    }
+  }
+  return d;
+}
+
+void Engine::mix_velocities(double cv, double cf, double cr, double ct) {
+  SphereParticles& p = scene_.particles;
+  const int n3 = 3 * p.size();
+  double* v = p.v.data();
+  const double* f = f_.data();
+  for (int k = 0; k < n3; ++k) v[k] = cv * v[k] + cf * f[k];
+  if (poly_ || frictional_) {
+    double* r = poly_ ? p.angmom.data() : p.w.data();
+    const double* t = t_.data();
+    for (int k = 0; k < n3; ++k) r[k] = cr * r[k] + ct * t[k];
+    if (poly_) update_angular_velocities();
+  }
+}
+
+void Engine::set_time_step(double dt) {
+  if (!(dt > 0) || !std::isfinite(dt) || dt > dt_critical_ * (1 + 1e-12))
+    throw ConfigError("time step " + std::to_string(dt / tau_) + " tau is outside (0, " +
+                      std::to_string(dt_critical_ / tau_) + "] tau, the stability limit");
+  dt_ = std::min(dt, dt_critical_);
+  law_.dt = dt_;
 }
 
 Eigen::Matrix3d Engine::contact_stress() const {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <memory>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -20,6 +21,16 @@ const char* to_string(RunStatus s) {
     case RunStatus::Failed: return "failed";
   }
   return "unknown";
+}
+
+const char* to_string(IsotropicOptions::Relax r) {
+  return r == IsotropicOptions::Relax::Fire ? "fire" : "servo";
+}
+
+IsotropicOptions::Relax parse_relax(const std::string& name) {
+  if (name == "fire") return IsotropicOptions::Relax::Fire;
+  if (name == "servo") return IsotropicOptions::Relax::Servo;
+  throw ConfigError("--relax must be 'fire' or 'servo' (got '" + name + "')");
 }
 
 Scene random_gas(int n, double phi, double w, std::uint64_t seed, double density) {
@@ -175,6 +186,7 @@ void IsotropicOptions::validate() const {
     throw ConfigError("relaxation tolerances must be positive");
   if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
+  fire.validate();
   const bool poly = !(shape.empty() || shape == "sphere");
   if (poly) {
     if (!(rounding > 0) || rounding > 0.2)
@@ -282,7 +294,13 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   int phase = 1, stable = 0, last_contacts = -1;
   StateRow row;
   bool done = false;
+  std::unique_ptr<FireRelaxer> fire;
+  std::int64_t hold_start = -1;
   while (!done && eng.steps() < opt.max_steps) {
+    if (phase == 3 && hold_start < 0) {
+      hold_start = eng.steps();
+      if (opt.relax == IsotropicOptions::Relax::Fire) fire = std::make_unique<FireRelaxer>(eng, opt.fire);
+    }
     if (phase == 1) eng.set_velocity_gradient(-opt.fast_rate / tau * I);
     else if (phase == 2) eng.set_velocity_gradient(-opt.slow_rate / tau * I);
     else eng.set_velocity_gradient(servo.velocity_gradient(eng.stress() / eng.estar()) / tau);
@@ -314,6 +332,11 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       }
     }
   }
+  if (fire) {
+    sum.fire_restarts = fire->stats().restarts;
+    fire.reset();
+  }
+  sum.hold_steps = hold_start < 0 ? 0 : eng.steps() - hold_start;
   if (sum.status != RunStatus::Failed) {
     sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
     sum.message = done ? "static: all relaxation criteria met"
@@ -352,6 +375,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                      {"kn", num(opt.engine.kn)},
                      {"alpha_t", num(opt.engine.alpha_t)},
                      {"mu", num(opt.engine.mu)},
+                     {"relax", to_string(opt.relax)},
                      {"restitution", num(opt.engine.restitution)},
                      {"tangential_damping", num(opt.engine.tangential_damping)},
                      {"density", num(opt.engine.density)},

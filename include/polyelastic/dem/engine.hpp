@@ -17,6 +17,7 @@
 // velocities themselves, and quasi-static runs keep |L| tau below 1e-3.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -111,6 +112,38 @@ class Engine {
   std::int64_t steps() const { return scene_.steps; }
   const EngineOptions& options() const { return opt_; }
 
+  /// Hook for velocity-mixing relaxers (FIRE, fire.hpp): called after every
+  /// complete step, when velocities and forces belong to the same time; it may
+  /// call mix_velocities() and set_time_step(). With a hook the closing and
+  /// opening half kicks of two steps are not fused (same arithmetic up to
+  /// rounding). An empty function removes the hook.
+  using StepHook = std::function<void(Engine&)>;
+  void set_step_hook(StepHook hook) { hook_ = std::move(hook); }
+
+  /// Sums over all degrees of freedom at the end of the last step, for the
+  /// power criterion of FIRE: P = sum F.v + T.omega (contact forces and
+  /// torques; drag excluded), and the squared norms of the translational
+  /// velocities and forces and of the rotational variable r and the torques.
+  /// r is omega for spheres with friction and the angular momentum for
+  /// polyhedra (the variable the integrator carries); frictionless spheres
+  /// have no rotational dof (rr = tt = 0).
+  struct DofSums {
+    double power = 0;
+    double vv = 0, ff = 0;  ///< sum |v_i|^2, sum |F_i|^2
+    double rr = 0, tt = 0;  ///< sum |r_i|^2, sum |T_i|^2
+  };
+  DofSums dof_sums() const;
+  /// v <- cv v + cf F and r <- cr r + ct T over all particles (r as in
+  /// DofSums; omega follows the angular momentum of polyhedra). FIRE's mixing
+  /// and its velocity reset are the cases (1 - a, a |v|/|F|) and (0, 0).
+  void mix_velocities(double cv, double cf, double cr, double ct);
+
+  /// Time step, code units: at most critical_dt() (the Gershgorin bound the
+  /// constructor checks the initial step against). Throws ConfigError above
+  /// it or for a non-positive step; relaxers clamp before calling.
+  void set_time_step(double dt);
+  double critical_dt() const { return dt_critical_; }
+
   /// Velocity gradient of the cell (code units), applied from the next step.
   void set_velocity_gradient(const Eigen::Matrix3d& L);
   const Eigen::Matrix3d& velocity_gradient() const { return scene_.velocity_gradient; }
@@ -168,7 +201,8 @@ class Engine {
   Scene scene_;
   LawParams law_;
   bool frictional_ = false;
-  double dt_ = 0, tau_ = 0, mean_diameter_ = 1;
+  double dt_ = 0, dt_critical_ = 0, tau_ = 0, mean_diameter_ = 1;
+  StepHook hook_;
   NeighborList nlist_;
   std::vector<V3> history_;          // per list pair (frictional scenes only)
   std::vector<V3> history_scratch_;

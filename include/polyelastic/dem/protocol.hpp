@@ -20,6 +20,7 @@
 #include <string>
 
 #include "polyelastic/dem/engine.hpp"
+#include "polyelastic/dem/fire.hpp"
 #include "polyelastic/dem/servo.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 
@@ -62,6 +63,11 @@ struct IsotropicOptions {
   int stable_checks = 5;
   double check_interval = 50.0;  ///< tau
   double state_interval = 50.0;  ///< tau between rows of the state CSV
+  /// Hold-phase relaxation: Servo = the servo alone at the engine's weak drag;
+  /// Fire = the servo plus FIRE velocity mixing on the particles (fire.hpp).
+  enum class Relax { Servo, Fire };
+  Relax relax = Relax::Fire;
+  FireOptions fire;
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
 
@@ -85,6 +91,10 @@ struct StateRow {
 enum class RunStatus { Converged, NotConverged, Failed };
 const char* to_string(RunStatus s);
 
+const char* to_string(IsotropicOptions::Relax r);
+/// "servo" or "fire"; throws ConfigError otherwise.
+IsotropicOptions::Relax parse_relax(const std::string& name);
+
 struct IsotropicSummary {
   RunStatus status = RunStatus::NotConverged;
   std::string message;
@@ -97,6 +107,8 @@ struct IsotropicSummary {
   double wall_seconds = 0;
   double ke_ratio = 0, unbalanced = 0;
   int neighbor_builds = 0;
+  std::int64_t hold_steps = 0;   ///< steps of the hold phase (3)
+  std::int64_t fire_restarts = 0;  ///< FIRE's P <= 0 events in the hold phase
   std::string snapshot_path, state_path;
 };
 
