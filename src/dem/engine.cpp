@@ -584,6 +584,31 @@ void Engine::run(std::int64_t nsteps) {
   }
 }
 
+void Engine::deform_affinely(const Eigen::Matrix3d& F) {
+  if (!F.allFinite() || !(F.determinant() > 0)) throw ConfigError("affine map must be finite with det F > 0");
+  SphereParticles& p = scene_.particles;
+  const int n = p.size();
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d x(p.x[3 * i], p.x[3 * i + 1], p.x[3 * i + 2]);
+    const Eigen::Vector3d y = F * x;
+    for (int k = 0; k < 3; ++k) p.x[3 * i + k] = y[k];
+  }
+  scene_.cell = PeriodicCell(F * scene_.cell.h());
+  NeighborList::shift_table(scene_.cell, shift_);
+  if (nlist_.needs_rebuild(scene_.cell, p.x.data())) {
+    rebuild();
+    if (failed()) return;
+  }
+  const std::vector<V3> saved_history = history_;
+  std::vector<PolyPairState> saved_pstate;
+  if (poly_ && frictional_) saved_pstate = pstate_;
+  law_.dt = 0;
+  compute_forces(true);
+  law_.dt = dt_;
+  history_ = saved_history;
+  if (poly_ && frictional_) pstate_ = saved_pstate;
+}
+
 Engine::DofSums Engine::dof_sums() const {
   const SphereParticles& p = scene_.particles;
   const int n3 = 3 * p.size();

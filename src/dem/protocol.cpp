@@ -11,6 +11,7 @@
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/snapshot.hpp"
+#include "polyelastic/micro/contact_network.hpp"
 
 namespace polyelastic::dem {
 
@@ -187,6 +188,8 @@ void IsotropicOptions::validate() const {
   if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
   fire.validate();
+  if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
+    throw ConfigError("FIRE volume control: rescale tolerance must be positive and the volume step in (0, 0.05]");
   const bool poly = !(shape.empty() || shape == "sphere");
   if (poly) {
     if (!(rounding > 0) || rounding > 0.2)
@@ -295,6 +298,38 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   StateRow row;
   bool done = false;
   std::unique_ptr<FireRelaxer> fire;
+  // Fire: volume steps between fixed-cell relaxations. The pressure of the
+  // relaxed states against ln V is followed by the secant through the last
+  // two states, started (and restarted when the secant is not a compression
+  // modulus) with the affine bulk modulus of the contacts,
+  //   K_aff = (1 / 9V) sum_c k_n (l_c . n_c)^2,
+  // an upper bound of the relaxed K, so that the first steps undershoot
+  // rather than overshoot. Without contacts (p = 0 after the relaxation has
+  // unjammed the packing) the step is the largest compression allowed.
+  double last_u = NAN, last_p = NAN;
+  auto volume_step = [&](Engine& e, double p) {
+    const double u = std::log(e.cell().volume());
+    double K = NAN;  // -dp/du, in E*
+    if (std::isfinite(last_p) && u != last_u && p > 0 && last_p > 0) {
+      const double sec = -(p - last_p) / (u - last_u);
+      if (sec > 0) K = sec;
+    }
+    if (!(K > 0)) {
+      const ContactNetwork net = e.contact_network();
+      double s2 = 0;
+      for (const ContactPoint& c : net.points) {
+        const double ln = c.branch.dot(c.normal);
+        s2 += c.kn * ln * ln;
+      }
+      K = s2 / (9.0 * e.cell().volume()) / e.estar();
+    }
+    double du = K > 0 && p > 0 ? (p - opt.pressure) / K : -opt.fire_max_volume_step;
+    du = std::clamp(du, -opt.fire_max_volume_step, opt.fire_max_volume_step);
+    last_u = u;
+    last_p = p;
+    e.mix_velocities(0, 0, 0, 0);
+    e.deform_affinely(std::exp(du / 3.0) * Eigen::Matrix3d::Identity());
+  };
   std::int64_t hold_start = -1;
   while (!done && eng.steps() < opt.max_steps) {
     if (phase == 3 && hold_start < 0) {
@@ -303,6 +338,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
     if (phase == 1) eng.set_velocity_gradient(-opt.fast_rate / tau * I);
     else if (phase == 2) eng.set_velocity_gradient(-opt.slow_rate / tau * I);
+    else if (fire) eng.set_velocity_gradient(Eigen::Matrix3d::Zero());
     else eng.set_velocity_gradient(servo.velocity_gradient(eng.stress() / eng.estar()) / tau);
     eng.run(chunk);
     if (eng.failed()) {
@@ -326,9 +362,24 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         const int nc = eng.n_contacts();
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
-        done = row.ke_ratio < opt.ke_tol && row.unbalanced < opt.unbalanced_tol &&
-               std::abs(row.p_over_estar / opt.pressure - 1) < opt.pressure_tol &&
+        const bool on_target = std::abs(row.p_over_estar / opt.pressure - 1) < opt.pressure_tol;
+        done = row.ke_ratio < opt.ke_tol && row.unbalanced < opt.unbalanced_tol && on_target &&
                stable >= opt.stable_checks;
+        // The unbalanced-force ratio is relative to the mean contact force, so
+        // it does not fall in an unjammed packing: below half the target the
+        // volume is stepped at once.
+        if (fire && !on_target &&
+            (row.unbalanced < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * opt.pressure)) {
+          volume_step(eng, row.p_over_estar);
+          if (eng.failed()) {
+            sum.status = RunStatus::Failed;
+            sum.message = eng.failure() + " (volume step); the snapshot holds the last good state";
+            break;
+          }
+          fire->reset();
+          stable = 0;
+          last_contacts = -1;
+        }
       }
     }
   }

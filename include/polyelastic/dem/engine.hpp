@@ -144,6 +144,14 @@ class Engine {
   void set_time_step(double dt);
   double critical_dt() const { return dt_critical_; }
 
+  /// Deforms cell and particle centres at once by x <- F x, h <- F h (an
+  /// affine map of the whole scene, for protocols that set the volume between
+  /// relaxations at fixed cell), then re-evaluates the forces without
+  /// advancing the tangential history (which does not see the affine
+  /// increment: a contact's spring keeps its stored value). Velocities are
+  /// kept. Throws ConfigError for a non-finite F or det F <= 0.
+  void deform_affinely(const Eigen::Matrix3d& F);
+
   /// Velocity gradient of the cell (code units), applied from the next step.
   void set_velocity_gradient(const Eigen::Matrix3d& L);
   const Eigen::Matrix3d& velocity_gradient() const { return scene_.velocity_gradient; }

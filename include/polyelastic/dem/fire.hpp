@@ -36,7 +36,9 @@ struct FireOptions {
   double f_dec = 0.5;        ///< dt reduction factor on P <= 0, in (0, 1)
   double alpha_start = 0.1;  ///< initial mixing a, in (0, 1)
   double f_alpha = 0.99;     ///< a shrink factor, in (0, 1]
-  double max_dt_factor = 1.0;  ///< dt_max / dt_0 (>= 1), capped by the critical step
+  /// dt_max / dt_0 (>= 1), capped by Engine::critical_dt(); the default lets dt
+  /// grow to the critical step (measured: bench/RESULTS.md, "FIRE").
+  double max_dt_factor = 10.0;
   double min_dt_factor = 1.0;  ///< dt_min / dt_0, in (0, 1]
   void validate() const;     ///< throws ConfigError naming the option
 };

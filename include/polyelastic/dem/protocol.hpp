@@ -64,10 +64,16 @@ struct IsotropicOptions {
   double check_interval = 50.0;  ///< tau
   double state_interval = 50.0;  ///< tau between rows of the state CSV
   /// Hold-phase relaxation: Servo = the servo alone at the engine's weak drag;
-  /// Fire = the servo plus FIRE velocity mixing on the particles (fire.hpp).
+  /// Fire = FIRE at fixed cell alternating with affine volume steps (see the
+  /// header comment).
   enum class Relax { Servo, Fire };
   Relax relax = Relax::Fire;
   FireOptions fire;
+  /// Fire: the volume is stepped when the fixed-cell relaxation has brought
+  /// the unbalanced force ratio below this (and p is off target).
+  double fire_rescale_unbalanced = 1e-2;
+  /// Fire: largest volumetric strain |dV/V| of one volume step.
+  double fire_max_volume_step = 3e-3;
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
 
