@@ -91,6 +91,10 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   cmd->add_option("--fire-nmin", o->fire.n_min, "FIRE: steps with P > 0 before dt grows and alpha shrinks")
       ->capture_default_str();
+  cmd->add_option("--fire-rescale-unbalanced", o->fire_rescale_unbalanced,
+                  "FIRE: step the volume towards the target pressure once the fixed-cell relaxation has "
+                  "brought the unbalanced force ratio below this")
+      ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);

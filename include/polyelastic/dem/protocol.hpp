@@ -6,14 +6,31 @@
 //     addition) in a cubic cell at solid fraction phi_gas, at rest;
 //  2. fast: isotropic compression at the strain rate fast_rate to phi_fast;
 //  3. slow: compression at slow_rate until the pressure reaches the target;
-//  4. hold: the stress servo holds p at the target (it does not hold the
-//     volume: near jamming a packing relaxed at fixed volume can lose almost
-//     all its pressure) while the packing relaxes, until it is static:
+//  4. hold, until the packing is static at the target pressure, by one of
+//     (IsotropicOptions::relax; docs/relaxation.md has the measurements):
+//     - fire (default): FIRE (fire.hpp) at fixed cell, its step growing to the
+//       critical step, alternating with affine volume steps x <- s x, h <- s h.
+//       A volume step is taken at a check when p is off target and the
+//       fixed-cell relaxation has brought the unbalanced force ratio below
+//       fire_rescale_unbalanced (or p is below half the target: an unjammed
+//       packing has no meaningful ratio). Its size follows p(ln V) of the
+//       relaxed states: the secant through the last two, started with the
+//       affine bulk modulus of the contacts (an upper bound of the relaxed
+//       one, so the first steps undershoot), at most fire_max_volume_step.
+//       The alternative, FIRE with the servo moving the cell continuously,
+//       was measured first and dropped: at a fixed step it was no faster
+//       than the servo alone (N = 150-250: 1.07-1.7x the servo's steps), as
+//       the packing keeps rearranging while the cell moves.
+//     - servo: the stress servo holds p at the target (it does not hold the
+//       volume: near jamming a packing relaxed at fixed volume can lose almost
+//       all its pressure) while the packing relaxes at the weak drag.
+//     Static means:
 //       - E_kin / E_elastic < ke_tol,
 //       - unbalanced force ratio (mean |F_i| / mean |f_c|) < unbalanced_tol,
 //       - |p / p_target - 1| < pressure_tol,
 //       - number of contacts unchanged over stable_checks consecutive checks
-//         (one check every check_interval tau).
+//         (one check every check_interval / dt_0 steps: check_interval tau,
+//         or more when FIRE has raised the step).
 // All rates are linear strain rates per tau on each axis, tau = sqrt(m/k_n).
 #include <cstdint>
 #include <functional>
@@ -70,8 +87,10 @@ struct IsotropicOptions {
   Relax relax = Relax::Fire;
   FireOptions fire;
   /// Fire: the volume is stepped when the fixed-cell relaxation has brought
-  /// the unbalanced force ratio below this (and p is off target).
-  double fire_rescale_unbalanced = 1e-2;
+  /// the unbalanced force ratio below this (and p is off target). Stepping
+  /// before the relaxation is complete (1e-2) ratchets a large packing to
+  /// ever higher Phi (N = 8000: 640 k steps without converging).
+  double fire_rescale_unbalanced = 1e-3;
   /// Fire: largest volumetric strain |dV/V| of one volume step.
   double fire_max_volume_step = 3e-3;
   std::int64_t max_steps = 10000000;
