@@ -368,7 +368,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         // The unbalanced-force ratio is relative to the mean contact force, so
         // it does not fall in an unjammed packing: below half the target the
         // volume is stepped at once.
-        if (fire && !on_target &&
+        // No volume step on the last check: the state kept must be a relaxed one.
+        if (fire && !on_target && s + per_check <= opt.max_steps &&
             (row.unbalanced < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * opt.pressure)) {
           volume_step(eng, row.p_over_estar);
           if (eng.failed()) {
