@@ -98,7 +98,7 @@ void add_isotropic(CLI::App& sim) {
                   "brought the unbalanced force ratio below this")
       ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
-                  "OpenMP threads for the pair loop (set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
+                  "OpenMP threads for the pair loop and neighbour build (sphere scenes below 4000 particles run on one: 2 threads were slower there, bench/RESULTS.md; set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,
                   "VTK XML files (ParaView): every EVERY state rows (one per --state-interval tau) the running "
@@ -248,7 +248,7 @@ void add_triaxial(CLI::App& sim) {
                 "Linear response: contacts at the Coulomb limit have no tangential stiffness "
                 "(default: all contacts stick)");
   cmd->add_option("--threads", o->engine.threads,
-                  "OpenMP threads for the pair loop and the linear-response solves (results equal to 1 thread; "
+                  "OpenMP threads for the pair loop, neighbour build (sphere scenes of 4000 particles or more) and the linear-response solves (results equal to 1 thread; "
                   "set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,

@@ -35,6 +35,7 @@ EngineOptions bench_options(double mu, int threads) {
   o.dt_fraction = 0.1;
   o.skin = 0.1;
   o.threads = threads;
+  o.parallel_min_particles = 0;  // measure the threads asked for, also below the engine's serial cut-over
   return o;
 }
 

@@ -228,13 +228,7 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   // increment of the last step), then the forces of the run that was saved, if any.
   // The evaluation at the current (full-step) velocities may cap sliding
   // contacts differently: keep the stored history as it is.
-  const std::vector<V3> saved_history = history_;
-  std::vector<PolyPairState> saved_pstate;
-  if (poly_ && frictional_) saved_pstate = pstate_;
-  law_.dt = 0;
-  compute_forces(true);
-  law_.dt = dt_;
-  history_ = saved_history;
+  std::vector<PolyPairState> saved_pstate = evaluate_frozen();
   if (poly_ && frictional_) {
     // Keep the stored springs, but with the contact positions of this state.
     for (std::size_t k = 0; k < pstate_.size(); ++k) {
@@ -256,6 +250,19 @@ Engine::Engine(Scene scene, const EngineOptions& opt) : opt_(opt), scene_(std::m
   }
   scene_.force.clear();
   scene_.torque.clear();
+}
+
+std::vector<PolyPairState> Engine::evaluate_frozen() {
+  // dt = 0 in the law: forces and diagnostics of this state with the tangential
+  // springs as they are (the history already holds the last step's increment).
+  const std::vector<V3> saved_history = history_;
+  std::vector<PolyPairState> saved_pstate;
+  if (poly_ && frictional_) saved_pstate = pstate_;
+  law_.dt = 0;
+  compute_forces(true);
+  law_.dt = dt_;
+  history_ = saved_history;
+  return saved_pstate;
 }
 
 void Engine::set_velocity_gradient(const Eigen::Matrix3d& L) {
@@ -601,14 +608,8 @@ void Engine::deform_affinely(const Eigen::Matrix3d& F) {
     rebuild();
     if (failed()) return;
   }
-  const std::vector<V3> saved_history = history_;
-  std::vector<PolyPairState> saved_pstate;
-  if (poly_ && frictional_) saved_pstate = pstate_;
-  law_.dt = 0;
-  compute_forces(true);
-  law_.dt = dt_;
-  history_ = saved_history;
-  if (poly_ && frictional_) pstate_ = saved_pstate;
+  std::vector<PolyPairState> saved_pstate = evaluate_frozen();
+  if (poly_ && frictional_) pstate_ = std::move(saved_pstate);
 }
 
 Engine::DofSums Engine::dof_sums() const {

@@ -4,6 +4,7 @@
 #include <random>
 #include <set>
 
+#include "support/fcc.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 #include "test_helpers.hpp"
@@ -162,15 +163,7 @@ TEST(Engine, RejectsInvalidOptions) {
 // mode has omega^2 = 8 k/m against the bound's 24 k/m).
 TEST(Engine, CriticalTimeStepIsStableForTwelveContactsPerSphere) {
   const int nc = 4;
-  const double a = std::sqrt(2.0) * 0.999;  // nearest neighbours at 0.999 d
-  Scene s;
-  s.cell = PeriodicCell::cubic(nc * a);
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int x = 0; x < nc; ++x)
-    for (int y = 0; y < nc; ++y)
-      for (int z = 0; z < nc; ++z)
-        for (const auto& b : basis)
-          s.particles.add(a * Eigen::Vector3d(x + b[0] + 0.25, y + b[1] + 0.25, z + b[2] + 0.25), 0.5, 1.0);
+  Scene s = test::fcc_crystal(nc, 0.999);  // nearest neighbours at 0.999 d
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-1e-5, 1e-5);
   for (double& v : s.particles.v) v = u(rng);

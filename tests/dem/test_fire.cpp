@@ -11,26 +11,14 @@
 #include "polyelastic/dem/fire.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/micro/microstructure.hpp"
+#include "support/fcc.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
 
 namespace {
 
-// FCC crystal of unit spheres with nearest neighbours at `spacing` d (< 1:
-// every sphere has 12 equal overlaps, and by symmetry every net force is zero).
-Scene fcc(int nc, double spacing) {
-  const double a = std::sqrt(2.0) * spacing;
-  Scene s;
-  s.cell = PeriodicCell::cubic(nc * a);
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int x = 0; x < nc; ++x)
-    for (int y = 0; y < nc; ++y)
-      for (int z = 0; z < nc; ++z)
-        for (const auto& b : basis)
-          s.particles.add(a * Eigen::Vector3d(x + b[0] + 0.25, y + b[1] + 0.25, z + b[2] + 0.25), 0.5, 1.0);
-  return s;
-}
+Scene fcc(int nc, double spacing) { return test::fcc_crystal(nc, spacing); }
 
 // Largest displacement of engine positions from the reference, after removing
 // the mean displacement (a rigid translation costs no energy).

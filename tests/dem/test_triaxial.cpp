@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include "support/fcc.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
@@ -21,20 +22,8 @@ using namespace polyelastic::dem;
 
 namespace {
 
-// FCC crystal of n^3 cubic cells of side a, equal spheres of diameter 1 with
-// nearest-neighbour distance a / sqrt(2) = 1 - overlap.
-Scene fcc(int n, double overlap) {
-  const double a = std::sqrt(2.0) * (1.0 - overlap);
-  Scene s;
-  s.cell = PeriodicCell::cubic(n * a);
-  const double basis[4][3] = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < n; ++k)
-        for (const auto& b : basis)
-          s.particles.add(a * Eigen::Vector3d(i + b[0] + 0.25, j + b[1] + 0.25, k + b[2] + 0.25), 0.5, 1.0);
-  return s;
-}
+// FCC crystal with nearest-neighbour distance 1 - overlap.
+Scene fcc(int n, double overlap) { return test::fcc_crystal(n, 1.0 - overlap); }
 
 // Affine stiffness of central springs k_n from the contact sum, in Voigt
 // order: C_abcd = (1/V) sum_c k_n l^2 n_a n_b n_c n_d (exact for a Bravais

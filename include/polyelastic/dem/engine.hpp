@@ -204,6 +204,9 @@ class Engine {
   void update_angular_velocities();
   void rotate(double h);
   void compute_forces(bool diagnostics);
+  /// Forces of the current state without advancing the sphere history; returns
+  /// the polyhedral point lists as they were (frictional polyhedra), for the caller to keep.
+  std::vector<PolyPairState> evaluate_frozen();
   template <class Law, bool kDiag> void compute_forces_with();
   void rebuild();
   void kick(double h, double c);  // v <- c v + h f / m
