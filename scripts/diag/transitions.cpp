@@ -1,5 +1,5 @@
 // Build (from the worktree root, after building build-tests):
-//   g++ -O2 -std=c++17 -Iinclude -isystem /usr/include/eigen3 scripts/diag/transitions.cpp \
+//   g++ -O2 -std=c++17 -Iinclude -Itests -isystem /usr/include/eigen3 scripts/diag/transitions.cpp \
 //     build-tests/src/{dem/libpolyelastic_dem,micro/libpolyelastic_micro,geometry/libpolyelastic_geometry,elasticity/libpolyelastic_elasticity,common/libpolyelastic_common}.a -fopenmp -o /tmp/transitions
 // Findings: docs/polyhedral-contact-continuity.md
 // Diagnostic (not part of the build): runs the undamped tumbling cluster of
@@ -16,6 +16,7 @@
 
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/geometry/polyhedron_contact.hpp"
+#include "support/tumbling.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -27,26 +28,9 @@ int main(int argc, char** argv) {
   const int steps = argc > 2 ? std::atoi(argv[2]) : 20000;
   const int verbose = argc > 3 ? std::atoi(argv[3]) : 1;
   const double rs = argc > 4 ? std::atof(argv[4]) : 0.05;
-  Scene s;
-  s.shape = shape;
-  s.rounding = rs;
   const double cell = 2.9;
   const int n = 8;
-  s.cell = PeriodicCell::cubic(cell);
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::normal_distribution<double> g(0, 1);
-  const int side = 2;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d x((i % side + 0.5) * cell / side, ((i / side) % side + 0.5) * cell / side,
-                            (i / side / side + 0.5) * cell / side);
-    s.particles.add(x, 0.5, 1.0);
-    for (int k = 0; k < 3; ++k) s.particles.v[3 * i + k] = 0.05 * u(rng);
-    for (int k = 0; k < 3; ++k) s.particles.w[3 * i + k] = 0.1 * u(rng);
-    Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
-    q.normalize();
-    for (double c : {q.w(), q.x(), q.y(), q.z()}) s.particles.q.push_back(c);
-  }
+  Scene s = test::tumbling_cluster(shape, n, cell, 11, rs);  // the cluster of tests/dem/test_polyhedra.cpp
   EngineOptions o;
   o.mu = 0;
   o.restitution = 1.0;

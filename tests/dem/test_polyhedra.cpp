@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 
+#include "support/tumbling.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/snapshot.hpp"
@@ -279,29 +280,7 @@ TEST(PolyhedralEngine, HistoryTurnsWithAPairSpinningAboutItsNormal) {
 
 namespace {
 
-Scene tumbling_cluster(const std::string& shape, int n, double cell, std::uint64_t seed) {
-  // A few polyhedra with random orientations, velocities and spins in a small
-  // periodic cell: they collide many times, tumbling.
-  Scene s;
-  s.shape = shape;
-  s.rounding = 0.05;
-  s.cell = PeriodicCell::cubic(cell);
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::normal_distribution<double> g(0, 1);
-  const int side = static_cast<int>(std::ceil(std::cbrt(double(n))));
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d x((i % side + 0.5) * cell / side, ((i / side) % side + 0.5) * cell / side,
-                            (i / side / side + 0.5) * cell / side);
-    s.particles.add(x, 0.5, 1.0);
-    for (int k = 0; k < 3; ++k) s.particles.v[3 * i + k] = 0.05 * u(rng);
-    for (int k = 0; k < 3; ++k) s.particles.w[3 * i + k] = 0.1 * u(rng);
-    Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
-    q.normalize();
-    for (double c : {q.w(), q.x(), q.y(), q.z()}) s.particles.q.push_back(c);
-  }
-  return s;
-}
+using test::tumbling_cluster;
 
 struct EnergyTrace {
   double drift_smooth = 0;  // |sum of dE over steps without a point appearing or vanishing| / E0
