@@ -1,3 +1,4 @@
+#include "json_file.hpp"
 #include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/campaign/stability.hpp"
 
@@ -474,17 +475,6 @@ std::string what_of(const std::exception_ptr& e) {
   }
 }
 
-nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw InputError(path, 0, "cannot read file (written by another rank of this campaign)");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, 0, std::string("not a JSON file: ") + e.what());
-  }
-}
 
 }  // namespace
 
@@ -782,7 +772,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
     // Rank 0: the other ranks' runs, as they recorded them.
     for (int r = 1; r < ranks; ++r) {
       const std::string path = dir + "/work/campaign-rank" + std::to_string(r) + ".json";
-      const nlohmann::json j = read_json_file(path);
+      const nlohmann::json j = campaign_detail::read_json_file(path, "written by another rank of this campaign");
       if (j.value("error", std::string()) != "" && rank_error.empty())
         rank_error = "rank " + std::to_string(r) + ": " + j["error"].get<std::string>();
       if (j.contains("timing") && j["timing"].contains("packings"))

@@ -1,3 +1,4 @@
+#include "json_file.hpp"
 #include "polyelastic/campaign/report.hpp"
 
 #include <algorithm>
@@ -26,17 +27,6 @@ void ReportOptions::validate() const {
 
 namespace {
 
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw InputError(path, 0, "cannot read (not a campaign folder of `polyelastic calibrate`?)");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, 0, std::string("invalid JSON: ") + e.what());
-  }
-}
 
 double fidelity(const ReportRow& r) {
   return static_cast<double>(r.particles) * r.seeds * r.instances / r.inertial_number;
@@ -51,7 +41,7 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
   for (std::size_t k = 0; k < opt.campaigns.size(); ++k) {
     const std::string& dir = opt.campaigns[k];
     const std::string mpath = dir + "/campaign.json";
-    const nlohmann::json m = read_json(mpath);
+    const nlohmann::json m = campaign_detail::read_json_file(mpath, "not a campaign folder of `polyelastic calibrate`?");
     if (m.value("status", "") != "completed")
       throw InputError(mpath, 0, "campaign is not completed (status '" + m.value("status", "") +
                                      "'): rerun its calibrate command to finish it");
