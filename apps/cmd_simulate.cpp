@@ -47,6 +47,11 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
   cmd->add_option("--pressure", o->pressure, "Target pressure p/E* (> 0; paper 4e-6)")->capture_default_str();
+  cmd->add_option("--preload", o->preload_pressure,
+                  "Compress to this pressure p/E* first, relax to static there, then decompress to --pressure "
+                  "(0 = none; in (--pressure, 1e-2]). Frictionless polyhedra compressed from below to 1e-4 "
+                  "creep without becoming static; from 1e-3 they jam (docs/relaxation.md)")
+      ->capture_default_str();
   cmd->add_option("--out", *out, "Output directory (created)")->required();
   cmd->add_option("--mu", o->engine.mu, "Friction coefficient during compaction (>= 0)")->capture_default_str();
   cmd->add_option("--alpha-t", o->engine.alpha_t, "Stiffness ratio k_t/k_n in [0, 1]")->capture_default_str();
@@ -158,6 +163,10 @@ void add_isotropic(CLI::App& sim) {
     std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
     std::printf("hold          %s: %lld steps, %lld FIRE restarts\n", dem::to_string(o->relax),
                 static_cast<long long>(s.hold_steps), static_cast<long long>(s.fire_restarts));
+    if (o->preload_pressure > 0)
+      std::printf("preload       p/E* %.3g: %s (step %lld, Phi %.5f, Z_c %.4f), then decompressed\n",
+                  o->preload_pressure, s.preload_steps > 0 ? "static" : "not reached",
+                  static_cast<long long>(s.preload_steps), s.preload_phi, s.preload_zc);
     std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
     if (*vtk > 0 && !s.snapshot_path.empty()) {
       const auto e = interop::export_vtk(s.snapshot_path, *out + "/vtk/isotropic");
@@ -186,6 +195,12 @@ void add_isotropic(CLI::App& sim) {
       j["relax"] = dem::to_string(o->relax);
       j["hold_steps"] = s.hold_steps;
       j["fire_restarts"] = s.fire_restarts;
+      if (o->preload_pressure > 0) {
+        j["preload"] = o->preload_pressure;
+        j["preload_steps"] = s.preload_steps;
+        j["preload_zc"] = s.preload_zc;
+        j["preload_phi"] = s.preload_phi;
+      }
       j["ke_ratio"] = s.ke_ratio;
       j["unbalanced"] = s.unbalanced;
       j["seed"] = o->seed;

@@ -716,6 +716,22 @@ double Engine::unbalanced_force_ratio() const {
   return (s / n) / (acc_.sum_fn / acc_.n_contacts);
 }
 
+double Engine::unbalanced_torque_ratio() const {
+  const int n = n_particles();
+  if (acc_.n_contacts == 0 || !(acc_.sum_fn > 0)) return 1.0;
+  if (t_.empty()) return 0.0;
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += norm(V3::load(&t_[3 * i]));
+  return (s / n) / (0.5 * mean_diameter_ * acc_.sum_fn / acc_.n_contacts);
+}
+
+double Engine::unbalanced_ratio() const {
+  const double f = unbalanced_force_ratio();
+  // Spheres keep the force ratio alone: frictionless ones have no contact
+  // torques, and the frictional runs and their tests were set on this ratio.
+  return poly_ ? std::max(f, unbalanced_torque_ratio()) : f;
+}
+
 namespace {
 
 // Visits every overlapping list pair with its geometry and the force of the

@@ -175,6 +175,9 @@ void IsotropicOptions::validate() const {
   if (pressure > 0.01)
     throw ConfigError("--pressure above 1e-2 E*: overlaps would be of order 1% of d, outside the "
                       "rigid-particle regime the model assumes");
+  if (preload_pressure != 0 && (!(preload_pressure > pressure) || preload_pressure > 0.01))
+    throw ConfigError("--preload must be 0 (none) or in (pressure, 1e-2] E*: it is the pressure compressed "
+                      "to first, before decompressing to the target");
   if (!(phi_gas > 0) || phi_gas > 0.35)
     throw ConfigError("gas solid fraction must be in (0, 0.35]: random sequential addition jams "
                       "near 0.38, so denser gases cannot be made without overlaps");
@@ -188,6 +191,8 @@ void IsotropicOptions::validate() const {
   if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
   fire.validate();
+  if (!(fire_max_expansion_overlap > 0) || fire_max_expansion_overlap > 1)
+    throw ConfigError("FIRE volume control: the overlap fraction an expansion may remove must be in (0, 1]");
   if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
     throw ConfigError("FIRE volume control: rescale tolerance must be positive and the volume step in (0, 0.05]");
   const bool poly = !(shape.empty() || shape == "sphere");
@@ -266,7 +271,8 @@ StateRow state_of(const Engine& e, int phase) {
   r.kinetic_energy = e.kinetic_energy() / (e.options().kn * d * d);
   const double el = e.elastic_energy();
   r.ke_ratio = el > 0 ? e.kinetic_energy() / el : INFINITY;
-  r.unbalanced = e.unbalanced_force_ratio();
+  r.unbalanced = e.unbalanced_ratio();
+  r.unbalanced_force = e.unbalanced_force_ratio();
   return r;
 }
 
@@ -289,7 +295,10 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const std::int64_t chunk = 10;  // servo update interval, steps
   const std::int64_t per_check = std::max(chunk, steps_of(opt.check_interval) / chunk * chunk);
   const std::int64_t per_state = std::max(chunk, steps_of(opt.state_interval) / chunk * chunk);
-  const StressServo servo = StressServo::isotropic(opt.pressure, opt.servo);
+  // The pressure held: the preload first (if any), then the target.
+  const bool preload = opt.preload_pressure > 0;
+  double target = preload ? opt.preload_pressure : opt.pressure;
+  StressServo servo = StressServo::isotropic(target, opt.servo);
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
 
   std::string csv = csv_header();
@@ -323,16 +332,34 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       }
       K = s2 / (9.0 * e.cell().volume()) / e.estar();
     }
-    double du = K > 0 && p > 0 ? (p - opt.pressure) / K : -opt.fire_max_volume_step;
+    double du = K > 0 && p > 0 ? (p - target) / K : -opt.fire_max_volume_step;
     du = std::clamp(du, -opt.fire_max_volume_step, opt.fire_max_volume_step);
+    if (du > 0) {
+      // An expansion is affine: every contact point loses (du/3) |l.n| of
+      // overlap at once. If that is a good part of the mean overlap, many
+      // points open together, the network goes floppy, and the packing
+      // rearranges instead of unloading elastically (measured: dodecahedra
+      // decompressed from 1e-3 to 1e-4 in one step lost 4 % of Z_c). So an
+      // expansion takes away at most fire_max_expansion_overlap of the mean
+      // overlap; the next steps follow after the fixed-cell relaxation.
+      const ContactNetwork net = e.contact_network();
+      double sd = 0, sl = 0;
+      for (const ContactPoint& c : net.points) {
+        sd += c.overlap;
+        sl += std::abs(c.branch.dot(c.normal));
+      }
+      if (sl > 0 && sd > 0) du = std::min(du, 3.0 * opt.fire_max_expansion_overlap * sd / sl);
+    }
     last_u = u;
     last_p = p;
     e.mix_velocities(0, 0, 0, 0);
     e.deform_affinely(std::exp(du / 3.0) * Eigen::Matrix3d::Identity());
   };
   std::int64_t hold_start = -1;
+  double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
+  double last_ke_max = NAN;  // of the last check interval
   while (!done && eng.steps() < opt.max_steps) {
-    if (phase == 3 && hold_start < 0) {
+    if (phase >= 3 && hold_start < 0) {
       hold_start = eng.steps();
       if (opt.relax == IsotropicOptions::Relax::Fire) fire = std::make_unique<FireRelaxer>(eng, opt.fire);
     }
@@ -347,8 +374,15 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                     std::to_string(last_good.steps) + ")";
       break;
     }
+    if (phase >= 3) {
+      // E_k/E_el judged by its largest value since the last check, not the
+      // value at the check: a FIRE restart zeroes the velocities, and a check
+      // right after one would read an unrelaxed packing as static.
+      const double el = eng.elastic_energy();
+      ke_max = std::max(ke_max, el > 0 ? eng.kinetic_energy() / el : INFINITY);
+    }
     if (phase == 1 && eng.solid_fraction() >= opt.phi_fast) phase = 2;
-    if (phase == 2 && eng.pressure() / eng.estar() >= opt.pressure) phase = 3;
+    if (phase == 2 && eng.pressure() / eng.estar() >= target) phase = 3;
     const std::int64_t s = eng.steps();
     if (s % per_state == 0) {
       row = state_of(eng, phase);
@@ -358,20 +392,36 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
     if (s % per_check == 0) {
       last_good = eng.scene();
-      if (phase == 3) {
+      if (phase >= 3) {
         if (s % per_state != 0) row = state_of(eng, phase);
         const int nc = eng.n_contacts();
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
-        const bool on_target = std::abs(row.p_over_estar / opt.pressure - 1) < opt.pressure_tol;
-        done = row.ke_ratio < opt.ke_tol && row.unbalanced < opt.unbalanced_tol && on_target &&
+        const bool on_target = std::abs(row.p_over_estar / target - 1) < opt.pressure_tol;
+        done = ke_max < opt.ke_tol && row.unbalanced < opt.unbalanced_tol && on_target &&
                stable >= opt.stable_checks;
+        last_ke_max = ke_max;
+        ke_max = 0;
+        if (done && preload && phase == 3) {
+          // Static at the preload: record it, then decompress to the target.
+          const Microstructure m = analyze(eng.contact_network());
+          sum.preload_steps = s;
+          sum.preload_zc = m.zc_nonrattler;
+          sum.preload_phi = m.phi;
+          done = false;
+          phase = 4;
+          target = opt.pressure;
+          servo = StressServo::isotropic(target, opt.servo);
+          stable = 0;
+          last_contacts = -1;
+          continue;
+        }
         // The unbalanced-force ratio is relative to the mean contact force, so
         // it does not fall in an unjammed packing: below half the target the
         // volume is stepped at once.
         // No volume step on the last check: the state kept must be a relaxed one.
         if (fire && !on_target && s + per_check <= opt.max_steps &&
-            (row.unbalanced < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * opt.pressure)) {
+            (row.unbalanced_force < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * target)) {
           volume_step(eng, row.p_over_estar);
           if (eng.failed()) {
             sum.status = RunStatus::Failed;
@@ -409,7 +459,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     row = state_of(eng, phase);
   }
   sum.phi = sum.micro.phi;
-  sum.ke_ratio = row.ke_ratio;
+  // The value the static criterion judged (largest over the last check
+  // interval), not the instantaneous one, which a FIRE restart zeroes.
+  sum.ke_ratio = std::isfinite(last_ke_max) && !failed ? std::max(last_ke_max, row.ke_ratio) : row.ke_ratio;
   sum.unbalanced = row.unbalanced;
   sum.steps = final_scene.steps;
   sum.time = final_scene.time / tau;
@@ -434,6 +486,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                      {"density", num(opt.engine.density)},
                      {"dt_tau", num(sum.dt)},
                      {"time_unit_tau", num(tau)}};
+    if (preload) snap.metadata["p_over_estar_preload"] = num(opt.preload_pressure);
     sum.snapshot_path = opt.out_dir + "/snapshot.txt";
     sum.state_path = opt.out_dir + "/state.csv";
     write_snapshot(sum.snapshot_path, snap);

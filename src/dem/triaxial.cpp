@@ -146,7 +146,7 @@ bool relax_to_static(Engine& eng, double p_lateral, const RelaxOptions& opt,
     last_nc = nc;
     const double el = eng.elastic_energy();
     bool st = el > 0 && eng.kinetic_energy() / el < opt.ke_tol &&
-              eng.unbalanced_force_ratio() < opt.unbalanced_tol && stable >= opt.stable_checks;
+              eng.unbalanced_ratio() < opt.unbalanced_tol && stable >= opt.stable_checks;
     if (held) {
       const Eigen::Matrix3d sig = eng.stress() / eng.estar();
       st = st && std::abs(sig(0, 0) / p_lateral - 1) < opt.stress_tol &&

@@ -159,3 +159,36 @@ TEST(Fire, IsotropicHoldReachesTheStaticStateWithFireAndWithServo) {
                 s.wall_seconds, s.micro.z_nonrattler, s.phi, static_cast<long long>(s.fire_restarts));
   }
 }
+
+// Preload: compressed to 1e-3 and made static there, then decompressed to
+// the target 1e-4. Physics asserted: the packing stays jammed through the
+// decompression (static, isostatic Z' at the target), it dilates (Phi below
+// the preload's), and it loses contacts as p falls (Z - Z_iso ~ sqrt(p/E*),
+// O'Hern et al. 2003: Z' at 1e-3 above Z' at 1e-4).
+TEST(Fire, PreloadThenDecompressionEndsStaticAtTheTarget) {
+  IsotropicOptions opt;
+  opt.n_particles = 150;
+  opt.seed = 4;
+  opt.pressure = 1e-4;
+  opt.preload_pressure = 1e-3;
+  const IsotropicSummary s = run_isotropic(opt);
+  ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
+  EXPECT_GT(s.preload_steps, 0);
+  EXPECT_LT(s.preload_steps, s.steps);
+  EXPECT_NEAR(s.p_over_estar / opt.pressure, 1.0, opt.pressure_tol);
+  EXPECT_LT(s.ke_ratio, opt.ke_tol);
+  EXPECT_LT(s.unbalanced, opt.unbalanced_tol);
+  EXPECT_GE(s.micro.z_nonrattler, 5.95);
+  EXPECT_LE(s.micro.z_nonrattler, 6.35);
+  EXPECT_GT(s.preload_zc, s.micro.z_nonrattler);
+  EXPECT_LT(s.phi, s.preload_phi);
+  std::printf("[ preload ] static at 1e-3 after %lld steps (Z' %.4f, phi %.5f); at 1e-4 after %lld (Z' %.4f, phi %.5f)\n",
+              static_cast<long long>(s.preload_steps), s.preload_zc, s.preload_phi,
+              static_cast<long long>(s.steps), s.micro.z_nonrattler, s.phi);
+
+  IsotropicOptions bad = opt;
+  bad.preload_pressure = 0.5e-4;  // below the target: not a preload
+  EXPECT_THROW(bad.validate(), ConfigError);
+  bad.preload_pressure = 2e-2;  // above the rigid-particle bound
+  EXPECT_THROW(bad.validate(), ConfigError);
+}

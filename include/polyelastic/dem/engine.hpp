@@ -177,6 +177,13 @@ class Engine {
   /// mean_i |F_i| / mean_c f_n,c: net contact force on particles relative to
   /// the mean normal contact force (0 in static equilibrium; 1 when no contacts).
   double unbalanced_force_ratio() const;
+  /// mean_i |T_i| / (mean_c f_n,c d/2): the net contact torque, same scale.
+  double unbalanced_torque_ratio() const;
+  /// What "static" is judged on: polyhedra must balance their torques too (a
+  /// face-face contact on two of its corners leaves a torque that tilts the
+  /// particle onto the third, which the force sum does not see), so the larger
+  /// of the two ratios; spheres the force ratio.
+  double unbalanced_ratio() const;
   int n_contacts() const { return acc_.n_contacts; }
   int n_sliding() const { return acc_.n_sliding; }
   double max_overlap() const { return acc_.max_overlap; }

@@ -12,7 +12,7 @@
 //       critical step, alternating with affine volume steps x <- s x, h <- s h.
 //       A volume step is taken at a check when p is off target and the
 //       fixed-cell relaxation has brought the unbalanced force ratio below
-//       fire_rescale_unbalanced (or p is below half the target: an unjammed
+//       fire_rescale_unbalanced (forces only; or p is below half the target: an unjammed
 //       packing has no meaningful ratio). Its size follows p(ln V) of the
 //       relaxed states: the secant through the last two, started with the
 //       affine bulk modulus of the contacts (an upper bound of the relaxed
@@ -25,12 +25,26 @@
 //       volume: near jamming a packing relaxed at fixed volume can lose almost
 //       all its pressure) while the packing relaxes at the weak drag.
 //     Static means:
-//       - E_kin / E_elastic < ke_tol,
-//       - unbalanced force ratio (mean |F_i| / mean |f_c|) < unbalanced_tol,
+//       - E_kin / E_elastic < ke_tol, its largest value over the check
+//         interval (sampled every 10 steps: a FIRE restart zeroes E_kin, so
+//         the value at the check alone can pass an unrelaxed packing),
+//       - unbalanced force ratio (mean |F_i| / mean |f_c|; polyhedra: also
+//         the net torque, Engine::unbalanced_ratio) < unbalanced_tol,
 //       - |p / p_target - 1| < pressure_tol,
 //       - number of contacts unchanged over stable_checks consecutive checks
 //         (one check every check_interval / dt_0 steps: check_interval tau,
 //         or more when FIRE has raised the step).
+//  Preload (optional, preload_pressure > pressure): steps 3-4 first go to the
+//  preload pressure and hold there until static (phase 3), then the target
+//  is lowered to the pressure and the hold continues (phase 4): the packing
+//  approaches its final state from above, by decompression, as in the
+//  jamming literature (O'Hern et al. 2003). Why: frictionless polyhedra
+//  compressed from below to p/E* = 1e-4 stay in a slowly creeping hypostatic
+//  state (Z_c ~ 10.7, pressure decaying at fixed volume; docs/polyhedral-
+//  contact-continuity.md) that does not become static in 10^5-10^6 steps,
+//  while at 1e-3 they jam and relax to static isostatic states (N = 200
+//  dodecahedra: Z_c 12.00, 87 500 steps). Decompressing a jammed packing
+//  keeps it in its basin: contacts open, the network stays rigid.
 // All rates are linear strain rates per tau on each axis, tau = sqrt(m/k_n).
 #include <cstdint>
 #include <functional>
@@ -69,6 +83,9 @@ struct IsotropicOptions {
   int n_particles = 1000;
   std::uint64_t seed = 1;
   double pressure = 1e-4;        ///< target p / E*
+  /// Pressure p/E* to compress to and make static first, then decompress
+  /// from to `pressure` (0 = none; must exceed `pressure`, at most 1e-2).
+  double preload_pressure = 0;
   double polydispersity = 0.0;   ///< w, radius spread (see random_gas)
   double phi_gas = 0.30;
   double phi_fast = 0.58;
@@ -95,6 +112,10 @@ struct IsotropicOptions {
   double fire_rescale_unbalanced = 1e-3;
   /// Fire: largest volumetric strain |dV/V| of one volume step.
   double fire_max_volume_step = 3e-3;
+  /// Fire: an expansion (p above the target, e.g. after a preload) removes at
+  /// most this fraction of the mean contact overlap affinely, so that the
+  /// packing unloads elastically instead of opening its contacts at once.
+  double fire_max_expansion_overlap = 0.2;
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
   /// Called with the running engine after every state row (every
@@ -111,11 +132,12 @@ struct IsotropicOptions {
 struct StateRow {
   double time = 0;               ///< tau
   std::int64_t steps = 0;
-  int phase = 0;                 ///< 1 fast, 2 slow, 3 hold
+  int phase = 0;                 ///< 1 fast, 2 slow, 3 hold (at the preload if any), 4 hold after the preload
   double phi = 0, p_over_estar = 0, z = 0;
   double kinetic_energy = 0;     ///< E_kin / (k_n d^2)
   double ke_ratio = 0;           ///< E_kin / E_elastic
-  double unbalanced = 0;
+  double unbalanced = 0;          ///< Engine::unbalanced_ratio (polyhedra: forces and torques)
+  double unbalanced_force = 0;    ///< forces only: the trigger of FIRE's volume steps
   int n_contacts = 0;
 };
 
@@ -138,7 +160,10 @@ struct IsotropicSummary {
   double wall_seconds = 0;
   double ke_ratio = 0, unbalanced = 0;
   int neighbor_builds = 0;
-  std::int64_t hold_steps = 0;   ///< steps of the hold phase (3)
+  std::int64_t hold_steps = 0;   ///< steps of the hold phases (3 and 4)
+  std::int64_t preload_steps = 0;  ///< steps until the preload state was static (0 = no preload)
+  double preload_zc = 0;         ///< Z_c (non-rattlers) of the static preload state
+  double preload_phi = 0;        ///< Phi of the static preload state
   std::int64_t fire_restarts = 0;  ///< FIRE's P <= 0 events in the hold phase
   std::string snapshot_path, state_path;
 };
