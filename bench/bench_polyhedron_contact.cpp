@@ -82,7 +82,7 @@ void BM_Contacts(benchmark::State& state) {
   std::vector<SeparationCache> caches(cfg.size());
   std::vector<ContactFeature> out;
   out.reserve(64);
-  long pairs = 0, points = 0, stage[4] = {0, 0, 0, 0};
+  long pairs = 0, points = 0, stage[5] = {0, 0, 0, 0, 0};
   for (auto _ : state) {
     for (std::size_t k = 0; k < cfg.size(); ++k) {
       out.clear();
@@ -101,6 +101,7 @@ void BM_Contacts(benchmark::State& state) {
   state.counters["rej_cache"] = static_cast<double>(stage[1]) / pairs;
   state.counters["rej_gjk"] = static_cast<double>(stage[2]) / pairs;
   state.counters["features"] = static_cast<double>(stage[3]) / pairs;
+  state.counters["cached_features"] = static_cast<double>(stage[4]) / pairs;
   state.SetLabel(std::string(which == 0 ? "dodecahedron" : "icosahedron") + " " +
                  (scene == Touching ? "touching" : scene == Packing ? "packing" : scene == NearMiss ? "nearmiss" : "verlet") +
                  " " + (mode == Pruned ? "pruned" : mode == Cached ? "cached" : "all-features") + " r_s=" +

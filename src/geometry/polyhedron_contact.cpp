@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "polyelastic/common/error.hpp"
 
@@ -485,59 +486,25 @@ class Narrow {
 
 namespace {
 
-ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb,
-                             std::vector<ContactFeature>& out, SeparationCache* cache, bool prune) {
-  ContactSummary sum;
-  const Vector3d tB = pb.position - pa.position;
+// Result of the feature stage: points found, and the deepest one's distance and normal.
+struct FeatureResult {
+  int n_points = 0;
+  double min_distance = std::numeric_limits<double>::infinity();
+  Vector3d min_normal = Vector3d::Zero();
+};
+
+// The feature tests along direction n (A to B, unit). Exact for ANY unit n
+// while the cores do not intersect: every pruning bound below holds for an
+// arbitrary direction (it only gets less tight as n departs from the closest-
+// points direction), and every candidate is evaluated by the exact rules. So
+// the points do not depend on whether n came from GJK or from the last step.
+// all = no pruning (cores intersect, or the unpruned reference).
+FeatureResult feature_stage(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Body& A,
+                            const Body& B, const Vector3d& n, bool all, double tol, bool prune,
+                            std::vector<ContactFeature>& out) {
+  FeatureResult res;
+  const Vector3d& tB = B.t;
   const double R = a.radius + b.radius;
-  const double centre = tB.norm();
-  if (prune && centre >= a.bounding_radius + b.bounding_radius) {
-    sum.stage = ContactStage::BoundingSphere;
-    sum.core_distance = centre - (a.bounding_radius - a.radius) - (b.bounding_radius - b.radius);
-    return sum;
-  }
-  const Body A{&a.core, pa.orientation.toRotationMatrix(), Vector3d::Zero(), a.radius};
-  const Body B{&b.core, pb.orientation.toRotationMatrix(), tB, b.radius};
-  const double scale = a.bounding_radius + b.bounding_radius;
-  const double tol = 1e-9 * scale;
-
-  // Separation along an axis n (A to B): min over B of n.x minus max over A.
-  auto separation = [&](const Vector3d& n, double& alpha, double& beta) {
-    const int ia = support(a.core, A.R.transpose() * n);
-    const int ib = support(b.core, B.R.transpose() * (-n));
-    alpha = n.dot(A.R * a.core.vertices()[ia]);
-    beta = n.dot(B.R * b.core.vertices()[ib] + tB);
-    return beta - alpha;
-  };
-  Vector3d guess = centre > 0 ? Vector3d(tB / centre) : Vector3d::UnitZ();
-  if (prune && cache && cache->axis.squaredNorm() > 0.5) {
-    double al, be;
-    const double sep = separation(cache->axis, al, be);
-    if (sep >= R) {
-      sum.stage = ContactStage::CachedAxis;
-      sum.core_distance = sep;
-      return sum;
-    }
-    guess = cache->axis;
-  }
-  GjkOut g;
-  if (prune) {
-    g = gjk(A, B, guess, R, 1e-12 * scale);
-  } else {
-    g.intersect = true;  // no direction: every feature is a candidate
-  }
-  Vector3d n = guess;
-  if (!g.intersect && g.v.squaredNorm() > 0) n = g.v.normalized();
-  if (cache) cache->axis = n;
-  if (g.separated) {
-    sum.stage = ContactStage::Gjk;
-    sum.core_distance = g.lower;
-    return sum;
-  }
-  sum.stage = ContactStage::Features;
-  sum.cores_intersect = prune && g.intersect;
-  sum.core_distance = g.intersect ? 0.0 : g.v.norm();
-
   thread_local Scratch w;
   const int na = a.core.n_vertices(), nb = b.core.n_vertices();
   w.va.resize(na);
@@ -556,12 +523,12 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
   }
   // Features within R of the contact plane: dist(x, B) >= beta - n.x for every
   // x, so a vertex of A farther than R below B's support plane touches nothing.
-  for (int i = 0; i < na; ++i) w.ca[i] = g.intersect || n.dot(w.va[i]) > beta - R - tol;
-  for (int j = 0; j < nb; ++j) w.cb[j] = g.intersect || n.dot(w.vb[j]) < alpha + R + tol;
+  for (int i = 0; i < na; ++i) w.ca[i] = all || n.dot(w.va[i]) > beta - R - tol;
+  for (int j = 0; j < nb; ++j) w.cb[j] = all || n.dot(w.vb[j]) < alpha + R + tol;
   const double gap = beta - alpha;
   // A vertex at height s < R above a face with outward normal m touches it only
   // if s (m.n) <= -gap: with gap > 0 faces turned away by more than that are skipped.
-  const double turn = (gap > 0 && !g.intersect) ? gap / R : -2.0;
+  const double turn = (gap > 0 && !all) ? gap / R : -2.0;
   const Vector3d nA = A.R.transpose() * n, nB = B.R.transpose() * n;
 
   Narrow nar(A, B, w, tol);
@@ -618,11 +585,11 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
   };
   for (int e : w.ea) {
     const auto& ed = a.core.edges()[e];
-    clipped(w.va[ed.v[0]], w.va[ed.v[1]], g.intersect ? -1e300 : beta - R - tol, 1.0, w.ma, w.ha);
+    clipped(w.va[ed.v[0]], w.va[ed.v[1]], all ? -1e300 : beta - R - tol, 1.0, w.ma, w.ha);
   }
   for (int e : w.eb) {
     const auto& ed = b.core.edges()[e];
-    clipped(w.vb[ed.v[0]], w.vb[ed.v[1]], g.intersect ? 1e300 : alpha + R + tol, -1.0, w.mb, w.hb);
+    clipped(w.vb[ed.v[0]], w.vb[ed.v[1]], all ? 1e300 : alpha + R + tol, -1.0, w.mb, w.hb);
   }
   for (std::size_t i = 0; i < w.ea.size(); ++i)
     for (std::size_t j = 0; j < w.eb.size(); ++j) {
@@ -636,8 +603,89 @@ ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const Sp
     c.id = k;
     c.point += pa.position;
     out.push_back(c);
-    ++sum.n_points;
+    ++res.n_points;
+    if (c.distance < res.min_distance) res.min_distance = c.distance, res.min_normal = c.normal;
   }
+  return res;
+}
+
+ContactSummary contacts_impl(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb,
+                             std::vector<ContactFeature>& out, SeparationCache* cache, bool prune) {
+  ContactSummary sum;
+  const Vector3d tB = pb.position - pa.position;
+  const double R = a.radius + b.radius;
+  const double centre = tB.norm();
+  if (prune && centre >= a.bounding_radius + b.bounding_radius) {
+    sum.stage = ContactStage::BoundingSphere;
+    sum.core_distance = centre - (a.bounding_radius - a.radius) - (b.bounding_radius - b.radius);
+    if (cache) cache->touching = false;
+    return sum;
+  }
+  const Body A{&a.core, pa.orientation.toRotationMatrix(), Vector3d::Zero(), a.radius};
+  const Body B{&b.core, pb.orientation.toRotationMatrix(), tB, b.radius};
+  const double scale = a.bounding_radius + b.bounding_radius;
+  const double tol = 1e-9 * scale;
+
+  // Separation along an axis n (A to B): min over B of n.x minus max over A.
+  auto separation = [&](const Vector3d& n, double& alpha, double& beta) {
+    const int ia = support(a.core, A.R.transpose() * n);
+    const int ib = support(b.core, B.R.transpose() * (-n));
+    alpha = n.dot(A.R * a.core.vertices()[ia]);
+    beta = n.dot(B.R * b.core.vertices()[ib] + tB);
+    return beta - alpha;
+  };
+  Vector3d guess = centre > 0 ? Vector3d(tB / centre) : Vector3d::UnitZ();
+  if (prune && cache && cache->axis.squaredNorm() > 0.5) {
+    double al, be;
+    const double sep = separation(cache->axis, al, be);
+    if (sep >= R) {
+      sum.stage = ContactStage::CachedAxis;
+      sum.core_distance = sep;
+      cache->touching = false;
+      return sum;
+    }
+    guess = cache->axis;
+    // Warm start of a pair that touched at the last call: the cached axis
+    // still separates the cores (sep > 0 proves that they do not intersect),
+    // so it serves as the direction of the feature stage, which is exact for
+    // any direction, and GJK is skipped. The deepest point's normal is the
+    // closest-points direction of this configuration: the next call's axis.
+    // If no point is found the pair falls through to GJK as if not cached.
+    if (cache->touching && sep > tol) {
+      const std::size_t n0 = out.size();
+      const FeatureResult fr = feature_stage(a, pa, b, A, B, guess, false, tol, true, out);
+      if (fr.n_points > 0) {
+        sum.stage = ContactStage::CachedFeatures;
+        sum.n_points = fr.n_points;
+        sum.core_distance = fr.min_distance;
+        cache->axis = fr.min_normal;
+        return sum;
+      }
+      out.resize(n0);
+    }
+  }
+  GjkOut g;
+  if (prune) {
+    g = gjk(A, B, guess, R, 1e-12 * scale);
+  } else {
+    g.intersect = true;  // no direction: every feature is a candidate
+  }
+  Vector3d n = guess;
+  if (!g.intersect && g.v.squaredNorm() > 0) n = g.v.normalized();
+  if (cache) cache->axis = n;
+  if (g.separated) {
+    sum.stage = ContactStage::Gjk;
+    sum.core_distance = g.lower;
+    if (cache) cache->touching = false;
+    return sum;
+  }
+  sum.stage = ContactStage::Features;
+  sum.cores_intersect = prune && g.intersect;
+  sum.core_distance = g.intersect ? 0.0 : g.v.norm();
+  const FeatureResult fr = feature_stage(a, pa, b, A, B, n, g.intersect, tol, prune, out);
+  sum.n_points = fr.n_points;
+  // Intersecting cores give incomplete points: never warm-start from them.
+  if (cache) cache->touching = fr.n_points > 0 && !g.intersect;
   return sum;
 }
 

@@ -442,3 +442,70 @@ TEST(PolyhedronContact, FaceFaceDodecahedraGiveADecagonOfEdgeCrossings) {
   EXPECT_EQ(ee, 10);
   expect_symmetric_and_complete(D, pa, D, pb);
 }
+
+// The warm start of SeparationCache (touching pairs skip GJK and run the
+// feature tests along the cached axis) must give the same points as the
+// uncached detection and as the unpruned reference, over slow random motions
+// that take pairs in and out of contact (the cache is reset and re-warmed).
+TEST(PolyhedronContact, WarmStartedCacheGivesTheSamePointsAsUncached) {
+  std::mt19937 rng(77);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(0, 1);
+  int warm = 0, calls = 0, touching = 0, separations = 0;
+  for (const char* na : {"dodecahedron", "icosahedron"})
+    for (double r : {0.02, 0.05}) {
+      const auto S = make_sphero_polyhedron(shape_by_name(na, kShapes).normalized(), r);
+      for (int trial = 0; trial < 8; ++trial) {
+        const Pose pa = pose(Vector3d(g(rng), g(rng), g(rng)), Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized());
+        Quaterniond qb = Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized();
+        const Vector3d dir = Vector3d(g(rng), g(rng), g(rng)).normalized();
+        const double target = 2 * r * u(rng);
+        double lo = 0.3, hi = 2.0;
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (core_distance(S, pa, S, pose(pa.position + mid * dir, qb)) < target ? lo : hi) = mid;
+        }
+        // Spin and wobble of B, and a slow opening of the gap by up to 3 r and back.
+        const Vector3d spin = Vector3d(g(rng), g(rng), g(rng)).normalized();
+        Vector3d wobble = Vector3d::Zero();
+        SeparationCache cache;
+        bool was_touching = false;
+        for (int step = 0; step < 200; ++step) {
+          qb = (Quaterniond(AngleAxisd(5e-4, spin)) * qb).normalized();
+          wobble += 5e-5 * Vector3d(g(rng), g(rng), g(rng));
+          const double open = 1.5 * r * (1 - std::cos(2 * M_PI * step / 100.0));
+          const Pose pb = pose(pa.position + (hi + open) * dir + wobble, qb);
+          std::vector<ContactFeature> cached, plain, all;
+          const ContactSummary sc = polyhedron_contacts(S, pa, S, pb, cached, &cache);
+          const ContactSummary sp = polyhedron_contacts(S, pa, S, pb, plain);
+          polyhedron_contacts_all_features(S, pa, S, pb, all);
+          if (sp.cores_intersect) break;  // the rotation drove the cores into each other: end of this walk
+          ++calls;
+          warm += sc.stage == ContactStage::CachedFeatures;
+          EXPECT_EQ(cache.touching, !cached.empty());
+          if (was_touching && cached.empty()) ++separations;
+          was_touching = !cached.empty();
+          touching += !plain.empty();
+          ASSERT_EQ(cached.size(), plain.size());
+          ASSERT_EQ(all.size(), plain.size());
+          EXPECT_EQ(sc.n_points, sp.n_points);
+          for (std::size_t k = 0; k < plain.size(); ++k) {
+            EXPECT_EQ(cached[k].id, plain[k].id);
+            EXPECT_EQ(all[k].id, plain[k].id);
+            // The same feature rules on the same vertices: equal to rounding.
+            EXPECT_LT((cached[k].point - plain[k].point).norm(), 1e-14);
+            EXPECT_LT((cached[k].normal - plain[k].normal).norm(), 1e-14);
+            EXPECT_NEAR(cached[k].overlap, plain[k].overlap, 1e-15);
+          }
+          if (!plain.empty()) {
+            EXPECT_NEAR(sc.core_distance, sp.core_distance, 1e-9);
+          }
+        }
+      }
+    }
+  std::printf("warm start: %d of %d calls, %d touching, %d separations\n", warm, calls, touching, separations);
+  EXPECT_GT(calls, 2000);  // few walks end early
+  EXPECT_GT(touching, calls / 4);
+  EXPECT_GT(warm, touching / 2);  // most touching calls skip GJK
+  EXPECT_GT(separations, 10);     // and the cache is exercised through losing contact
+}

@@ -36,7 +36,8 @@
 // Efficiency: the engine's broad phase gives neighbour pairs; here a pair is
 // rejected first by bounding spheres, then by a cached separating axis, then
 // by GJK on the cores (exact core distance, early exit as soon as a
-// separation >= r_a + r_b is proven). Only pairs closer than r_a + r_b reach
+// separation >= r_a + r_b is proven); a pair that touched at the last call
+// skips GJK while its cached axis still separates the cores (SeparationCache). Only pairs closer than r_a + r_b reach
 // the feature tests, and those use only the features within r_a + r_b of the
 // contact plane along the GJK direction (vertices there, edges and faces
 // holding such a vertex, faces turned towards the other particle).
@@ -127,16 +128,24 @@ struct SeparationCache {
   /// that still separates the cores by >= r_a + r_b rejects the pair with two
   /// support evaluations.
   Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  /// The pair had contact points at the last call (without intersecting
+  /// cores). Then, if `axis` still separates the cores (by > 0, < r_a + r_b),
+  /// the feature tests run along it directly and GJK is skipped: the feature
+  /// stage is exact for any separating direction, so the points are the same
+  /// as with GJK's. `axis` then becomes the deepest point's normal (the
+  /// closest-points direction). No point found: GJK decides as if uncached.
+  bool touching = false;
 };
 
 /// Where a pair was decided.
-enum class ContactStage : int { BoundingSphere = 0, CachedAxis = 1, Gjk = 2, Features = 3 };
+/// CachedFeatures: feature tests along the cached axis of a touching pair (no GJK).
+enum class ContactStage : int { BoundingSphere = 0, CachedAxis = 1, Gjk = 2, Features = 3, CachedFeatures = 4 };
 
 struct ContactSummary {
   ContactStage stage = ContactStage::BoundingSphere;
   int n_points = 0;
-  /// Core distance (exact when stage == Features; a lower bound >= r_a + r_b
-  /// when the pair was rejected by an axis).
+  /// Core distance (exact when stage == Features or CachedFeatures; a lower
+  /// bound >= r_a + r_b when the pair was rejected by an axis).
   double core_distance = 0;
   bool cores_intersect = false;  ///< overlap >= r_a + r_b: the result is not reliable
 };
