@@ -53,9 +53,10 @@ O.engines = [
 ]
 O.dt = 0.2 * polyhedra_utils.PWaveTimeStep()
 O.run(5, True)
-t0 = time.time()
+t0, c0 = time.time(), time.process_time()
 O.run(steps, True)
-dt = time.time() - t0
+dt, dc = time.time() - t0, time.process_time() - c0
 nint = sum(1 for i in O.interactions if i.isReal)
-print("yade polyhedra N=%d steps=%d: %.3f s wall, %d real interactions, particle-steps/s %.4g"
-      % (n, steps, dt, nint, n * steps / dt))
+# CPU time of the process as well: the machine is shared, wall time overstates the cost.
+print("yade polyhedra N=%d steps=%d: %.3f s wall, %.3f s CPU, %d real interactions, particle-steps/s %.4g, "
+      "particle-steps/s (CPU) %.4g" % (n, steps, dt, dc, nint, n * steps / dt, n * steps / dc))
