@@ -163,6 +163,10 @@ void add_isotropic(CLI::App& sim) {
     std::printf("relaxation    Ek/Ee %.3e  unbalanced %.3e\n", s.ke_ratio, s.unbalanced);
     std::printf("hold          %s: %lld steps, %lld FIRE restarts\n", dem::to_string(o->relax),
                 static_cast<long long>(s.hold_steps), static_cast<long long>(s.fire_restarts));
+    if (s.polish_step > 0)
+      std::printf("polish        FIRE stopped at step %lld (every static criterion met but E_k/E_el for %d checks: a "
+                  "flickering contact point); drag %.3g / tau from there\n",
+                  static_cast<long long>(s.polish_step), o->fire_polish_checks, o->polish_drag);
     if (o->preload_pressure > 0)
       std::printf("preload       p/E* %.3g: %s (step %lld, Phi %.5f, Z_c %.4f), then decompressed\n",
                   o->preload_pressure, s.preload_steps > 0 ? "static" : "not reached",
@@ -195,6 +199,7 @@ void add_isotropic(CLI::App& sim) {
       j["relax"] = dem::to_string(o->relax);
       j["hold_steps"] = s.hold_steps;
       j["fire_restarts"] = s.fire_restarts;
+      j["polish_step"] = s.polish_step;
       if (o->preload_pressure > 0) {
         j["preload"] = o->preload_pressure;
         j["preload_steps"] = s.preload_steps;

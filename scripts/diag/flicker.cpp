@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   const int steps = argc > 2 ? std::atoi(argv[2]) : 20000;
   const double drag = argc > 3 ? std::atof(argv[3]) : 1.0;
   const int block = argc > 4 ? std::atoi(argv[4]) : 1000;
+  const int verbose = argc > 5 ? std::atoi(argv[5]) : 0;  // list the changes of the first VERBOSE steps
   Snapshot snap = read_snapshot(argv[1]);
   Scene s = snap.scene;
   s.velocity_gradient.setZero();
@@ -51,6 +52,20 @@ int main(int argc, char** argv) {
     int a = 0, d = 0;
     for (auto& k : now) a += !prev.count(k);
     for (auto& k : prev) d += !now.count(k);
+    if (verbose && st <= verbose) {
+      // Which features flicker: +/- pair i-j, types (V 0, E 1, F 2) and indices, |force|.
+      auto show = [&](const Key& k, char sign) {
+        const std::uint64_t f = std::get<2>(k);
+        double fn = 0;
+        for (const auto& c : e.scene().contacts)
+          if (c.i == std::get<0>(k) && c.j == std::get<1>(k) && c.feature == f) fn = c.force.norm();
+        std::printf("  step %d %c %d-%d %c%llu-%c%llu |f| %.3e\n", st, sign, std::get<0>(k), std::get<1>(k),
+                    "VEF"[f >> 62], static_cast<unsigned long long>((f >> 30) & 0x3fffffff), "VEF"[(f >> 60) & 3],
+                    static_cast<unsigned long long>(f & 0x3fffffff), fn);
+      };
+      for (auto& k : now) if (!prev.count(k)) show(k, '+');
+      for (auto& k : prev) if (!now.count(k)) show(k, '-');
+    }
     app += a; dis += d; sw += (a + d) > 0;
     const double E = e.kinetic_energy() + e.elastic_energy();
     ((a + d) > 0 ? de_sw : de_smooth) += E - eprev;

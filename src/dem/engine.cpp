@@ -650,6 +650,11 @@ void Engine::mix_velocities(double cv, double cf, double cr, double ct) {
   }
 }
 
+void Engine::set_drag(double per_tau) {
+  if (!(per_tau >= 0) || !std::isfinite(per_tau)) throw ConfigError("drag must be >= 0");
+  opt_.drag = per_tau;
+}
+
 void Engine::set_time_step(double dt) {
   if (!(dt > 0) || !std::isfinite(dt) || dt > dt_critical_ * (1 + 1e-12))
     throw ConfigError("time step " + std::to_string(dt / tau_) + " tau is outside (0, " +

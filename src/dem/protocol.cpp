@@ -191,6 +191,8 @@ void IsotropicOptions::validate() const {
   if (!(check_interval > 0) || !(state_interval > 0)) throw ConfigError("intervals must be positive");
   if (max_steps < 1) throw ConfigError("max_steps must be >= 1");
   fire.validate();
+  if (fire_polish_checks < 0 || !(polish_drag >= 0) || !std::isfinite(polish_drag))
+    throw ConfigError("FIRE polish: checks must be >= 0 and the drag >= 0");
   if (!(fire_max_expansion_overlap > 0) || fire_max_expansion_overlap > 1)
     throw ConfigError("FIRE volume control: the overlap fraction an expansion may remove must be in (0, 1]");
   if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
@@ -358,6 +360,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   std::int64_t hold_start = -1;
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
+  int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
   while (!done && eng.steps() < opt.max_steps) {
     if (phase >= 3 && hold_start < 0) {
       hold_start = eng.steps();
@@ -402,6 +405,18 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                stable >= opt.stable_checks;
         last_ke_max = ke_max;
         ke_max = 0;
+        if (fire && opt.fire_polish_checks > 0) {
+          const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
+          ke_only = (all_but_ke && !done) ? ke_only + 1 : 0;
+          if (ke_only >= opt.fire_polish_checks) {
+            sum.fire_restarts += fire->stats().restarts;
+            fire.reset();  // restores the engine's step
+            eng.set_drag(opt.polish_drag);
+            sum.polish_step = s;
+            stable = 0;
+            last_contacts = -1;
+          }
+        }
         if (done && preload && phase == 3) {
           // Static at the preload: record it, then decompress to the target.
           const Microstructure m = analyze(eng.contact_network());
@@ -414,6 +429,12 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
           servo = StressServo::isotropic(target, opt.servo);
           stable = 0;
           last_contacts = -1;
+          ke_only = 0;
+          if (opt.relax == IsotropicOptions::Relax::Fire && !fire) {
+            // The preload ended in the drag polish: the decompression is FIRE's again.
+            eng.set_drag(opt.engine.drag);
+            fire = std::make_unique<FireRelaxer>(eng, opt.fire);
+          }
           continue;
         }
         // The unbalanced-force ratio is relative to the mean contact force, so
@@ -436,7 +457,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
   }
   if (fire) {
-    sum.fire_restarts = fire->stats().restarts;
+    sum.fire_restarts += fire->stats().restarts;
     fire.reset();
   }
   sum.hold_steps = hold_start < 0 ? 0 : eng.steps() - hold_start;

@@ -148,6 +148,9 @@ class Engine {
   /// constructor checks the initial step against). Throws ConfigError above
   /// it or for a non-positive step; relaxers clamp before calling.
   void set_time_step(double dt);
+  /// Changes the global drag (per tau, >= 0; EngineOptions::drag) of the
+  /// following steps. Throws ConfigError otherwise.
+  void set_drag(double per_tau);
   double critical_dt() const { return dt_critical_; }
 
   /// Deforms cell and particle centres at once by x <- F x, h <- F h (an

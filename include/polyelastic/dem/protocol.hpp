@@ -110,6 +110,17 @@ struct IsotropicOptions {
   /// before the relaxation is complete (1e-2) ratchets a large packing to
   /// ever higher Phi (N = 8000: 640 k steps without converging).
   double fire_rescale_unbalanced = 1e-3;
+  /// Fire: when the packing meets every static criterion but E_k/E_el for
+  /// this many consecutive checks, FIRE is switched off and the hold goes on
+  /// with the drag polish_drag (per tau) at the engine's step (0 = never). Why:
+  /// in polyhedral packings a contact point can flicker, born with finite
+  /// overlap at a corner of a face-on-face or edge-on-face contact
+  /// (docs/polyhedral-contact-continuity.md); the energy it injects restarts
+  /// FIRE over and over, which freezes every particle, while a drag dissipates
+  /// it (measured: N = 200 dodecahedra at 1e-4, one E-E point flickering every
+  /// ~11 steps, stopped after ~2500 steps at drag 1/tau).
+  int fire_polish_checks = 5;
+  double polish_drag = 1.0;
   /// Fire: largest volumetric strain |dV/V| of one volume step.
   double fire_max_volume_step = 3e-3;
   /// Fire: an expansion (p above the target, e.g. after a preload) removes at
@@ -165,6 +176,7 @@ struct IsotropicSummary {
   double preload_zc = 0;         ///< Z_c (non-rattlers) of the static preload state
   double preload_phi = 0;        ///< Phi of the static preload state
   std::int64_t fire_restarts = 0;  ///< FIRE's P <= 0 events in the hold phase
+  std::int64_t polish_step = 0;  ///< step at which FIRE gave way to the drag polish (0 = never)
   std::string snapshot_path, state_path;
 };
 
