@@ -4,7 +4,9 @@
 // such a packing with probe instances (moduli, microstructure) appended to a
 // trajectory CSV.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -20,6 +22,17 @@
 #include "polyelastic/interop/export_vtk.hpp"
 
 namespace polyelastic::app {
+
+namespace {
+// SIGINT/SIGTERM during `simulate isotropic`: the protocol stops at its next
+// check and writes the snapshot of that state (a second signal kills).
+std::atomic<bool> g_stop_isotropic{false};
+extern "C" void on_isotropic_signal(int sig) {
+  g_stop_isotropic.store(true);
+  std::signal(sig, SIG_DFL);
+}
+}  // namespace
+
 
 namespace {
 
@@ -138,8 +151,14 @@ void add_isotropic(CLI::App& sim) {
       };
     interop::VtkSeriesOptions vs;
     vs.every = std::max(1, *vtk);
+    g_stop_isotropic.store(false);
+    o->stop = [] { return g_stop_isotropic.load(); };
+    std::signal(SIGINT, on_isotropic_signal);
+    std::signal(SIGTERM, on_isotropic_signal);
     const dem::IsotropicSummary s =
         *vtk > 0 ? interop::run_isotropic_with_vtk(*o, vs, progress) : dem::run_isotropic(*o, progress);
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
     if (!*quiet) std::fprintf(stderr, "\n");
     const auto& m = s.micro;
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());

@@ -358,6 +358,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     e.deform_affinely(std::exp(du / 3.0) * Eigen::Matrix3d::Identity());
   };
   std::int64_t hold_start = -1;
+  bool interrupted = false;
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
   int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
@@ -395,6 +396,10 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
     if (s % per_check == 0) {
       last_good = eng.scene();
+      if (opt.stop && opt.stop()) {
+        interrupted = true;
+        break;
+      }
       if (phase >= 3) {
         if (s % per_state != 0) row = state_of(eng, phase);
         const int nc = eng.n_contacts();
@@ -465,6 +470,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
     sum.message = done ? "static: all relaxation criteria met"
                        : "max_steps reached before the relaxation criteria were met";
+    if (interrupted)
+      sum.message = "interrupted at step " + std::to_string(eng.steps()) +
+                    " (stop request); the snapshot holds that state, not a static one";
   }
   const bool failed = sum.status == RunStatus::Failed;
   Scene final_scene = failed ? last_good : eng.scene();

@@ -73,6 +73,26 @@ TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
   EXPECT_LT(eng.max_overlap(), opt.engine.max_overlap);
 }
 
+// A stop request (simulate isotropic's SIGINT/SIGTERM) ends the run at a
+// check and keeps that state: the snapshot is the engine's state at the
+// reported step, and an engine resumes from it.
+TEST(Isotropic, StopRequestWritesTheStateOfThatCheck) {
+  IsotropicOptions opt;
+  opt.n_particles = 100;
+  opt.out_dir = ::testing::TempDir();
+  int checks = 0;
+  opt.stop = [&] { return ++checks > 3; };
+  const IsotropicSummary s = run_isotropic(opt);
+  EXPECT_EQ(s.status, RunStatus::NotConverged);
+  EXPECT_NE(s.message.find("interrupted"), std::string::npos) << s.message;
+  EXPECT_EQ(checks, 4);
+  const Snapshot snap = read_snapshot(s.snapshot_path);
+  EXPECT_EQ(snap.scene.steps, s.steps);
+  EXPECT_GT(s.steps, 0);
+  Engine eng(snap.scene, opt.engine);
+  EXPECT_EQ(eng.steps(), s.steps);
+}
+
 TEST(Servo, IsotropicAndTriaxialSigns) {
   ServoOptions so;
   so.modulus = 0.1;

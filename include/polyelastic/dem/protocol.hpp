@@ -133,6 +133,10 @@ struct IsotropicOptions {
   /// state_interval tau, after the progress callback): a hook that leaves the
   /// protocol alone, for frames of the compaction (simulate isotropic --vtk).
   std::function<void(const Engine&, const StateRow&)> on_state;
+  /// Polled at every check (check_interval tau): true ends the run there, with
+  /// status NotConverged and the state of that check written as the snapshot
+  /// (simulate isotropic sets it from SIGINT/SIGTERM: nothing is lost).
+  std::function<bool()> stop;
 
   static EngineOptions default_engine();
   static ServoOptions default_servo();
