@@ -387,6 +387,7 @@ void Engine::run_pair_loop(bool torques, Loop&& loop) {
     acc_ = sum;
   } else {
     acc_.max_overlap = sum.max_overlap;
+    acc_.max_rel_overlap = sum.max_rel_overlap;
     acc_.cores_intersect = sum.cores_intersect;
     acc_.bad_i = sum.bad_i;
     acc_.bad_j = sum.bad_j;
@@ -575,14 +576,8 @@ void Engine::run(std::int64_t nsteps) {
       failure_ = buf;
       return;
     }
-    if (acc_.max_overlap >= opt_.max_overlap * mean_diameter_ || (last && !std::isfinite(acc_.sum_fn))) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf,
-                    "blow-up at step %lld: largest overlap %.4g d (bound %.4g d), sum of normal "
-                    "forces %.4g",
-                    static_cast<long long>(scene_.steps), acc_.max_overlap / mean_diameter_,
-                    opt_.max_overlap, acc_.sum_fn);
-      failure_ = buf;
+    if (max_relative_overlap() >= opt_.max_overlap || (last && !std::isfinite(acc_.sum_fn))) {
+      failure_ = blow_up_message();
       return;
     }
     if (hooked) {
@@ -656,6 +651,42 @@ void Engine::set_time_step(double dt) {
                       std::to_string(dt_critical_ / tau_) + "] tau, the stability limit");
   dt_ = std::min(dt, dt_critical_);
   law_.dt = dt_;
+}
+
+double Engine::max_relative_overlap() const {
+  // Polyhedra share one size d (their cores-intersect check at 2 r_s is the
+  // sharper bound for r_s < max_overlap / 2).
+  return poly_ ? acc_.max_overlap / mean_diameter_ : acc_.max_rel_overlap;
+}
+
+std::string Engine::blow_up_message() const {
+  // Failure path only: find the pair with the largest relative overlap.
+  const ContactNetwork net = contact_network();
+  const SphereParticles& p = scene_.particles;
+  int bi = -1, bj = -1;
+  double worst = -1;
+  for (const ContactPoint& c : net.points) {
+    const double ri = p.radius[c.i], rj = p.radius[c.j];
+    const double ref = poly_ ? mean_diameter_ : 4 * ri * rj / (ri + rj);
+    if (c.overlap / ref > worst) worst = c.overlap / ref, bi = c.i, bj = c.j;
+  }
+  char buf[400];
+  if (poly_ || bi < 0) {
+    std::snprintf(buf, sizeof buf,
+                  "blow-up at step %lld: largest overlap %.4g d (bound %.4g d)%s, sum of normal forces %.4g",
+                  static_cast<long long>(scene_.steps), acc_.max_overlap / mean_diameter_, opt_.max_overlap,
+                  std::isfinite(acc_.sum_fn) ? "" : ", forces not finite", acc_.sum_fn);
+  } else {
+    const double di = 2 * p.radius[bi] / mean_diameter_, dj = 2 * p.radius[bj] / mean_diameter_;
+    std::snprintf(buf, sizeof buf,
+                  "blow-up at step %lld: overlap %.4g of the reduced diameter 2 d_i d_j / (d_i + d_j) "
+                  "(bound %.4g) between particles %d and %d (diameters %.4g d and %.4g d; largest "
+                  "overlap %.4g d)%s, sum of normal forces %.4g",
+                  static_cast<long long>(scene_.steps), acc_.max_rel_overlap, opt_.max_overlap, bi, bj, di, dj,
+                  acc_.max_overlap / mean_diameter_, std::isfinite(acc_.sum_fn) ? "" : ", forces not finite",
+                  acc_.sum_fn);
+  }
+  return buf;
 }
 
 Eigen::Matrix3d Engine::contact_stress() const {

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <filesystem>
+
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
@@ -36,6 +39,63 @@ TEST(Isotropic, FrictionlessCompactionOf250SpheresIsIsostaticNearRcp) {
   EXPECT_LT(std::abs(s.micro.ac), 0.1);  // isotropic fabric, up to sampling noise
   // Frictionless spheres: Z_c = Z (simple contacts only).
   EXPECT_DOUBLE_EQ(s.micro.zc_nonrattler, s.micro.z_nonrattler);
+}
+
+// Stiff end of the stability suite (docs/stability-dem.md): p/E* = 1e-7,
+// N = 100 (six seeds measured: 83-478 k steps, 1.3-5 s). At p N^2 = 1e-3 << 1
+// a frictionless packing is in the single-excess-contact regime (Goodrich,
+// Liu and Nagel, PRL 109, 095704 (2012)): its non-rattlers carry exactly the
+// d (N' - 1) + 1 contacts of minimal rigidity, or barely more (Delta Z ~
+// sqrt(p/E*) ~ 3e-4 gives N' Delta Z / 2 << 1 excess contacts).
+TEST(Isotropic, StiffCompactionToOneInTenMillionIsMinimallyRigid) {
+  for (std::uint64_t seed : {1, 2}) {
+    SCOPED_TRACE(seed);
+    IsotropicOptions opt;
+    opt.n_particles = 100;
+    opt.seed = seed;
+    opt.pressure = 1e-7;
+    opt.max_steps = 2000000;
+    const IsotropicSummary s = run_isotropic(opt);
+    ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
+    EXPECT_NEAR(s.p_over_estar / opt.pressure, 1.0, opt.pressure_tol);
+    EXPECT_LT(s.ke_ratio, opt.ke_tol);
+    EXPECT_LT(s.unbalanced, opt.unbalanced_tol);
+    const int np = s.micro.n_particles - s.micro.n_rattlers;
+    const long contacts = std::lround(s.micro.z_nonrattler * np / 2);
+    EXPECT_GE(contacts, 3 * (np - 1) + 1);
+    EXPECT_LE(contacts, 3 * (np - 1) + 2);
+    EXPECT_GE(s.phi, 0.60);
+    EXPECT_LE(s.phi, 0.65);
+  }
+}
+
+// Soft end of the suite with the widest sizes and full friction: p/E* = 1e-2,
+// w = 0.8, mu = 1 (fast compression to Phi = 0.5 only, below frictional
+// jamming), at the suite's time step, 0.8 of the frictional limit of the
+// smallest spheres. Its static overlaps exceed 0.05 mean diameters on the
+// largest spheres; relative to the pairs' reduced diameters they stay below
+// the engine's bound, so the packing is made (it failed with the absolute bound).
+TEST(Isotropic, SoftWidePolydisperseFrictionalCompactionStaysWithinTheRelativeOverlapBound) {
+  IsotropicOptions opt;
+  opt.n_particles = 250;
+  opt.seed = 1;
+  opt.pressure = 1e-2;
+  opt.polydispersity = 0.8;
+  opt.engine.mu = 1;
+  opt.phi_fast = 0.5;
+  EngineOptions frictional = opt.engine;
+  const double dmin = 1 - opt.polydispersity;
+  opt.engine.dt_fraction =
+      0.8 * critical_time_step(frictional, M_PI / 6 * dmin * dmin * dmin) / std::sqrt(M_PI / 6);
+  opt.out_dir = ::testing::TempDir() + "/soft_wide";
+  std::filesystem::create_directories(opt.out_dir);
+  const IsotropicSummary s = run_isotropic(opt);
+  ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
+  EXPECT_NEAR(s.p_over_estar / opt.pressure, 1.0, opt.pressure_tol);
+  EXPECT_LT(s.ke_ratio, opt.ke_tol);
+  const Engine eng(read_snapshot(s.snapshot_path).scene, opt.engine);
+  EXPECT_GT(eng.max_overlap(), 0.05);  // mean d = 1: the former absolute bound
+  EXPECT_LT(eng.max_relative_overlap(), opt.engine.max_overlap);
 }
 
 TEST(Isotropic, RejectsBadRequests) {

@@ -42,7 +42,15 @@ struct EngineOptions {
   double dt_fraction = 0.1;        ///< time step in units of tau = sqrt(m(d=1) / k_n)
   double skin = 0.1;               ///< Verlet skin, in d
   double drag = 0.0;               ///< global viscous drag rate on peculiar velocities, per tau
-  double max_overlap = 0.05;       ///< blow-up bound on any overlap, in d
+  /// Blow-up bound on any overlap, relative to the reduced diameter
+  /// 2 d_i d_j / (d_i + d_j) of the pair (spheres: a static overlap grows with
+  /// the pair's size, so an absolute bound in mean diameters trips on the
+  /// largest spheres of a soft, wide polydisperse packing; the reduced
+  /// diameter, 4 R*, sets the contact's strain delta / R*, and is d for equal
+  /// spheres of diameter d) or to the equal-volume diameter d (polyhedra,
+  /// all of one size; their cores-intersect check, overlap >= 2 r_s, is the
+  /// sharper bound when r_s < max_overlap / 2).
+  double max_overlap = 0.05;
   /// OpenMP threads for the pair loop (one parallel region per step, per-thread
   /// force buffers). On a shared, oversubscribed machine run with
   /// OMP_WAIT_POLICY=passive: spinning threads at the two barriers per step
@@ -179,7 +187,10 @@ class Engine {
   double unbalanced_force_ratio() const;
   int n_contacts() const { return acc_.n_contacts; }
   int n_sliding() const { return acc_.n_sliding; }
-  double max_overlap() const { return acc_.max_overlap; }
+  double max_overlap() const { return acc_.max_overlap; }  ///< code length units
+  /// Largest overlap over the reduced diameter of its pair (polyhedra: over
+  /// d), the quantity EngineOptions::max_overlap bounds.
+  double max_relative_overlap() const;
   int neighbor_builds() const { return nlist_.builds(); }
   int n_pairs() const { return nlist_.n_pairs(); }
 
@@ -212,6 +223,7 @@ class Engine {
   void kick(double h, double c);  // v <- c v + h f / m
   void drift();
   void set_law();
+  std::string blow_up_message() const;
   PairLoopInput loop_input() const;
 
   EngineOptions opt_;

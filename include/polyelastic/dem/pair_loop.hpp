@@ -43,7 +43,11 @@ struct PairAccum {
   double sum_fn = 0;       ///< sum of normal forces
   int n_contacts = 0;      ///< overlapping pairs
   int n_sliding = 0;
-  double max_overlap = 0;
+  double max_overlap = 0;  ///< largest overlap, code length units
+  /// Largest overlap relative to the reduced diameter 2 d_i d_j / (d_i + d_j)
+  /// of its pair (spheres; polyhedral loops leave it 0: their particles all
+  /// have the same size).
+  double max_rel_overlap = 0;
   int n_points = 0;        ///< contact points (polyhedral scenes; 0 for spheres: one per contact)
   int cores_intersect = 0; ///< polyhedron pairs whose cores overlap (the run must fail)
   int bad_i = -1, bad_j = -1;  ///< one such pair
@@ -56,6 +60,7 @@ struct PairAccum {
     n_contacts += o.n_contacts;
     n_sliding += o.n_sliding;
     max_overlap = max_overlap > o.max_overlap ? max_overlap : o.max_overlap;
+    max_rel_overlap = max_rel_overlap > o.max_rel_overlap ? max_rel_overlap : o.max_rel_overlap;
   }
 };
 
@@ -66,8 +71,9 @@ struct PairAccum {
 /// compiler to reload every input after each contact (possible aliasing).
 ///
 /// kDiag: also accumulate the stress and contact counts into acc (the engine
-/// asks for them on the last step of each run() only); the largest overlap is
-/// always tracked, for the blow-up check of every step.
+/// asks for them on the last step of each run() only); the largest overlap,
+/// absolute and relative to the pair's reduced diameter, is always
+/// tracked, for the blow-up check of every step.
 template <class Law, bool kDiag = true>
 void sphere_pair_loop(const PairLoopInput& in, int i0, int i1, typename Law::History* hist,
                       double* __restrict__ f, double* __restrict__ t, PairAccum& acc) {
@@ -86,7 +92,7 @@ void sphere_pair_loop(const PairLoopInput& in, int i0, int i1, typename Law::His
   for (int k = 0; k < 9; ++k) L[k] = in.L[k];
   const LawParams law = in.law;
   double s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, s5 = 0, s6 = 0, s7 = 0, s8 = 0;
-  double sum_fn = 0, max_overlap = acc.max_overlap;
+  double sum_fn = 0, max_overlap = acc.max_overlap, max_rel = acc.max_rel_overlap;
   int n_contacts = 0, n_sliding = 0;
   for (int i = i0; i < i1; ++i) {
     const V3 xi = V3::load(x + 3 * i);
@@ -140,7 +146,12 @@ void sphere_pair_loop(const PairLoopInput& in, int i0, int i1, typename Law::His
         sum_fn += r.fn;
         ++n_contacts;
       }
-      max_overlap = g.overlap > max_overlap ? g.overlap : max_overlap;  // blow-up guard, every step
+      // Blow-up guard, every step: the overlap over the pair's reduced
+      // diameter 2 d_i d_j / (d_i + d_j) = 4 R* (the contact's strain delta/R*
+      // up to the factor 4). The division is only taken on a new maximum.
+      max_overlap = g.overlap > max_overlap ? g.overlap : max_overlap;
+      const double rsum = si.radius + radius[j], r4 = 4 * si.radius * radius[j];
+      if (g.overlap * rsum > max_rel * r4) max_rel = g.overlap * rsum / r4;
     }
     double* fp = f + 3 * i;
     fp[0] += fi.x;
@@ -154,6 +165,7 @@ void sphere_pair_loop(const PairLoopInput& in, int i0, int i1, typename Law::His
     }
   }
   acc.max_overlap = max_overlap;
+  acc.max_rel_overlap = max_rel;
   if constexpr (!kDiag) return;
   const double s[9] = {s0, s1, s2, s3, s4, s5, s6, s7, s8};
   for (int k = 0; k < 9; ++k) acc.stress[k] += s[k];
