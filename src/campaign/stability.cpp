@@ -28,6 +28,7 @@ std::vector<StabilityCase> stability_cases(int particles) {
   };
   add("base (p 1e-4, alpha_t 0.8, mu 0.3, w 0)", [](StabilityCase&) {});
   add("stiff p/E* = 1e-7", [](StabilityCase& c) { c.pressure = 1e-7; });
+  add("stiff p/E* = 1e-6", [](StabilityCase& c) { c.pressure = 1e-6; });
   add("soft p/E* = 1e-2", [](StabilityCase& c) { c.pressure = 1e-2; });
   add("alpha_t = 0", [](StabilityCase& c) { c.alpha_t = 0; });
   add("alpha_t = 1", [](StabilityCase& c) { c.alpha_t = 1; });
@@ -38,8 +39,9 @@ std::vector<StabilityCase> stability_cases(int particles) {
   });
   add("near-monodisperse w = 0.02", [](StabilityCase& c) { c.polydispersity = 0.02; });
   add("wide polydisperse w = 0.8", [](StabilityCase& c) { c.polydispersity = 0.8; });
-  // The combination that blew up in an earlier engine (overlap bound at step
-  // 146370, N = 100): softest pressure, widest sizes, frictional compaction.
+  // The combination that tripped the engine's former absolute overlap bound
+  // (0.05 mean diameters, reached by the static overlaps of the largest
+  // spheres): softest pressure, widest sizes, frictional compaction.
   add("soft 1e-2 + w 0.8 + mu 1", [](StabilityCase& c) {
     c.pressure = 1e-2;
     c.polydispersity = 0.8;
@@ -175,8 +177,9 @@ std::string stability_markdown(const std::vector<StabilityResult>& rs, const std
        "triaxial run (I bound, instances to eps_q as given) with the static linear-response moduli.\n"
        "*lat. err* is the largest |sigma_2/p - 1| over the relaxed instances, sigma_2 = p - q the lateral\n"
        "stress the servo holds (relaxation criterion: 1e-2).\n"
-       "Expected: a result or a specific error, every number finite, the engine's overlap bound never\n"
-       "tripped (a blow-up is reported as an error naming it).\n\n";
+       "Expected: a result or a specific error, every number finite, the engine's overlap bound (0.05 of\n"
+       "the pair's reduced diameter 2 d_i d_j / (d_i + d_j)) never tripped (a blow-up is reported as an\n"
+       "error naming it and the pair).\n\n";
   o << "| case | N | outcome | stage | Φ | Z | p/E* reached | E_k/E_el | steps | rows | lat. err | q/p last | Z_c last "
        "| a_c last | C11 last | finite | wall (s) | message |\n";
   o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";

@@ -392,8 +392,22 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   sum.hold_steps = hold_start < 0 ? 0 : eng.steps() - hold_start;
   if (sum.status != RunStatus::Failed) {
     sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
-    sum.message = done ? "static: all relaxation criteria met"
-                       : "max_steps reached before the relaxation criteria were met";
+    if (done) {
+      sum.message = "static: all relaxation criteria met";
+    } else {
+      // Name what was missing at the last check, so that a stalled run says why.
+      char b[480];
+      std::snprintf(b, sizeof b,
+                    "max_steps reached before the relaxation criteria were met (phase %d; last check: "
+                    "p/E* %.4g for target %.4g +- %.2g, E_kin/E_el %.3g (< %.3g), unbalanced %.3g (< %.3g), "
+                    "contacts unchanged over %d of %d checks)%s",
+                    phase, row.p_over_estar, opt.pressure, opt.pressure_tol * opt.pressure, row.ke_ratio,
+                    opt.ke_tol, row.unbalanced, opt.unbalanced_tol, stable, opt.stable_checks,
+                    row.p_over_estar < 0.5 * opt.pressure && !(row.ke_ratio < 1)
+                        ? ": the packing is not jammed (no force-bearing network)"
+                        : "");
+      sum.message = b;
+    }
   }
   const bool failed = sum.status == RunStatus::Failed;
   Scene final_scene = failed ? last_good : eng.scene();

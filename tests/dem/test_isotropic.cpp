@@ -98,6 +98,24 @@ TEST(Isotropic, SoftWidePolydisperseFrictionalCompactionStaysWithinTheRelativeOv
   EXPECT_LT(eng.max_relative_overlap(), opt.engine.max_overlap);
 }
 
+// A run cut by max_steps says which static criterion was missing and where
+// it stood: here p/E* = 1e-7 stopped at 3000 steps, just after the fast
+// compression (Phi 0.58), where the packing is still a gas.
+TEST(Isotropic, NotConvergedRunNamesTheMissingCriteria) {
+  IsotropicOptions opt;
+  opt.n_particles = 100;
+  opt.pressure = 1e-7;
+  opt.max_steps = 3000;
+  const IsotropicSummary s = run_isotropic(opt);
+  ASSERT_EQ(s.status, RunStatus::NotConverged) << s.message;
+  EXPECT_NE(s.message.find("max_steps reached"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("target 1e-07"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("E_kin/E_el"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("unbalanced"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("not jammed"), std::string::npos) << s.message;
+  std::printf("[ message ] %s\n", s.message.c_str());
+}
+
 TEST(Isotropic, RejectsBadRequests) {
   int line = 0;
   auto bad = [&line](auto f) {
