@@ -139,8 +139,8 @@ TEST(Engine, BlowUpStopsWithADiagnostic) {
 // (d_i + d_j). Scene: two spheres of d = 1.8 and two of d = 0.2 (mean d = 1),
 // far apart in pairs, at rest. Big pair overlapping by 0.06 d: 0.033 of its
 // reduced diameter 1.8, a static state that the former absolute bound
-// (0.05 mean diameters) rejected; small pair by 0.012 d: 0.06 of its reduced
-// diameter 0.2, beyond the bound although far below 0.05 d.
+// (0.05 mean diameters) rejected; small pair by 0.024 d: 0.12 of its reduced
+// diameter 0.2, beyond the bound (0.1) although below 0.05 d.
 TEST(Engine, OverlapBoundIsRelativeToThePairsReducedDiameter) {
   auto scene = [](double small_overlap) {
     Scene s;
@@ -160,33 +160,33 @@ TEST(Engine, OverlapBoundIsRelativeToThePairsReducedDiameter) {
     EXPECT_GT(eng.max_overlap(), 0.05);  // mean d = 1: beyond the former absolute bound
     EXPECT_NEAR(eng.max_relative_overlap(), 0.06 / 1.8, 1e-3);
   }
-  Engine eng(scene(0.012), opt);
+  Engine eng(scene(0.024), opt);
   eng.run(5);
   ASSERT_TRUE(eng.failed());
   EXPECT_EQ(eng.steps(), 1);  // the overlap only relaxes by ~5 % in a step
-  EXPECT_GT(eng.max_relative_overlap(), 0.05);
-  EXPECT_LT(eng.max_relative_overlap(), 0.06);
+  EXPECT_GT(eng.max_relative_overlap(), opt.max_overlap);
+  EXPECT_LT(eng.max_relative_overlap(), 0.12);
   const std::string& m = eng.failure();
-  EXPECT_NE(m.find("blow-up at step 1: overlap 0.05"), std::string::npos) << m;
+  EXPECT_NE(m.find("blow-up at step 1: overlap 0.11"), std::string::npos) << m;
   EXPECT_NE(m.find("of the reduced diameter"), std::string::npos) << m;
   EXPECT_TRUE(m.find("particles 2 and 3") != std::string::npos ||
               m.find("particles 3 and 2") != std::string::npos) << m;
   EXPECT_NE(m.find("diameters 0.2 d and 0.2 d"), std::string::npos) << m;
 }
 
-// A genuine blow-up of unequal spheres is still caught: a d = 0.4 sphere hits
-// a d = 1.6 one (mean d = 1) at 0.5 d/tau, too fast for the contact: the
-// elastic collision would press v sqrt(m*/k_n) = 0.126 d into it, 0.2 of the
-// reduced diameter 0.64; time step 0.9 of the limit of the small sphere.
+// A genuine blow-up of unequal spheres is still caught: a d = 0.2 sphere hits
+// a d = 1.8 one (mean d = 1) at 0.8 d/tau, too fast for the contact: the
+// elastic collision would press v sqrt(m*/k_n) = 0.072 d into it, 0.2 of the
+// reduced diameter 0.36; time step 0.9 of the limit of the small sphere.
 TEST(Engine, FastCollisionOfUnequalSpheresStopsWithTheReducedDiameterDiagnostic) {
   EngineOptions opt;
   opt.restitution = 1.0;
   Scene s;
   s.cell = PeriodicCell::cubic(10.0);
-  s.particles.add({4, 5, 5}, 0.8, 1.0);
-  s.particles.add({5.01, 5, 5}, 0.2, 1.0);
-  s.particles.v[3] = -0.5 / std::sqrt(M_PI / 6);  // d/tau in code units
-  opt.dt_fraction = 0.9 * critical_time_step(opt, 1.0 * 4.0 / 3.0 * M_PI * 0.008) / std::sqrt(M_PI / 6);
+  s.particles.add({4, 5, 5}, 0.9, 1.0);
+  s.particles.add({5.01, 5, 5}, 0.1, 1.0);
+  s.particles.v[3] = -0.8 / std::sqrt(M_PI / 6);  // d/tau in code units
+  opt.dt_fraction = 0.9 * critical_time_step(opt, 4.0 / 3.0 * M_PI * 0.001) / std::sqrt(M_PI / 6);
   Engine eng(s, opt);
   eng.run(2000);
   ASSERT_TRUE(eng.failed());

@@ -73,8 +73,9 @@ TEST(Isotropic, StiffCompactionToOneInTenMillionIsMinimallyRigid) {
 // w = 0.8, mu = 1 (fast compression to Phi = 0.5 only, below frictional
 // jamming), at the suite's time step, 0.8 of the frictional limit of the
 // smallest spheres. Its static overlaps exceed 0.05 mean diameters on the
-// largest spheres; relative to the pairs' reduced diameters they stay below
-// the engine's bound, so the packing is made (it failed with the absolute bound).
+// largest spheres (the former absolute bound, which failed this case);
+// relative to the pairs' reduced diameters they stay below 0.05 (measured
+// 0.0405), half the engine's guard.
 TEST(Isotropic, SoftWidePolydisperseFrictionalCompactionStaysWithinTheRelativeOverlapBound) {
   IsotropicOptions opt;
   opt.n_particles = 250;
@@ -95,7 +96,7 @@ TEST(Isotropic, SoftWidePolydisperseFrictionalCompactionStaysWithinTheRelativeOv
   EXPECT_LT(s.ke_ratio, opt.ke_tol);
   const Engine eng(read_snapshot(s.snapshot_path).scene, opt.engine);
   EXPECT_GT(eng.max_overlap(), 0.05);  // mean d = 1: the former absolute bound
-  EXPECT_LT(eng.max_relative_overlap(), opt.engine.max_overlap);
+  EXPECT_LT(eng.max_relative_overlap(), 0.5 * opt.engine.max_overlap);
 }
 
 // A run cut by max_steps says which static criterion was missing and where

@@ -49,8 +49,13 @@ struct EngineOptions {
   /// diameter, 4 R*, sets the contact's strain delta / R*, and is d for equal
   /// spheres of diameter d) or to the equal-volume diameter d (polyhedra,
   /// all of one size; their cores-intersect check, overlap >= 2 r_s, is the
-  /// sharper bound when r_s < max_overlap / 2).
-  double max_overlap = 0.05;
+  /// sharper bound when r_s < max_overlap / 2). A guard against numerical
+  /// blow-up, which grows past any bound within a few steps, so it sits a
+  /// factor 2 above the largest static overlap of the loads the protocols
+  /// admit (p/E* <= 1e-2): 0.025 d for equal spheres, 0.041 of the reduced
+  /// diameter in a packing of w = 0.8, mu = 1, and 0.05 in its triaxial run
+  /// (docs/stability-dem.md).
+  double max_overlap = 0.1;
   /// OpenMP threads for the pair loop (one parallel region per step, per-thread
   /// force buffers). On a shared, oversubscribed machine run with
   /// OMP_WAIT_POLICY=passive: spinning threads at the two barriers per step
