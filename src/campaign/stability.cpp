@@ -177,7 +177,7 @@ std::string stability_markdown(const std::vector<StabilityResult>& rs, const std
        "triaxial run (I bound, instances to eps_q as given) with the static linear-response moduli.\n"
        "*lat. err* is the largest |sigma_2/p - 1| over the relaxed instances, sigma_2 = p - q the lateral\n"
        "stress the servo holds (relaxation criterion: 1e-2).\n"
-       "Expected: a result or a specific error, every number finite, the engine's overlap bound (0.05 of\n"
+       "Expected: a result or a specific error, every number finite, the engine's overlap bound (0.1 of\n"
        "the pair's reduced diameter 2 d_i d_j / (d_i + d_j)) never tripped (a blow-up is reported as an\n"
        "error naming it and the pair).\n\n";
   o << "| case | N | outcome | stage | Φ | Z | p/E* reached | E_k/E_el | steps | rows | lat. err | q/p last | Z_c last "

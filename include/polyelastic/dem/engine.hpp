@@ -53,8 +53,8 @@ struct EngineOptions {
   /// blow-up, which grows past any bound within a few steps, so it sits a
   /// factor 2 above the largest static overlap of the loads the protocols
   /// admit (p/E* <= 1e-2): 0.025 d for equal spheres, 0.041 of the reduced
-  /// diameter in a packing of w = 0.8, mu = 1, and 0.05 in its triaxial run
-  /// (docs/stability-dem.md).
+  /// diameter in a packing of w = 0.8, mu = 1, and 0.054 in its triaxial run
+  /// to eps_q = 0.02 (docs/stability-dem.md).
   double max_overlap = 0.1;
   /// OpenMP threads for the pair loop (one parallel region per step, per-thread
   /// force buffers). On a shared, oversubscribed machine run with
