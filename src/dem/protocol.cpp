@@ -445,15 +445,17 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     if (done) {
       sum.message = "static: all relaxation criteria met";
     } else {
-      // Name what was missing at the last check, so that a stalled run says why.
+      // Name what was missing at the last check, so that a stalled run says why
+      // (E_k/E_el as judged: its largest value over the last check interval).
+      const double ke = phase >= 3 && std::isfinite(last_ke_max) ? last_ke_max : row.ke_ratio;
       char b[480];
       std::snprintf(b, sizeof b,
                     "max_steps reached before the relaxation criteria were met (phase %d; last check: "
                     "p/E* %.4g for target %.4g +- %.2g, E_kin/E_el %.3g (< %.3g), unbalanced %.3g (< %.3g), "
                     "contacts unchanged over %d of %d checks)%s",
-                    phase, row.p_over_estar, opt.pressure, opt.pressure_tol * opt.pressure, row.ke_ratio,
-                    opt.ke_tol, row.unbalanced, opt.unbalanced_tol, stable, opt.stable_checks,
-                    row.p_over_estar < 0.5 * opt.pressure && !(row.ke_ratio < 1)
+                    phase, row.p_over_estar, target, opt.pressure_tol * target, ke, opt.ke_tol,
+                    row.unbalanced, opt.unbalanced_tol, stable, opt.stable_checks,
+                    row.p_over_estar < 0.5 * target && !(ke < 1)
                         ? ": the packing is not jammed (no force-bearing network)"
                         : "");
       sum.message = b;
