@@ -42,7 +42,7 @@ TEST(Isotropic, FrictionlessCompactionOf250SpheresIsIsostaticNearRcp) {
 }
 
 // Stiff end of the stability suite (docs/stability-dem.md): p/E* = 1e-7,
-// N = 100 (six seeds measured: 83-478 k steps, 1.3-5 s). At p N^2 = 1e-3 << 1
+// N = 100 (seeds 1-6 measured, Release: 57-367 k steps, 0.9-6.2 s). At p N^2 = 1e-3 << 1
 // a frictionless packing is in the single-excess-contact regime (Goodrich,
 // Liu and Nagel, PRL 109, 095704 (2012)): its non-rattlers carry exactly the
 // d (N' - 1) + 1 contacts of minimal rigidity, or barely more (Delta Z ~
