@@ -410,7 +410,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                stable >= opt.stable_checks;
         last_ke_max = ke_max;
         ke_max = 0;
-        if (fire && opt.fire_polish_checks > 0) {
+        if (fire && poly && opt.fire_polish_checks > 0) {
           const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
           ke_only = (all_but_ke && !done) ? ke_only + 1 : 0;
           if (ke_only >= opt.fire_polish_checks) {
@@ -468,8 +468,24 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   sum.hold_steps = hold_start < 0 ? 0 : eng.steps() - hold_start;
   if (sum.status != RunStatus::Failed) {
     sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
-    sum.message = done ? "static: all relaxation criteria met"
-                       : "max_steps reached before the relaxation criteria were met";
+    if (done) {
+      sum.message = "static: all relaxation criteria met";
+    } else {
+      // Name what was missing at the last check, so that a stalled run says why
+      // (E_k/E_el as judged: its largest value over the last check interval).
+      const double ke = phase >= 3 && std::isfinite(last_ke_max) ? last_ke_max : row.ke_ratio;
+      char b[480];
+      std::snprintf(b, sizeof b,
+                    "max_steps reached before the relaxation criteria were met (phase %d; last check: "
+                    "p/E* %.4g for target %.4g +- %.2g, E_kin/E_el %.3g (< %.3g), unbalanced %.3g (< %.3g), "
+                    "contacts unchanged over %d of %d checks)%s",
+                    phase, row.p_over_estar, target, opt.pressure_tol * target, ke, opt.ke_tol,
+                    row.unbalanced, opt.unbalanced_tol, stable, opt.stable_checks,
+                    row.p_over_estar < 0.5 * target && !(ke < 1)
+                        ? ": the packing is not jammed (no force-bearing network)"
+                        : "");
+      sum.message = b;
+    }
     if (interrupted)
       sum.message = "interrupted at step " + std::to_string(eng.steps()) +
                     " (stop request); the snapshot holds that state, not a static one";

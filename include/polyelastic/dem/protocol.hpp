@@ -110,7 +110,7 @@ struct IsotropicOptions {
   /// before the relaxation is complete (1e-2) ratchets a large packing to
   /// ever higher Phi (N = 8000: 640 k steps without converging).
   double fire_rescale_unbalanced = 1e-3;
-  /// Fire: when the packing meets every static criterion but E_k/E_el for
+  /// Fire, polyhedral scenes: when the packing meets every static criterion but E_k/E_el for
   /// this many consecutive checks, FIRE is switched off and the hold goes on
   /// with the drag polish_drag (per tau) at the engine's step (0 = never). Why:
   /// in polyhedral packings a contact point can flicker, born with finite
@@ -118,7 +118,9 @@ struct IsotropicOptions {
   /// (docs/polyhedral-contact-continuity.md); the energy it injects restarts
   /// FIRE over and over, which freezes every particle, while a drag dissipates
   /// it (measured: N = 200 dodecahedra at 1e-4, one E-E point flickering every
-  /// ~11 steps, stopped after ~2500 steps at drag 1/tau).
+  /// ~11 steps, stopped after ~2500 steps at drag 1/tau). Not for spheres:
+  /// a sphere packing one contact short of rigidity (p/E* 1e-7) then creeps
+  /// under the drag instead of FIRE taking it on to a rigid network.
   int fire_polish_checks = 5;
   double polish_drag = 1.0;
   /// Fire: largest volumetric strain |dV/V| of one volume step.
