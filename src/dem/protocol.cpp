@@ -4,6 +4,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -325,10 +326,15 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       const double sec = -(p - last_p) / (u - last_u);
       if (sec > 0) K = sec;
     }
+    // The frozen network, built at most once per step (affine modulus and expansion bound).
+    std::optional<ContactNetwork> net;
+    auto points = [&]() -> const std::vector<ContactPoint>& {
+      if (!net) net = e.contact_network();
+      return net->points;
+    };
     if (!(K > 0)) {
-      const ContactNetwork net = e.contact_network();
       double s2 = 0;
-      for (const ContactPoint& c : net.points) {
+      for (const ContactPoint& c : points()) {
         const double ln = c.branch.dot(c.normal);
         s2 += c.kn * ln * ln;
       }
@@ -344,9 +350,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       // decompressed from 1e-3 to 1e-4 in one step lost 4 % of Z_c). So an
       // expansion takes away at most fire_max_expansion_overlap of the mean
       // overlap; the next steps follow after the fixed-cell relaxation.
-      const ContactNetwork net = e.contact_network();
       double sd = 0, sl = 0;
-      for (const ContactPoint& c : net.points) {
+      for (const ContactPoint& c : points()) {
         sd += c.overlap;
         sl += std::abs(c.branch.dot(c.normal));
       }
@@ -406,12 +411,11 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
         const bool on_target = std::abs(row.p_over_estar / target - 1) < opt.pressure_tol;
-        done = ke_max < opt.ke_tol && row.unbalanced < opt.unbalanced_tol && on_target &&
-               stable >= opt.stable_checks;
+        const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
+        done = all_but_ke && ke_max < opt.ke_tol;
         last_ke_max = ke_max;
         ke_max = 0;
         if (fire && poly && opt.fire_polish_checks > 0) {
-          const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
           ke_only = (all_but_ke && !done) ? ke_only + 1 : 0;
           if (ke_only >= opt.fire_polish_checks) {
             sum.fire_restarts += fire->stats().restarts;
