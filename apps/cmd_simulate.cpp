@@ -18,6 +18,7 @@
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/packing.hpp"
 #include "polyelastic/dem/protocol.hpp"
+#include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/triaxial.hpp"
 #include "polyelastic/interop/export_vtk.hpp"
 
@@ -48,7 +49,13 @@ void add_isotropic(CLI::App& sim) {
   auto out = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
-  cmd->add_option("--shape", *shape,
+  auto from = std::make_shared<std::string>();
+  cmd->add_option("--from", *from,
+                  "Start from this snapshot (an earlier run's DIR/snapshot.txt, e.g. one interrupted or not "
+                  "static) instead of a random gas: no compaction, the hold at --preload (if given) or "
+                  "--pressure starts from its state. Shape, rounding, N, seed and the material come from the "
+                  "snapshot (--alpha-t, --mu, --restitution, --dt may override); --max-steps counts this run's steps");
+  auto* shape_opt = cmd->add_option("--shape", *shape,
                   "Particle shape: sphere, a polyhedron of data/shapes (tetrahedron, cube, octahedron, "
                   "dodecahedron, icosahedron) or a vertex file (docs/formats.md, Shape files)")
       ->capture_default_str();
@@ -56,9 +63,10 @@ void add_isotropic(CLI::App& sim) {
                   "Polyhedra: rounding radius r_s of the sphero-polyhedron, in units of the equal-volume "
                   "diameter d, in (0, 0.2] (the core is shrunk so that the volume stays that of the shape)")
       ->capture_default_str();
-  cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
-      ->capture_default_str();
-  cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
+  auto* particles_opt =
+      cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
+          ->capture_default_str();
+  auto* seed_opt = cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
   cmd->add_option("--pressure", o->pressure, "Target pressure p/E* (> 0; paper 4e-6)")->capture_default_str();
   cmd->add_option("--preload", o->preload_pressure,
                   "Compress to this pressure p/E* first, relax to static there, then decompress to --pressure "
@@ -66,10 +74,13 @@ void add_isotropic(CLI::App& sim) {
                   "creep without becoming static; from 1e-3 they jam (docs/relaxation.md)")
       ->capture_default_str();
   cmd->add_option("--out", *out, "Output directory (created)")->required();
-  cmd->add_option("--mu", o->engine.mu, "Friction coefficient during compaction (>= 0)")->capture_default_str();
-  cmd->add_option("--alpha-t", o->engine.alpha_t, "Stiffness ratio k_t/k_n in [0, 1]")->capture_default_str();
-  cmd->add_option("--restitution", o->engine.restitution, "Normal restitution coefficient in (0, 1]")
-      ->capture_default_str();
+  auto* mu_opt =
+      cmd->add_option("--mu", o->engine.mu, "Friction coefficient during compaction (>= 0)")->capture_default_str();
+  auto* alpha_opt =
+      cmd->add_option("--alpha-t", o->engine.alpha_t, "Stiffness ratio k_t/k_n in [0, 1]")->capture_default_str();
+  auto* restitution_opt =
+      cmd->add_option("--restitution", o->engine.restitution, "Normal restitution coefficient in (0, 1]")
+          ->capture_default_str();
   auto* dt_opt = cmd->add_option("--dt", o->engine.dt_fraction,
                   "Time step in tau (rejected above the stability limit; polyhedra: default "
                   "min(0.1, 0.9 x limit))")
@@ -77,7 +88,7 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_option("--drag", o->engine.drag, "Weak global drag on velocities, per tau (>= 0)")
       ->capture_default_str();
   cmd->add_option("--skin", o->engine.skin, "Verlet skin, in d")->capture_default_str();
-  cmd->add_option("--polydispersity", o->polydispersity,
+  auto* poly_opt = cmd->add_option("--polydispersity", o->polydispersity,
                   "Radius spread w: radii uniform in [(1-w)/2, (1+w)/2] d, in [0, 0.9]")
       ->capture_default_str();
   auto* phi_gas_opt = cmd->add_option("--phi-gas", o->phi_gas,
@@ -127,6 +138,36 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
   cmd->callback([=]() {
     if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
+    if (!from->empty()) {
+      for (const CLI::Option* opt : {shape_opt, rounding_opt, particles_opt, seed_opt, poly_opt, phi_gas_opt})
+        if (opt->count() > 0)
+          throw ConfigError(opt->get_name() + " cannot be combined with --from: it comes from the snapshot");
+      dem::Snapshot snap = dem::read_snapshot(*from);
+      const auto& md = snap.metadata;
+      auto meta = [&](const std::string& k, double fallback) {
+        const auto it = md.find(k);
+        if (it == md.end()) return fallback;
+        try {
+          return std::stod(it->second);
+        } catch (const std::exception&) {
+          throw InputError(*from, 0, "metadata '" + k + "' is not a number: " + it->second);
+        }
+      };
+      *shape = snap.scene.polyhedral() ? snap.scene.shape : "sphere";
+      o->rounding = snap.scene.polyhedral() ? snap.scene.rounding : o->rounding;
+      o->n_particles = static_cast<int>(snap.scene.particles.radius.size());
+      o->seed = static_cast<std::uint64_t>(meta("seed", static_cast<double>(o->seed)));
+      o->polydispersity = meta("polydispersity", 0.0);
+      o->engine.kn = meta("kn", o->engine.kn);
+      o->engine.density = meta("density", o->engine.density);
+      o->engine.tangential_damping = meta("tangential_damping", o->engine.tangential_damping);
+      if (alpha_opt->count() == 0) o->engine.alpha_t = meta("alpha_t", o->engine.alpha_t);
+      if (mu_opt->count() == 0) o->engine.mu = meta("mu", o->engine.mu);
+      if (restitution_opt->count() == 0) o->engine.restitution = meta("restitution", o->engine.restitution);
+      // The run's step (below, polyhedra: capped at 0.9 of the stability limit, which it already is).
+      if (dt_opt->count() == 0) o->engine.dt_fraction = meta("dt_tau", o->engine.dt_fraction);
+      o->initial = std::move(snap.scene);
+    }
     o->shape = *shape;
     o->relax = dem::parse_relax(*relax);
     const bool poly = *shape != "sphere";

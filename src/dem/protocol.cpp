@@ -199,6 +199,16 @@ void IsotropicOptions::validate() const {
   if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
     throw ConfigError("FIRE volume control: rescale tolerance must be positive and the volume step in (0, 0.05]");
   const bool poly = !(shape.empty() || shape == "sphere");
+  if (initial) {
+    if (initial->polyhedral() != poly || (poly && initial->shape != shape))
+      throw ConfigError("the initial scene holds '" + initial->shape + "' particles, not '" + shape + "'");
+    if (poly && std::abs(initial->rounding - rounding) > 1e-12 * std::max(1.0, rounding))
+      throw ConfigError("the initial scene's rounding is " + std::to_string(initial->rounding) + ", not " +
+                        std::to_string(rounding));
+    if (static_cast<int>(initial->particles.radius.size()) != n_particles)
+      throw ConfigError("the initial scene holds " + std::to_string(initial->particles.radius.size()) +
+                        " particles, not " + std::to_string(n_particles));
+  }
   if (poly) {
     if (!(rounding > 0) || rounding > 0.2)
       throw ConfigError("--rounding r_s must be in (0, 0.2] d for polyhedra");
@@ -286,10 +296,14 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;
   const bool poly = !(opt.shape.empty() || opt.shape == "sphere");
-  Engine eng(poly ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
-                                         opt.engine.density)
-                  : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density),
+  Engine eng(opt.initial ? *opt.initial
+             : poly       ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
+                                                 opt.engine.density)
+                          : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density),
              opt.engine);
+  // Steps of this run: a resumed scene carries its earlier ones, and the
+  // check and state cadences count from where it starts.
+  const std::int64_t s0 = eng.steps();
   const double tau = eng.time_unit(), dt = eng.dt();
   sum.dt = dt / tau;
   auto steps_of = [&](double t_tau) {
@@ -306,7 +320,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
 
   std::string csv = csv_header();
   Scene last_good = eng.scene();
-  int phase = 1, stable = 0, last_contacts = -1;
+  int phase = opt.initial ? 3 : 1, stable = 0, last_contacts = -1;
   StateRow row;
   bool done = false;
   std::unique_ptr<FireRelaxer> fire;
@@ -367,7 +381,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
   int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
-  while (!done && eng.steps() < opt.max_steps) {
+  while (!done && eng.steps() - s0 < opt.max_steps) {
     if (phase >= 3 && hold_start < 0) {
       hold_start = eng.steps();
       if (opt.relax == IsotropicOptions::Relax::Fire) fire = std::make_unique<FireRelaxer>(eng, opt.fire);
@@ -393,20 +407,20 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     if (phase == 1 && eng.solid_fraction() >= opt.phi_fast) phase = 2;
     if (phase == 2 && eng.pressure() / eng.estar() >= target) phase = 3;
     const std::int64_t s = eng.steps();
-    if (s % per_state == 0) {
+    if ((s - s0) % per_state == 0) {
       row = state_of(eng, phase);
       csv += csv_row(row);
       if (progress) progress(row);
       if (opt.on_state) opt.on_state(eng, row);
     }
-    if (s % per_check == 0) {
+    if ((s - s0) % per_check == 0) {
       last_good = eng.scene();
       if (opt.stop && opt.stop()) {
         interrupted = true;
         break;
       }
       if (phase >= 3) {
-        if (s % per_state != 0) row = state_of(eng, phase);
+        if ((s - s0) % per_state != 0) row = state_of(eng, phase);
         const int nc = eng.n_contacts();
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
@@ -450,7 +464,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         // it does not fall in an unjammed packing: below half the target the
         // volume is stepped at once.
         // No volume step on the last check: the state kept must be a relaxed one.
-        if (fire && !on_target && s + per_check <= opt.max_steps &&
+        if (fire && !on_target && s - s0 + per_check <= opt.max_steps &&
             (row.unbalanced_force < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * target)) {
           volume_step(eng, row.p_over_estar);
           if (eng.failed()) {
@@ -536,6 +550,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                      {"dt_tau", num(sum.dt)},
                      {"time_unit_tau", num(tau)}};
     if (preload) snap.metadata["p_over_estar_preload"] = num(opt.preload_pressure);
+    if (opt.initial) snap.metadata["resumed_from_step"] = std::to_string(s0);
     sum.snapshot_path = opt.out_dir + "/snapshot.txt";
     sum.state_path = opt.out_dir + "/state.csv";
     write_snapshot(sum.snapshot_path, snap);

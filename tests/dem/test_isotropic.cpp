@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/protocol.hpp"
@@ -170,6 +171,45 @@ TEST(Isotropic, StopRequestWritesTheStateOfThatCheck) {
   EXPECT_GT(s.steps, 0);
   Engine eng(snap.scene, opt.engine);
   EXPECT_EQ(eng.steps(), s.steps);
+}
+
+TEST(Isotropic, FromAnInterruptedSnapshotTheHoldResumesAndEndsStatic) {
+  IsotropicOptions opt;
+  opt.n_particles = 100;
+  const std::string dir = ::testing::TempDir() + "/resume-from";
+  std::filesystem::create_directories(dir + "/first");
+  opt.out_dir = dir + "/first";
+  int checks = 0;
+  opt.stop = [&] { return ++checks > 3; };
+  const IsotropicSummary first = run_isotropic(opt);
+  ASSERT_EQ(first.status, RunStatus::NotConverged);
+  const Snapshot snap = read_snapshot(first.snapshot_path);
+
+  IsotropicOptions again = opt;
+  again.stop = {};
+  again.initial = snap.scene;
+  std::filesystem::create_directories(dir + "/second");
+  again.out_dir = dir + "/second";
+  std::vector<StateRow> rows;
+  const IsotropicSummary s = run_isotropic(again, [&](const StateRow& r) { rows.push_back(r); });
+  ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
+  // It went on from the snapshot's step, in the hold only: no compaction phase.
+  ASSERT_FALSE(rows.empty());
+  EXPECT_GT(rows.front().steps, snap.scene.steps);
+  for (const StateRow& r : rows) EXPECT_EQ(r.phase, 3);
+  EXPECT_EQ(s.steps, snap.scene.steps + s.hold_steps);
+  EXPECT_NEAR(s.p_over_estar, opt.pressure, opt.pressure_tol * opt.pressure);
+  EXPECT_GT(s.micro.z_nonrattler, 5.9);  // a jammed frictionless packing
+  const Snapshot out = read_snapshot(s.snapshot_path);
+  EXPECT_EQ(out.metadata.at("resumed_from_step"), std::to_string(snap.scene.steps));
+
+  // The scene must be what the options describe.
+  IsotropicOptions wrong = again;
+  wrong.n_particles = 99;
+  EXPECT_THROW(wrong.validate(), ConfigError);
+  wrong = again;
+  wrong.shape = "cube";
+  EXPECT_THROW(wrong.validate(), ConfigError);
 }
 
 TEST(Servo, IsotropicAndTriaxialSigns) {

@@ -48,6 +48,7 @@
 // All rates are linear strain rates per tau on each axis, tau = sqrt(m/k_n).
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "polyelastic/dem/engine.hpp"
@@ -129,6 +130,15 @@ struct IsotropicOptions {
   /// most this fraction of the mean contact overlap affinely, so that the
   /// packing unloads elastically instead of opening its contacts at once.
   double fire_max_expansion_overlap = 0.2;
+  /// Start from this scene instead of a random gas (simulate isotropic
+  /// --from): the compaction phases are skipped and the run begins with the
+  /// hold at the preload (if any) or the target, from the scene's state,
+  /// time and step count. Its shape and rounding must be those of `shape`
+  /// and `rounding`, and its particle count `n_particles` (validate()
+  /// checks). Used to resume an interrupted run and to relax a packing
+  /// further with tighter criteria.
+  std::optional<Scene> initial;
+  /// Steps of this run (a resumed scene's earlier steps do not count).
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
   /// Called with the running engine after every state row (every
