@@ -841,9 +841,23 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   for (const auto& r : sum.runs) (r.held_out ? held : train).push_back(read_trajectory(r.trajectory));
   FitOptions fo = opt.fit;
   if (fo.command_line.empty()) fo.command_line = opt.command_line;
-  Calibration cal = fit_calibration(train, fo, &sum.fit);
-  if (sum.fit.status != FitStatus::Converged)
+  // A failed fit still records the campaign's time (the next call adds to it).
+  const auto fit_failed = [&] {
+    sum.fit_seconds = seconds_since(tf);
+    write_manifest("error");
+  };
+  Calibration cal = [&] {
+    try {
+      return fit_calibration(train, fo, &sum.fit);
+    } catch (...) {
+      fit_failed();
+      throw;
+    }
+  }();
+  if (sum.fit.status != FitStatus::Converged) {
+    fit_failed();
     throw NumericalError("fit: " + sum.fit.message + "; no calibration written (the trajectories are kept)");
+  }
   {
     nlohmann::json prov = nlohmann::json::parse(cal.provenance_json);
     prov["generator"] = "polyelastic calibrate";

@@ -165,6 +165,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
 
   Matrix14 cov = Matrix14::Zero();
   bool converged = false;
+  double last_dsigma = NAN, last_dp = NAN;  // of the last reweighting, for the message
   for (int it = 0; it < o.max_reweightings; ++it) {
     set_weights(p);
     const ParameterVector before = p;
@@ -195,6 +196,8 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     for (int q = 0; q < kNumModelParameters; ++q)
       if (cov(q, q) > 0) dp = std::max(dp, std::abs(p[q] - before[q]) / std::sqrt(cov(q, q)));
     sigma = next;
+    last_dsigma = dsigma;
+    last_dp = dp;
     if (dsigma < 1e-7 && dp < 1e-6) {
       converged = true;
       break;
@@ -230,7 +233,9 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   res.message = converged ? "joint Ceres fit converged (" + std::to_string(res.reweightings) +
                                 " reweightings, " + std::to_string(res.iterations) + " Ceres iterations)"
                           : "joint Ceres fit: weights/sigma not converged after " +
-                                std::to_string(res.reweightings) + " reweightings";
+                                std::to_string(res.reweightings) + " reweightings (last change: sigma " +
+                                std::to_string(last_dsigma) + " relative, needed < 1e-7; parameters " +
+                                std::to_string(last_dp) + " standard errors, needed < 1e-6)";
   return res;
 }
 

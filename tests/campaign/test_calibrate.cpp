@@ -215,6 +215,27 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   fs::remove_all(db);
 }
 
+TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
+  // The fit capped at one reweighting cannot converge: the campaign throws,
+  // writes no calibration, but its manifest keeps the time spent, and the
+  // same campaign with the default fit reuses every run and adds to it.
+  const std::string d = temp_dir("fitfail");
+  CalibrateOptions o = tiny(d);
+  o.fit.max_reweightings = 1;
+  EXPECT_THROW(calibrate(o), NumericalError);
+  EXPECT_FALSE(fs::exists(d + "/calibration.json"));
+  const nlohmann::json failed = nlohmann::json::parse(slurp(d + "/campaign.json"));
+  EXPECT_EQ(failed.at("status"), "error");
+  const double spent = failed.at("timing").at("cumulative_seconds").get<double>();
+  EXPECT_GT(spent, 0.0);
+  o.fit = FitOptions{};
+  const CalibrateSummary again = calibrate(o);
+  ASSERT_EQ(again.status, CampaignStatus::kCompleted) << again.message;
+  for (const auto& r : again.runs) EXPECT_EQ(r.status, "reused") << r.label;
+  EXPECT_GE(again.cumulative_seconds, spent);
+  fs::remove_all(d);
+}
+
 TEST(CalibrateCli, UnsupportedShapeAndHelp) {
   const auto bad = test::run_exe("calibrate --shape blob --out " + temp_dir("cli"));
   EXPECT_EQ(bad.status, 2) << bad.err;

@@ -291,6 +291,25 @@ TEST(FitRecovery, SingleDrawWithinThreeSigma) {
   expect_recovered(fit_calibration(campaign(consistent, 1000, 1.0, 40, 0), o), consistent, 12, "two-stage, seed 1000");
 }
 
+TEST(FitRecovery, ReweightingCapEndsNotConvergedAndSaysHowFarItWas) {
+  // With sigma estimated the outer loop needs several reweightings; capped at
+  // one it stops short, and the message gives the last changes against their
+  // tolerances (a dodecahedra campaign once stopped at the old cap of 50 with a
+  // bare "not converged").
+  const ModelParameters paper = canonical_gauge(synthetic::paper_dodecahedra());
+  FitOptions o;
+  o.max_reweightings = 1;
+  FitSummary sum;
+  fit_calibration(campaign(paper, 1000, 1.0, 40, 0), o, &sum);
+  EXPECT_EQ(sum.status, FitStatus::NotConverged);
+  EXPECT_NE(sum.message.find("after 1 reweightings (last change: sigma"), std::string::npos) << sum.message;
+  EXPECT_NE(sum.message.find("needed < 1e-7"), std::string::npos) << sum.message;
+  FitSummary full;
+  fit_calibration(campaign(paper, 1000, 1.0, 40, 0), FitOptions{}, &full);
+  EXPECT_EQ(full.status, FitStatus::Converged) << full.message;
+  EXPECT_GT(full.reweightings, 1);
+}
+
 TEST(FitRecovery, GivenSigmaGivesAMeaningfulChi2AndPostPeakRowsAreRejected) {
   const ModelParameters truth = canonical_gauge(synthetic::paper_dodecahedra());
   const auto trajs = campaign(truth, 2, 1.0, 40, 15, 0.08);

@@ -108,7 +108,10 @@ struct FitOptions {
   /// Model-error covariance carried in the calibration (see "Model error" above).
   ModelErrorMethod model_error = ModelErrorMethod::TrainingResiduals;
   int max_iterations = 200;   ///< Ceres iterations per solve
-  int max_reweightings = 50;  ///< outer IRLS / variance-estimation iterations
+  /// Outer IRLS / variance-estimation iterations. The fixed point is reached
+  /// linearly; a dodecahedra quick-poly campaign (N = 150, 3 frictions)
+  /// needed 51, one more than the old cap of 50, so the cap is generous.
+  int max_reweightings = 500;
   /// Recorded in the calibration's provenance (the command that ran the fit).
   std::string command_line;
 
