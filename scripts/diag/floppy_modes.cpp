@@ -32,7 +32,6 @@
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/micro/microstructure.hpp"
-#include "polyelastic/micro/polyhedron_points.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -50,32 +49,14 @@ int main(int argc, char** argv) {
   const Snapshot snap = read_snapshot(argv[1]);
   const Scene& sc = snap.scene;
   if (!sc.polyhedral()) return 2;
-  const SpheroPolyhedron sp = scene_polyhedron(sc.shape, sc.rounding);
-  const int n = static_cast<int>(sc.particles.radius.size());
-  std::vector<Pose> pose(n);
-  for (int i = 0; i < n; ++i) {
-    const double* q = &sc.particles.q[4 * i];
-    pose[i].orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
-    pose[i].position = Eigen::Vector3d(sc.particles.x[3 * i], sc.particles.x[3 * i + 1], sc.particles.x[3 * i + 2]);
-  }
-  ContactNetwork net;
-  net.cell = sc.cell;
+  // The engine's own frozen network: the points its forces and the linear
+  // response use (dt only has to pass the engine's check; nothing is run).
+  EngineOptions eo;
+  eo.dt_fraction = 0.5 * polyhedron_dt_limit_tau(sc.shape, sc.rounding, eo);
+  const Engine eng(snap.scene, eo);
+  ContactNetwork net = eng.contact_network();
   net.frictional = false;
-  net.positions.resize(n);
-  net.volumes.assign(n, sp.volume);
-  for (int i = 0; i < n; ++i) net.positions[i] = pose[i].position;
-  std::vector<ContactFeature> out;
-  const double reach = 2 * sp.bounding_radius;
-  for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) {
-      const Eigen::Vector3d b = sc.cell.minimum_image(pose[j].position - pose[i].position);
-      if (b.norm() > reach) continue;
-      Pose pj = pose[j];
-      pj.position = pose[i].position + b;
-      out.clear();
-      polyhedron_contacts(sp, pose[i], sp, pj, out);
-      append_contact_points(i, j, b, out, net.points);
-    }
+  const int n = net.n_particles();
   const Microstructure m = analyze(net);
   const int np = static_cast<int>(net.points.size());
 
@@ -180,7 +161,8 @@ int main(int argc, char** argv) {
               kept ? double(cons_kept) / kept : 0.0);
   std::printf("rank(G) %d of 6N = %d (tol %.0e; sigma_max %.3g, smallest kept %.3g, next %.3g)\n", rank, 6 * n,
               rank_tol, s(0), rank > 0 ? s(rank - 1) : 0.0, rank < s.size() ? s(rank) : 0.0);
-  std::printf("zero modes %d = trivial %d (3 translations + 6 x %d isolated) + floppy %d; self-stress states %ld\n",
+  std::printf("zero modes %d = trivial %d (3 translations + 6 x %d isolated) + floppy %d; sum of pair ranks - rank(G) "
+              "= %ld (the states of self-stress if >= 0; negative: G has more rank than the pair ranks at pair_tol count)\n",
               zero_modes, trivial, isolated, zero_modes - trivial, self_stress);
   std::printf("Maxwell: 6N - sum of pair ranks = %ld (= zero modes - self-stress states = %ld)\n",
               6L * n - rank_sum, static_cast<long>(zero_modes) - self_stress);
