@@ -122,6 +122,11 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   cmd->add_option("--fire-nmin", o->fire.n_min, "FIRE: steps with P > 0 before dt grows and alpha shrinks")
       ->capture_default_str();
+  cmd->add_option("--polish-checks", o->fire_polish_checks,
+                  "FIRE, polyhedra: after this many checks that meet every static criterion but E_k/E_el, "
+                  "FIRE gives way to a drag (--polish-drag) that dissipates a flickering contact point (0 = never)")
+      ->capture_default_str();
+  cmd->add_option("--polish-drag", o->polish_drag, "Drag of that polish, per tau (>= 0)")->capture_default_str();
   cmd->add_option("--fire-rescale-unbalanced", o->fire_rescale_unbalanced,
                   "FIRE: step the volume towards the target pressure once the fixed-cell relaxation has "
                   "brought the unbalanced force ratio below this")
