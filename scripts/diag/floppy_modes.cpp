@@ -77,6 +77,7 @@ int main(int argc, char** argv) {
   int rank_hist[7] = {0, 0, 0, 0, 0, 0, 0};
   long rank_sum = 0;
   std::vector<int> constraints(n, 0);
+  std::map<std::pair<int, int>, int> rank_of_pair;  // reused by the rattler rule below
   for (const auto& [pr, rows] : rows_of_pair) {
     Eigen::MatrixXd Gp(rows.size(), 12);
     for (size_t k = 0; k < rows.size(); ++k) {
@@ -88,6 +89,7 @@ int main(int argc, char** argv) {
     int r = 0;
     for (int k = 0; k < s.size(); ++k)
       if (s(k) > pair_tol * s(0)) ++r;
+    rank_of_pair[pr] = r;
     rank_hist[std::min(r, 6)]++;
     rank_sum += r;
     constraints[pr.first] += r;
@@ -124,21 +126,10 @@ int main(int argc, char** argv) {
       if (!rat[i] && cons[i] < 7) {
         rat[i] = 1;
         changed = true;
-        for (const auto& [pr, rows] : rows_of_pair) {
+        for (const auto& [pr, r] : rank_of_pair) {
           if (pr.first != i && pr.second != i) continue;
           const int other = pr.first == i ? pr.second : pr.first;
           if (rat[other]) continue;
-          // the pair's rank, recomputed cheaply from the saved per-particle sums is not
-          // possible; recompute it
-          Eigen::MatrixXd Gp(rows.size(), 12);
-          for (size_t k = 0; k < rows.size(); ++k) {
-            Gp.block(k, 0, 1, 6) = G.block(rows[k], 6 * pr.first, 1, 6);
-            Gp.block(k, 6, 1, 6) = G.block(rows[k], 6 * pr.second, 1, 6);
-          }
-          Eigen::JacobiSVD<Eigen::MatrixXd> ps(Gp);
-          int r = 0;
-          for (int k = 0; k < ps.singularValues().size(); ++k)
-            if (ps.singularValues()(k) > pair_tol * ps.singularValues()(0)) ++r;
           cons[other] -= r;
         }
       }
