@@ -63,6 +63,15 @@ void add_isotropic(CLI::App& sim) {
                   "Polyhedra: rounding radius r_s of the sphero-polyhedron, in units of the equal-volume "
                   "diameter d, in (0, 0.2] (the core is shrunk so that the volume stays that of the shape)")
       ->capture_default_str();
+  auto normal = std::make_shared<std::string>("point");
+  auto* normal_opt = cmd->add_option("--contact-normal", *normal,
+                  "Polyhedra: normal of a contact with several points. point: each point its own (the "
+                  "sub-element's; forces conservative between point births and deaths, but tilted faces then hold 4-5 constraints instead of "
+                  "3); pair: one overlap-weighted normal for all the points of a pair, so that a face-face "
+                  "contact is exactly the 3 constraints of Eq. 12 (the paper's count; forces not conservative). "
+                  "With --from: the snapshot's unless given (docs/relaxation.md)")
+      ->check(CLI::IsMember({"point", "pair"}))
+      ->capture_default_str();
   auto* particles_opt =
       cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
           ->capture_default_str();
@@ -149,17 +158,10 @@ void add_isotropic(CLI::App& sim) {
           throw ConfigError(opt->get_name() + " cannot be combined with --from: it comes from the snapshot");
       dem::Snapshot snap = dem::read_snapshot(*from);
       const auto& md = snap.metadata;
-      auto meta = [&](const std::string& k, double fallback) {
-        const auto it = md.find(k);
-        if (it == md.end()) return fallback;
-        try {
-          return std::stod(it->second);
-        } catch (const std::exception&) {
-          throw InputError(*from, 0, "metadata '" + k + "' is not a number: " + it->second);
-        }
-      };
+      auto meta = [&](const std::string& k, double fallback) { return dem::metadata_number(md, k, fallback, *from); };
       *shape = snap.scene.polyhedral() ? snap.scene.shape : "sphere";
       o->rounding = snap.scene.polyhedral() ? snap.scene.rounding : o->rounding;
+      if (normal_opt->count() == 0) *normal = contact_normal_name(snap.scene.contact_normal);
       o->n_particles = static_cast<int>(snap.scene.particles.radius.size());
       o->seed = static_cast<std::uint64_t>(meta("seed", static_cast<double>(o->seed)));
       o->polydispersity = meta("polydispersity", 0.0);
@@ -177,6 +179,8 @@ void add_isotropic(CLI::App& sim) {
     o->relax = dem::parse_relax(*relax);
     const bool poly = *shape != "sphere";
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
+    if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
+    o->contact_normal = parse_contact_normal(*normal);
     if (poly && phi_gas_opt->count() == 0) o->phi_gas = 0.2;
     if (poly && dt_opt->count() == 0) {
       if (!(o->rounding > 0) || o->rounding > 0.2)
@@ -217,7 +221,8 @@ void add_isotropic(CLI::App& sim) {
     std::printf("a_c           %.4f\n", m.ac);
     if (poly) {
       const int np = m.n_simple + m.n_double + m.n_triple;
-      std::printf("shape         %s, rounding r_s = %.4g d\n", shape->c_str(), o->rounding);
+      std::printf("shape         %s, rounding r_s = %.4g d, contact normal per %s\n", shape->c_str(), o->rounding,
+                  contact_normal_name(o->contact_normal));
       std::printf("contacts      simple %d  double %d  triple %d  (fractions %.3f / %.3f / %.3f; paper, "
                   "dodecahedra: 0.50 / 0.36 / 0.14); %d points; Z_c (all particles) %.4f\n",
                   m.n_simple, m.n_double, m.n_triple, np ? double(m.n_simple) / np : 0.0,
@@ -276,6 +281,7 @@ void add_isotropic(CLI::App& sim) {
       j["seed"] = o->seed;
       j["shape"] = *shape;
       j["rounding"] = poly ? o->rounding : 0.0;
+      j["contact_normal"] = poly ? contact_normal_name(o->contact_normal) : "point";
       j["n_simple"] = m.n_simple;
       j["n_double"] = m.n_double;
       j["n_triple"] = m.n_triple;

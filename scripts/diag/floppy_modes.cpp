@@ -38,7 +38,7 @@ using namespace polyelastic::dem;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: floppy SNAPSHOT [rank_tol=1e-9] [pair_tol=1e-2]\n");
+    std::fprintf(stderr, "usage: floppy SNAPSHOT [rank_tol=1e-9] [pair_tol=1e-2] [pair_normals=0: 1 = one normal per pair, whatever the snapshot says]\n");
     return 2;
   }
   const double rank_tol = argc > 2 ? std::atof(argv[2]) : 1e-9;
@@ -59,6 +59,24 @@ int main(int argc, char** argv) {
   const int n = net.n_particles();
   const Microstructure m = analyze(net);
   const int np = static_cast<int>(net.points.size());
+  // Optional: give every point of a pair the pair's overlap-weighted mean normal
+  // (one normal per contact, as for sharp faces), to see which constraints the
+  // per-point normals of the rounded model add.
+  if (argc > 4 && std::atoi(argv[4]) == 1) {
+    std::map<std::pair<int, int>, Eigen::Vector3d> mean_n;
+    for (const ContactPoint& p : net.points) {
+      auto key = std::make_pair(std::min(p.i, p.j), std::max(p.i, p.j));
+      const double sgn = p.i < p.j ? 1.0 : -1.0;
+      auto [it, ins] = mean_n.try_emplace(key, Eigen::Vector3d::Zero());
+      it->second += sgn * p.overlap * p.normal;
+    }
+    for (ContactPoint& p : net.points) {
+      auto key = std::make_pair(std::min(p.i, p.j), std::max(p.i, p.j));
+      const double sgn = p.i < p.j ? 1.0 : -1.0;
+      p.normal = sgn * mean_n[key].normalized();
+    }
+    std::printf("pair normals: every point carries its pair's overlap-weighted mean normal\n");
+  }
 
   // Rows of G, scaled by a length so that translations and rotations weigh alike.
   const double a = 0.5;  // ~ d/2

@@ -3,10 +3,12 @@
 namespace polyelastic::dem {
 
 ContactSummary detect(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
-                      const Pose& pb, std::vector<ContactGeometry>& out, SeparationCache* cache) {
+                      const Pose& pb, std::vector<ContactGeometry>& out, SeparationCache* cache,
+                      ContactNormal normal) {
   thread_local std::vector<ContactFeature> feats;
   feats.clear();
   const ContactSummary s = polyhedron_contacts(a, pa, b, pb, feats, cache);
+  if (normal == ContactNormal::PerPair) apply_pair_normal(feats);
   for (const ContactFeature& c : feats) {
     ContactGeometry g;
     g.n = {c.normal[0], c.normal[1], c.normal[2]};

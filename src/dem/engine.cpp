@@ -340,6 +340,7 @@ PairLoopInput Engine::loop_input() const {
   in.L = L_;
   in.sqrt_meff = uniform_sqrt_meff_;
   in.law = law_;
+  in.contact_normal = scene_.contact_normal;
   return in;
 }
 
@@ -823,7 +824,7 @@ void visit_poly_contacts(const PairLoopInput& in0, const double* q, const Sphero
       pj.position = E(l);
       pj.orientation = Eigen::Quaterniond(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
       pts.clear();
-      detect(shape, pi, shape, pj, pts, nullptr);
+      detect(shape, pi, shape, pj, pts, nullptr, in.contact_normal);
       const int m = static_cast<int>(pts.size());
       if (m == 0) continue;
       xis.assign(m, V3{});

@@ -30,15 +30,7 @@ MeasuredPacking measure_packing(const std::string& path, const probe::PackingMod
   opt.validate();
   if (opt.method != probe::ModuliMethod::Linear) probe_opt.validate();
   const Snapshot snap = read_snapshot(path);
-  auto meta = [&](const char* k, double def) {
-    auto it = snap.metadata.find(k);
-    if (it == snap.metadata.end()) return def;
-    try {
-      return std::stod(it->second);
-    } catch (...) {
-      throw InputError(path, 0, std::string("metadata '") + k + "' is not a number");
-    }
-  };
+  auto meta = [&](const char* k, double def) { return metadata_number(snap.metadata, k, def, path); };
   EngineOptions eo;
   eo.kn = override_contacts ? opt.contacts.kn : meta("kn", eo.kn);
   eo.alpha_t = override_contacts ? opt.contacts.alpha_t : meta("alpha_t", eo.alpha_t);

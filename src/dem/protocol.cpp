@@ -296,11 +296,12 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;
   const bool poly = !(opt.shape.empty() || opt.shape == "sphere");
-  Engine eng(opt.initial ? *opt.initial
-             : poly       ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
-                                                 opt.engine.density)
-                          : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density),
-             opt.engine);
+  Scene start = opt.initial ? *opt.initial
+                : poly       ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
+                                                    opt.engine.density)
+                             : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density);
+  if (poly) start.contact_normal = opt.contact_normal;
+  Engine eng(std::move(start), opt.engine);
   // Steps of this run: a resumed scene carries its earlier ones, and the
   // check and state cadences count from where it starts.
   const std::int64_t s0 = eng.steps();
@@ -536,6 +537,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     snap.metadata = {{"protocol", "isotropic"},
                      {"shape", poly ? opt.shape : "sphere"},
                      {"rounding", num(poly ? opt.rounding : 0.0)},
+                     {"contact_normal", poly ? contact_normal_name(opt.contact_normal) : "point"},
                      {"status", to_string(sum.status)},
                      {"seed", std::to_string(opt.seed)},
                      {"p_over_estar_target", num(opt.pressure)},

@@ -37,6 +37,8 @@ std::string format_snapshot(const Snapshot& snap) {
   if (poly) {
     s += "shape polyhedron " + sc.shape;
     put(s, sc.rounding);
+    // The default (per-point normals) keeps the line of the files written before the choice existed.
+    if (sc.contact_normal != ContactNormal::PerPoint) s += std::string(" ") + contact_normal_name(sc.contact_normal);
     s += "\n";
   } else {
     s += "shape sphere\n";
@@ -149,11 +151,17 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   bool poly = false;
   if (!r.tok.empty() && r.tok[0] == "shape" && r.tok.size() >= 2 && r.tok[1] == "polyhedron") {
     if (version < kSnapshotVersionPolyhedra) r.fail("polyhedral shapes need snapshot version 2");
-    r.keyword("shape", 3);
+    if (r.tok.size() != 4 && r.tok.size() != 5)
+      r.fail("'shape polyhedron' needs a name, a rounding radius and optionally the contact normal (point|pair)");
     poly = true;
     sc.shape = r.tok[2];
     sc.rounding = r.num(3, "rounding radius");
     if (!(sc.rounding > 0)) r.fail("rounding radius must be positive");
+    if (r.tok.size() == 5) {
+      if (r.tok[4] != "point" && r.tok[4] != "pair")
+        r.fail("contact normal '" + r.tok[4] + "': expected 'point' or 'pair'");
+      sc.contact_normal = parse_contact_normal(r.tok[4]);
+    }
   } else {
     r.keyword("shape", 1);
     if (r.tok[1] != "sphere")
@@ -255,6 +263,19 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   if (!poly)
     for (int i = 0; i < p.size(); ++i) p.mass[i] = rho * 4.0 / 3.0 * M_PI * std::pow(p.radius[i], 3);
   return snap;
+}
+
+double metadata_number(const std::map<std::string, std::string>& metadata, const std::string& key, double fallback,
+                       const std::string& path) {
+  const auto it = metadata.find(key);
+  if (it == metadata.end()) return fallback;
+  const std::string& t = it->second;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(t.c_str(), &end);
+  if (t.empty() || end == t.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+    throw InputError(path, 0, "metadata '" + key + "' is not a finite number: '" + t + "'");
+  return v;
 }
 
 Snapshot read_snapshot(const std::string& path) {

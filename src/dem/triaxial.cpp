@@ -83,16 +83,6 @@ namespace {
 
 std::string num(double v) { return format_exact(v); }
 
-double meta_or(const std::map<std::string, std::string>& m, const std::string& k, double def) {
-  auto it = m.find(k);
-  if (it == m.end()) return def;
-  try {
-    return std::stod(it->second);
-  } catch (...) {
-    throw ConfigError("snapshot metadata '" + k + "' is not a number: " + it->second);
-  }
-}
-
 // Compressive-positive logarithmic strains of the cell against h0 (diagonal).
 Eigen::Vector3d cell_strain(const PeriodicCell& c, const Eigen::Vector3d& h0) {
   Eigen::Vector3d e;
@@ -181,11 +171,11 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     auto it = snap.metadata.find("protocol");
     if (it == snap.metadata.end() || it->second != "triaxial")
       throw ConfigError(snap_path + " exists but is not a triaxial snapshot: use an empty --out");
-    const int done = static_cast<int>(meta_or(snap.metadata, "instances_done", -1));
-    at_instance = static_cast<int>(meta_or(snap.metadata, "at_instance", -1));
-    if (std::abs(meta_or(snap.metadata, "mu", -1) - opt.mu) > 1e-12 ||
-        static_cast<int>(meta_or(snap.metadata, "instances", -1)) != opt.instances ||
-        std::abs(meta_or(snap.metadata, "max_strain", -1) - opt.max_strain) > 1e-12)
+    const int done = static_cast<int>(metadata_number(snap.metadata, "instances_done", -1));
+    at_instance = static_cast<int>(metadata_number(snap.metadata, "at_instance", -1));
+    if (std::abs(metadata_number(snap.metadata, "mu", -1) - opt.mu) > 1e-12 ||
+        static_cast<int>(metadata_number(snap.metadata, "instances", -1)) != opt.instances ||
+        std::abs(metadata_number(snap.metadata, "max_strain", -1) - opt.max_strain) > 1e-12)
       throw ConfigError(snap_path +
                         ": the run there has other --friction/--instances/--max-strain; resume "
                         "it with the same options or use another --out");
@@ -219,14 +209,14 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   const auto& md = snap.metadata;
 
   EngineOptions eo = opt.engine;
-  eo.kn = meta_or(md, "kn", eo.kn);
-  eo.alpha_t = opt.alpha_t >= 0 ? opt.alpha_t : meta_or(md, "alpha_t", eo.alpha_t);
+  eo.kn = metadata_number(md, "kn", eo.kn);
+  eo.alpha_t = opt.alpha_t >= 0 ? opt.alpha_t : metadata_number(md, "alpha_t", eo.alpha_t);
   eo.mu = opt.mu;
-  eo.restitution = meta_or(md, "restitution", eo.restitution);
-  eo.tangential_damping = meta_or(md, "tangential_damping", eo.tangential_damping);
-  eo.density = meta_or(md, "density", eo.density);
+  eo.restitution = metadata_number(md, "restitution", eo.restitution);
+  eo.tangential_damping = metadata_number(md, "tangential_damping", eo.tangential_damping);
+  eo.density = metadata_number(md, "density", eo.density);
   eo.drag = opt.loading_drag;
-  eo.dt_fraction = meta_or(md, "dt_tau", eo.dt_fraction);
+  eo.dt_fraction = metadata_number(md, "dt_tau", eo.dt_fraction);
   // Rebuilt at every checkpoint (see checkpoint below).
   std::optional<Engine> eng;
   eng.emplace(snap.scene, eo);
@@ -236,15 +226,15 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   Eigen::Vector3d h0;
   double p_lat;
   if (resumed) {
-    h0 = {meta_or(md, "h0_xx", 0), meta_or(md, "h0_yy", 0), meta_or(md, "h0_zz", 0)};
-    p_lat = meta_or(md, "p_lateral", 0);
+    h0 = {metadata_number(md, "h0_xx", 0), metadata_number(md, "h0_yy", 0), metadata_number(md, "h0_zz", 0)};
+    p_lat = metadata_number(md, "p_lateral", 0);
   } else {
     const Eigen::Matrix3d h = snap.scene.cell.h();
     if (!(h - Eigen::Matrix3d(h.diagonal().asDiagonal())).isZero(1e-12 * h.norm()))
       throw InputError(opt.from, 0, "the cell is not rectangular: triaxial compression needs an axis-aligned cell");
     h0 = h.diagonal();
     p_lat = opt.pressure > 0 ? opt.pressure
-                             : meta_or(md, "p_over_estar_target", eng->pressure() / estar);
+                             : metadata_number(md, "p_over_estar_target", eng->pressure() / estar);
   }
   if (!(p_lat > 0)) throw ConfigError("lateral pressure must be positive");
   // I = eps_dot d sqrt(rho / p) <= bound at p >= p_lateral (code units: rate per code time).
@@ -254,8 +244,8 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   LateralServo servo(p_lat, opt.servo_modulus, opt.servo_time * tau, opt.servo_integral_time * tau,
                      20 * rate);
   if (resumed) {
-    servo.set_integral(0, meta_or(md, "servo_integral_x", 0));
-    servo.set_integral(1, meta_or(md, "servo_integral_y", 0));
+    servo.set_integral(0, metadata_number(md, "servo_integral_x", 0));
+    servo.set_integral(1, metadata_number(md, "servo_integral_y", 0));
   }
 
   const std::vector<double> targets = instance_strains(opt.instances, opt.max_strain);
@@ -318,8 +308,8 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     if (write) write_file_atomic(snap_path, text);
     const Snapshot back = parse_snapshot(text, snap_path.empty() ? "checkpoint" : snap_path);
     eng.emplace(back.scene, eo);
-    servo.set_integral(0, meta_or(back.metadata, "servo_integral_x", 0));
-    servo.set_integral(1, meta_or(back.metadata, "servo_integral_y", 0));
+    servo.set_integral(0, metadata_number(back.metadata, "servo_integral_x", 0));
+    servo.set_integral(1, metadata_number(back.metadata, "servo_integral_y", 0));
   };
 
   auto measure = [&](int k) {

@@ -702,6 +702,27 @@ ContactSummary polyhedron_contacts_all_features(const SpheroPolyhedron& a, const
   return contacts_impl(a, pa, b, pb, out, nullptr, false);
 }
 
+const char* contact_normal_name(ContactNormal n) { return n == ContactNormal::PerPair ? "pair" : "point"; }
+
+ContactNormal parse_contact_normal(const std::string& text) {
+  if (text == "point") return ContactNormal::PerPoint;
+  if (text == "pair") return ContactNormal::PerPair;
+  throw ConfigError("contact normal '" + text + "': expected 'point' (one normal per sub-element contact) or 'pair' "
+                    "(one normal per particle pair)");
+}
+
+void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first) {
+  if (out.size() < first + 2) return;
+  Vector3d s = Vector3d::Zero();
+  for (std::size_t c = first; c < out.size(); ++c) s += out[c].overlap * out[c].normal;
+  const double len = s.norm();
+  // Overlaps are > 0 and the normals of one convex contact patch lie within a
+  // half-space, so the sum cannot vanish; the guard keeps a NaN out all the same.
+  if (!(len > 0)) return;
+  s /= len;
+  for (std::size_t c = first; c < out.size(); ++c) out[c].normal = s;
+}
+
 double core_distance(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb) {
   const Body A{&a.core, pa.orientation.toRotationMatrix(), Vector3d::Zero(), a.radius};
   const Body B{&b.core, pb.orientation.toRotationMatrix(), pb.position - pa.position, b.radius};

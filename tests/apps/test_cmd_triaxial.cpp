@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "support/json_line.hpp"
 #include "support/run_exe.hpp"
 
 #include "polyelastic/model/trajectory.hpp"
@@ -20,10 +21,7 @@ using Result = polyelastic::test::ExeResult;
 
 Result run(const std::string& args) { return polyelastic::test::run_exe(args); }
 
-nlohmann::json last_json_line(const std::string& out) {
-  const auto b = out.rfind("\n{");
-  return nlohmann::json::parse(b == std::string::npos ? out : out.substr(b + 1));
-}
+using polyelastic::test::last_json_line;
 
 }  // namespace
 

@@ -399,6 +399,45 @@ TEST(PolyhedralEngine, EnergyIsConservedForATumblingClusterWithoutDamping) {
   EXPECT_LT(t.max_drift, 0.1);
 }
 
+TEST(PolyhedralEngine, PairNormalTumblingClusterSharesOneNormalPerPairAndStaysBounded) {
+  // The cluster above with ContactNormal::PerPair: every point of a pair gets
+  // the pair's overlap-weighted normal. The forces are then not the gradient
+  // of the point springs' energy (the mean normal turns with the pair), so the
+  // energy between point-set changes is not conserved to the integrator's
+  // accuracy any more; this measures by how much, and checks the convention.
+  // Measured (2026-12-14): drift between point-set changes 2.3e-3 (per-point
+  // normals: 8.4e-6), max |E/E0 - 1| 5.2e-2 (6.0e-2) over 237 changes. Bounds
+  // 2e-2 (9x) and 0.1, as for per-point normals: the switches still dominate.
+  EngineOptions o = static_options(0.0);
+  o.dt_fraction = 0.01;
+  o.max_overlap = 0.1;
+  Scene sc = tumbling_cluster("dodecahedron", 8, 2.9, 11);
+  sc.contact_normal = ContactNormal::PerPair;
+  Engine e(sc, o);
+  int multi = 0;
+  for (int round = 0; round < 200; ++round) {
+    e.run(50);
+    ASSERT_FALSE(e.failed()) << e.failure();
+    std::map<std::pair<int, int>, std::vector<Eigen::Vector3d>> normals;
+    for (const ContactPoint& p : e.contact_network().points) normals[{p.i, p.j}].push_back(p.normal);
+    for (const auto& [pr, ns] : normals) {
+      if (ns.size() < 2) continue;
+      ++multi;
+      for (const auto& n : ns) EXPECT_LT((n - ns[0]).norm(), 1e-15);
+    }
+  }
+  EXPECT_GT(multi, 10);  // the check saw multi-point contacts
+  Engine f(sc, o);
+  const EnergyTrace t = trace_energy(f, 20000);
+  std::printf("[ energy ] pair normals, 8 dodecahedra, mu = 0: drift between point-set changes %.3e; max |E/E0 - 1| "
+              "%.3e; %d steps in contact, %d point-set changes\n",
+              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+  EXPECT_GT(t.steps_in_contact, 2000);
+  EXPECT_GT(t.drift_smooth, 1e-4);  // not conservative: the documented price (ContactNormal)
+  EXPECT_LT(t.drift_smooth, 2e-2);
+  EXPECT_LT(t.max_drift, 0.1);
+}
+
 TEST(PolyhedralEngine, EnergyIsConservedForAVibratingTumblingChainWithStickingFriction) {
   // Frictional collisions dissipate by Eq. 2 itself (the spring is lost when
   // the contact opens, and it slides as f_n -> 0), so the frictional check
@@ -540,6 +579,24 @@ TEST(PolyhedralEngine, SnapshotRoundTripResumesTheRunExactly) {
   for (std::size_t k = 0; k < pa.x.size(); ++k) dx = std::max(dx, std::abs(pa.x[k] - pb.x[k]));
   for (std::size_t k = 0; k < pa.q.size(); ++k) dx = std::max(dx, std::abs(pa.q[k] - pb.q[k]));
   EXPECT_LT(dx, 1e-12);
+  // The contact normal convention round-trips; the default keeps the old line.
+  EXPECT_EQ(back.scene.contact_normal, ContactNormal::PerPoint);
+  EXPECT_NE(text.find("\nshape polyhedron icosahedron 0.050000000000000003\n"), std::string::npos);
+  {
+    Snapshot pair = snap;
+    pair.scene.contact_normal = ContactNormal::PerPair;
+    const std::string pt = format_snapshot(pair);
+    EXPECT_NE(pt.find("\nshape polyhedron icosahedron 0.050000000000000003 pair\n"), std::string::npos);
+    EXPECT_EQ(parse_snapshot(pt, "pair.txt").scene.contact_normal, ContactNormal::PerPair);
+    std::string wrong = pt;
+    wrong.replace(wrong.find(" pair\n"), 5, " mean");
+    try {
+      parse_snapshot(wrong, "wrong.txt");
+      ADD_FAILURE() << "an unknown contact normal was accepted";
+    } catch (const InputError& err) {
+      EXPECT_NE(std::string(err.what()).find("mean"), std::string::npos) << err.what();
+    }
+  }
   // Truncated or malformed polyhedron lines are refused with the line number.
   std::string bad = text;
   const auto pos = bad.find("\n0 ");

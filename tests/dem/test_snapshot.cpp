@@ -136,3 +136,21 @@ TEST(Snapshot, MalformedFilesNameTheLine) {
   EXPECT_THROW(parse_snapshot(good.substr(0, good.size() / 2), "cut.txt"), InputError);
   EXPECT_THROW(read_snapshot("/nonexistent/snapshot.txt"), InputError);
 }
+
+TEST(Snapshot, MetadataNumbersReadBackOrFailWithTheKeyAndFile) {
+  const std::map<std::string, std::string> md = {{"kn", "1"}, {"mu", "0.29999999999999999"}, {"seed", "3x"},
+                                                 {"dt_tau", ""}, {"huge", "1e999"}};
+  EXPECT_EQ(metadata_number(md, "kn", 7), 1.0);
+  EXPECT_EQ(metadata_number(md, "mu", 7), 0.3);
+  EXPECT_EQ(metadata_number(md, "absent", 7), 7.0);
+  for (const char* bad : {"seed", "dt_tau", "huge"}) {
+    try {
+      metadata_number(md, bad, 0, "run/snapshot.txt");
+      ADD_FAILURE() << bad << " was read as a number";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(bad), std::string::npos) << what;
+      EXPECT_NE(what.find("run/snapshot.txt"), std::string::npos) << what;
+    }
+  }
+}

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 
@@ -508,4 +509,79 @@ TEST(PolyhedronContact, WarmStartedCacheGivesTheSamePointsAsUncached) {
   EXPECT_GT(touching, calls / 4);
   EXPECT_GT(warm, touching / 2);  // most touching calls skip GJK
   EXPECT_GT(separations, 10);     // and the cache is exercised through losing contact
+}
+
+// Compatibility rows of one pair (frictionless): point c gives
+// n.(u_b - u_a) + (r_b x n).theta_b - (r_a x n).theta_a, 12 columns; their rank
+// is the number of independent constraints the pair puts on the two bodies.
+Eigen::VectorXd pair_singular_values(const std::vector<ContactFeature>& c) {
+  Eigen::MatrixXd G(c.size(), 12);
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const Vector3d& n = c[k].normal;
+    G.block<1, 3>(k, 0) = -n.transpose();
+    G.block<1, 3>(k, 3) = -c[k].lever_a.cross(n).transpose();
+    G.block<1, 3>(k, 6) = n.transpose();
+    G.block<1, 3>(k, 9) = c[k].lever_b.cross(n).transpose();
+  }
+  return Eigen::JacobiSVD<Eigen::MatrixXd>(G).singularValues();
+}
+
+TEST(PolyhedronContact, PairNormalMakesATiltedFaceFaceContactExactlyThreeConstraints) {
+  // Two cubes face to face, B twisted by 0.3 rad (so that the contact polygon
+  // has edge crossings) and tilted by 4 mrad (a real packing's faces are never
+  // exactly parallel). Per-point normals: the E-E points carry e_a x e_b, not a
+  // face normal, and the pair holds more than the 3 constraints of a face-face
+  // contact (paper Sect. 2); the pair normal gives exactly 3.
+  const Quaterniond qb(AngleAxisd(0.004, Vector3d::UnitX()) * AngleAxisd(0.3, Vector3d::UnitZ()));
+  const Pose pa = pose({0, 0, 0}), pb = pose({0.1, -0.05, 2 + kGap}, qb);
+  std::vector<ContactFeature> c = contacts(cube(), pa, cube(), pb);
+  ASSERT_GE(c.size(), 6u);  // the corners of the contact polygon (not coplanar to 1e-9: the faces are tilted)
+  EXPECT_GT(count(c, FT::Edge, FT::Edge), 0);
+  const Eigen::VectorXd sp = pair_singular_values(c);
+  // The three face-face constraints, then at least one more that is small but
+  // far from rounding: the extra stiffness of the rounded model.
+  EXPECT_GT(sp(2), 0.1 * sp(0));
+  EXPECT_GT(sp(3), 1e-6 * sp(0)) << sp.transpose();
+
+  Vector3d weighted = Vector3d::Zero();
+  for (const auto& x : c) weighted += x.overlap * x.normal;
+  const std::vector<ContactFeature> before = c;
+  apply_pair_normal(c);
+  ASSERT_EQ(c.size(), before.size());
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    EXPECT_LT((c[k].normal - weighted.normalized()).norm(), 1e-15);
+    EXPECT_NEAR(c[k].normal.norm(), 1, 1e-15);
+    // Only the normal changes.
+    EXPECT_EQ(c[k].overlap, before[k].overlap);
+    EXPECT_EQ((c[k].point - before[k].point).norm(), 0);
+    EXPECT_EQ(c[k].id, before[k].id);
+  }
+  // Close to both face normals (within the tilt).
+  EXPECT_LT(std::acos(std::min(1.0, c[0].normal.dot(Vector3d::UnitZ()))), 0.004);
+  const Eigen::VectorXd pp = pair_singular_values(c);
+  std::printf("tilted face-face, %zu points: singular values 3, 4 / 1 per point %.3g %.3g, per pair %.3g %.3g\n",
+              c.size(), sp(2) / sp(0), sp(3) / sp(0), pp(2) / pp(0), pp(3) / pp(0));
+  EXPECT_GT(pp(2), 0.1 * pp(0));
+  for (int k = 3; k < pp.size(); ++k) EXPECT_LT(pp(k), 1e-12 * pp(0)) << pp.transpose();
+}
+
+TEST(PolyhedronContact, PairNormalLeavesSinglePointsAloneAndNamesParse) {
+  std::vector<ContactFeature> c(1);
+  c[0].normal = Vector3d(0, 0.6, 0.8);
+  c[0].overlap = 0.01;
+  apply_pair_normal(c);
+  EXPECT_EQ((c[0].normal - Vector3d(0, 0.6, 0.8)).norm(), 0);
+  // Only the points from `first` on belong to the pair.
+  c.push_back(c[0]);
+  c.push_back(c[0]);
+  c[2].normal = Vector3d(0, 0, 1);
+  apply_pair_normal(c, 1);
+  EXPECT_EQ((c[0].normal - Vector3d(0, 0.6, 0.8)).norm(), 0);
+  EXPECT_LT((c[1].normal - c[2].normal).norm(), 1e-15);
+  EXPECT_LT((c[1].normal - Vector3d(0, 0.6, 1.8).normalized()).norm(), 1e-15);
+
+  EXPECT_EQ(parse_contact_normal("point"), ContactNormal::PerPoint);
+  EXPECT_EQ(parse_contact_normal("pair"), ContactNormal::PerPair);
+  EXPECT_STREQ(contact_normal_name(ContactNormal::PerPair), "pair");
+  EXPECT_THROW(parse_contact_normal("mean"), ConfigError);
 }

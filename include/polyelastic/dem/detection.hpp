@@ -52,9 +52,11 @@ inline bool detect(const Sphere& a, const Sphere& b, const V3& branch, ContactGe
 /// that is still separated along its last axis be rejected with two support
 /// evaluations. The summary's cores_intersect flags a pair whose cores overlap
 /// (overlap >= r_a + r_b): its points are then incomplete and the engine fails
-/// the run. Never throws; does not allocate once `out` has its working size.
+/// the run. `normal` = PerPair gives all points of the pair one normal
+/// (apply_pair_normal: a face-face contact is exactly 3 constraints). Never
+/// throws; does not allocate once `out` has its working size.
 ContactSummary detect(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
                       const Pose& pb, std::vector<ContactGeometry>& out,
-                      SeparationCache* cache = nullptr);
+                      SeparationCache* cache = nullptr, ContactNormal normal = ContactNormal::PerPoint);
 
 }  // namespace polyelastic::dem

@@ -35,6 +35,7 @@ struct PairLoopInput {
   const double* L = nullptr;       ///< velocity gradient, row-major
   double sqrt_meff = 0;            ///< > 0: the same sqrt(m_eff) for every pair (monodisperse)
   LawParams law;
+  ContactNormal contact_normal = ContactNormal::PerPoint;  ///< polyhedra (Scene::contact_normal)
 };
 
 /// Per-thread sums over the contacts of one force evaluation.
@@ -271,7 +272,7 @@ void polyhedron_pair_loop(const PairLoopInput& in, const double* q, const Sphero
       pj.position = Eigen::Vector3d(l.x, l.y, l.z);
       pj.orientation = Eigen::Quaterniond(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
       pts.clear();
-      const ContactSummary cs = detect(shape, pi, shape, pj, pts, &state[k].cache);
+      const ContactSummary cs = detect(shape, pi, shape, pj, pts, &state[k].cache, in.contact_normal);
       if (cs.cores_intersect) {
         if (a.bad_i < 0) a.bad_i = i, a.bad_j = j;
         ++a.cores_intersect;

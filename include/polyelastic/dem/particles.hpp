@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "polyelastic/geometry/contact_normal.hpp"
 #include "polyelastic/geometry/periodic_cell.hpp"
 
 namespace polyelastic::dem {
@@ -61,6 +62,9 @@ struct Scene {
   /// of the equal-volume diameter d = 1, core sized by PreserveVolume).
   std::string shape = "sphere";
   double rounding = 0;
+  /// Polyhedra: one normal per sub-element point or per particle pair
+  /// (geometry/polyhedron_contact.hpp, ContactNormal: the physics of the choice).
+  ContactNormal contact_normal = ContactNormal::PerPoint;
   bool polyhedral() const { return !(shape.empty() || shape == "sphere"); }
   PeriodicCell cell;
   SphereParticles particles;

@@ -81,6 +81,10 @@ struct IsotropicOptions {
   /// rounding radius r_s in units of the equal-volume diameter d.
   std::string shape = "sphere";
   double rounding = 0.02;
+  /// Polyhedra: the normal of multi-point contacts (ContactNormal). With
+  /// `initial`, the run continues under this choice whatever the scene's
+  /// (simulate isotropic --from keeps the snapshot's unless told otherwise).
+  ContactNormal contact_normal = ContactNormal::PerPoint;
   int n_particles = 1000;
   std::uint64_t seed = 1;
   double pressure = 1e-4;        ///< target p / E*

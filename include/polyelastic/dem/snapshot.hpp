@@ -29,4 +29,10 @@ void write_snapshot(const std::string& path, const Snapshot& snap);
 Snapshot parse_snapshot(const std::string& text, const std::string& path);
 Snapshot read_snapshot(const std::string& path);
 
+/// The number stored under key `key` of a snapshot's metadata, or `fallback` when there is
+/// none; throws InputError(path, 0, ...) when the value is not a number.
+/// `path` names the snapshot in the message.
+double metadata_number(const std::map<std::string, std::string>& metadata, const std::string& key, double fallback,
+                       const std::string& path = "snapshot");
+
 }  // namespace polyelastic::dem

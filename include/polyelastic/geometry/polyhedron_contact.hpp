@@ -50,12 +50,15 @@
 // Limits: the cores must not intersect (overlap < r_a + r_b). If they do, the
 // result has cores_intersect = true and its points are incomplete; the engine
 // should treat it as an error (time step too large or r_s too small).
+#include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "polyelastic/geometry/contact_normal.hpp"
 #include "polyelastic/geometry/convex_polyhedron.hpp"
 
 namespace polyelastic {
@@ -164,6 +167,10 @@ ContactSummary polyhedron_contacts(const SpheroPolyhedron& a, const Pose& pa, co
 ContactSummary polyhedron_contacts_all_features(const SpheroPolyhedron& a, const Pose& pa,
                                                 const SpheroPolyhedron& b, const Pose& pb,
                                                 std::vector<ContactFeature>& out);
+
+/// Gives the points out[first, out.size()) of one pair the PerPair normal
+/// (nothing to do for fewer than two points). Never throws, does not allocate.
+void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first = 0);
 
 /// Distance between the cores (GJK), 0 if they intersect.
 double core_distance(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb);

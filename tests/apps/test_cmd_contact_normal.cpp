@@ -1,0 +1,72 @@
+// `polyelastic simulate isotropic --contact-normal`: the choice reaches the
+// snapshot, a run --from it keeps it unless told otherwise, and spheres refuse it.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "support/json_line.hpp"
+#include "support/run_exe.hpp"
+
+namespace {
+
+using Result = polyelastic::test::ExeResult;
+
+Result run(const std::string& args) { return polyelastic::test::run_exe(args); }
+
+using polyelastic::test::last_json_line;
+
+std::string shape_line(const std::string& snapshot) {
+  std::ifstream in(snapshot);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("shape ", 0) == 0) return line;
+  return "";
+}
+
+}  // namespace
+
+TEST(AppContactNormal, PairNormalIsWrittenAndKeptByFrom) {
+  const std::string dir = ::testing::TempDir() + "/app_contact_normal_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  // A short, unfinished compaction of 50 dodecahedra: enough to write a snapshot.
+  Result r = run("simulate isotropic --shape dodecahedron --particles 50 --pressure 1e-3 --contact-normal pair "
+                 "--max-steps 2000 --quiet --json --out " + dir + "/a");
+  ASSERT_TRUE(std::filesystem::exists(dir + "/a/snapshot.txt")) << r.out << r.err;
+  EXPECT_EQ(last_json_line(r.out)["contact_normal"], "pair") << r.out;
+  EXPECT_NE(r.out.find("contact normal per pair"), std::string::npos) << r.out;
+  EXPECT_NE(shape_line(dir + "/a/snapshot.txt").find(" pair"), std::string::npos);
+
+  r = run("simulate isotropic --from " + dir + "/a/snapshot.txt --pressure 1e-3 --max-steps 500 --quiet --json --out " +
+          dir + "/b");
+  ASSERT_TRUE(std::filesystem::exists(dir + "/b/snapshot.txt")) << r.out << r.err;
+  EXPECT_EQ(last_json_line(r.out)["contact_normal"], "pair");
+  EXPECT_NE(shape_line(dir + "/b/snapshot.txt").find(" pair"), std::string::npos);
+
+  // Told otherwise, the run goes on with per-point normals; the default line is the old one.
+  r = run("simulate isotropic --from " + dir + "/a/snapshot.txt --contact-normal point --pressure 1e-3 "
+          "--max-steps 500 --quiet --json --out " + dir + "/c");
+  ASSERT_TRUE(std::filesystem::exists(dir + "/c/snapshot.txt")) << r.out << r.err;
+  EXPECT_EQ(last_json_line(r.out)["contact_normal"], "point");
+  EXPECT_EQ(shape_line(dir + "/c/snapshot.txt").find(" pair"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(AppContactNormal, SpheresAndUnknownValuesAreRefused) {
+  const std::string dir = ::testing::TempDir() + "/app_contact_normal_bad_" + std::to_string(::getpid());
+  Result r = run("simulate isotropic --particles 20 --contact-normal pair --out " + dir);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE((r.out + r.err).find("--contact-normal applies to polyhedral shapes only"), std::string::npos)
+      << r.out << r.err;
+  r = run("simulate isotropic --shape cube --particles 20 --contact-normal mean --out " + dir);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE((r.out + r.err).find("--contact-normal"), std::string::npos) << r.out << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/snapshot.txt"));
+  std::filesystem::remove_all(dir);
+}
