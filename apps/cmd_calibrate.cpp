@@ -45,6 +45,7 @@ struct CalibrateArgs {
   double polydispersity = -1, probe_relax_time = 0;
   std::string moduli = "linear";
   bool all_rows = false, quiet = false;
+  double peak_tolerance = 0;
   std::string out;
   std::vector<std::string> from_packings;
 };
@@ -70,6 +71,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.moduli != "linear") s << " --moduli " << a.moduli;
   if (a.probe_relax_time > 0) s << " --probe-relax-time " << a.probe_relax_time;
   if (a.all_rows) s << " --all-rows";
+  if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -170,7 +172,9 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.relax_max_time > 0) o.scene.relax_max_time = a.relax_max_time;
   o.scene.moduli = a.moduli;
   if (a.probe_relax_time > 0) o.scene.probe_relax_time = a.probe_relax_time;
+  if (a.all_rows && a.peak_tolerance > 0) throw ConfigError("--peak-tolerance applies to the pre-peak rows, not with --all-rows");
   if (a.all_rows) o.fit.selection = RowSelection::All;
+  o.fit.peak_tolerance = a.peak_tolerance;
   o.jobs = a.jobs;
   o.out_dir = a.out;
   o.command_line = command_line(a);
@@ -242,7 +246,9 @@ void run_calibrate(const CalibrateArgs& a) {
 
   const FitSummary& f = s.fit;
   std::printf("\nRows used by the fit (%s):\n",
-              a.all_rows ? "all rows" : "pre-peak: rows up to and including the maximum of q/p in each file");
+              a.all_rows                ? "all rows"
+              : a.peak_tolerance > 0    ? "pre-peak: rows up to and including the last row within --peak-tolerance of the maximum of q/p in each file"
+                                        : "pre-peak: rows up to and including the maximum of q/p in each file");
   for (const auto& fs : f.files)
     std::printf("  %-40s %3zu of %3zu rows  %s\n", fs.path.c_str(), fs.n_used, fs.n_rows, fs.reason.c_str());
   std::printf("  %d rows, %d moduli values, chi2 %.1f on %d dof, RMS relative residual %.2f %%\n",
@@ -314,6 +320,14 @@ void add_calibrate(CLI::App& app) {
   cmd->add_option("--probe-relax-time", a->probe_relax_time,
                   "Relaxation per strain probe, in tau (--moduli probe; default 100)");
   cmd->add_flag("--all-rows", a->all_rows, "Fit every row (default: rows up to and including the peak of q/p)");
+  cmd->add_option("--peak-tolerance", a->peak_tolerance,
+                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
+                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
+                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
+                  "the end of the plateau"
+                  " (the held-out validation uses the same rule)")
+      ->check(CLI::Range(0.0, 0.4999))
+      ->capture_default_str();
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
                   "under mpirun/srun with R > 1 ranks: 1 per rank)")

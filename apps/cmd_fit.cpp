@@ -26,6 +26,7 @@ struct FitArgs {
   std::string loss = "none";
   double loss_scale = 0;
   double max_strain = 0;
+  double peak_tolerance = 0;
   bool all_rows = false;
   double alpha_t = -1;
   double sigma_rel = 0;
@@ -43,6 +44,7 @@ std::string command_line(const FitArgs& a) {
   if (a.loss_scale > 0) s << " --loss-scale " << a.loss_scale;
   if (a.max_strain > 0) s << " --max-strain " << a.max_strain;
   if (a.all_rows) s << " --all-rows";
+  if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (a.alpha_t >= 0) s << " --alpha-t " << a.alpha_t;
   if (a.sigma_rel > 0) s << " --sigma-rel " << a.sigma_rel;
   if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
@@ -57,6 +59,9 @@ void run_fit(const FitArgs& a) {
   o.loss = fit_loss_from_string(a.loss);
   o.loss_scale = a.loss_scale;
   if (a.all_rows && a.max_strain > 0) throw ConfigError("--all-rows and --max-strain exclude each other");
+  if (a.peak_tolerance > 0 && (a.all_rows || a.max_strain > 0))
+    throw ConfigError("--peak-tolerance applies to the pre-peak rows, not with --all-rows or --max-strain");
+  o.peak_tolerance = a.peak_tolerance;
   if (a.all_rows) o.selection = RowSelection::All;
   if (a.max_strain > 0) {
     o.selection = RowSelection::MaxStrain;
@@ -97,7 +102,8 @@ void run_fit(const FitArgs& a) {
               o.method == FitMethod::Joint ? "joint (Ceres)" : "two-stage (paper Sect. 6.2, linear)",
               o.constraints ? "on (sum_w s = 0, Eq. 6)" : "off", to_string(o.loss));
   const char* rule = o.selection == RowSelection::PrePeak
-                         ? "pre-peak: rows up to and including the maximum of q/p in each file"
+                         ? (o.peak_tolerance > 0 ? "pre-peak: rows up to and including the last row within --peak-tolerance of the maximum of q/p in each file"
+                                                 : "pre-peak: rows up to and including the maximum of q/p in each file")
                          : o.selection == RowSelection::MaxStrain ? "rows with eps_q <= --max-strain"
                                                                    : "all rows";
   std::printf("\nRow selection (%s):\n", rule);
@@ -224,6 +230,13 @@ void add_fit(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--all-rows", a->all_rows,
                 "Use every row (default: rows up to and including the peak of q/p, per file)");
+  cmd->add_option("--peak-tolerance", a->peak_tolerance,
+                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
+                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
+                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
+                  "the end of the plateau")
+      ->check(CLI::Range(0.0, 0.4999))
+      ->capture_default_str();
   cmd->add_option("--alpha-t", a->alpha_t,
                   "Stiffness ratio k_t/k_n of the calibration; must match the files' 'alpha_t' metadata "
                   "(default: taken from it)")

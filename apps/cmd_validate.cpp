@@ -26,6 +26,7 @@ struct ValidateArgs {
   bool no_calibration_covariance = false;
   bool no_model_error = false;
   double alpha_t = -1;
+  double peak_tolerance = 0;
 };
 
 void run_validate(const ValidateArgs& a) {
@@ -37,6 +38,7 @@ void run_validate(const ValidateArgs& a) {
   if (a.alpha_t >= 0) o.alpha_t = a.alpha_t;
   o.propagate_calibration = !a.no_calibration_covariance;
   o.model_error = !a.no_model_error;
+  o.peak_tolerance = a.peak_tolerance;
   const ValidateSummary s = validate(cal, trajs, o);
   // The per-row table is written before anything is printed, atomically: a
   // failed run leaves neither a partial file nor a misleading summary.
@@ -86,6 +88,14 @@ void add_validate(CLI::App& app) {
                   "Require the calibration to hold for this stiffness ratio k_t/k_n (default: not checked "
                   "beyond agreement with the trajectories' alpha_t metadata)")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--peak-tolerance", a->peak_tolerance,
+                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
+                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
+                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
+                  "the end of the plateau"
+                  "; use the calibration's own (its provenance, inputs[].peak_tolerance)")
+      ->check(CLI::Range(0.0, 0.4999))
+      ->capture_default_str();
   cmd->add_flag("--json", a->json, "Print the summary as JSON (schema polyelastic.validation/1) instead of tables");
   cmd->callback([a]() { run_validate(*a); });
 }

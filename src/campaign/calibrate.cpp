@@ -871,7 +871,9 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   sum.calibration_path = dir + "/calibration.json";
   write_calibration(sum.calibration_path, cal);
   sum.calibration = cal;
-  if (!held.empty()) sum.holdout_validation = validate(cal, held, ValidateOptions{});
+  ValidateOptions vo;
+  vo.peak_tolerance = fo.peak_tolerance;  // the fit's own pre-peak rule
+  if (!held.empty()) sum.holdout_validation = validate(cal, held, vo);
   sum.fit_seconds = seconds_since(tf);
   sum.status = CampaignStatus::kCompleted;
   sum.message = "calibration written";

@@ -28,6 +28,7 @@ void ValidateOptions::validate() const {
   if (!(confidence > 0 && confidence < 1)) throw ConfigError("confidence must lie in (0, 1)");
   if (alpha_t && !(std::isfinite(*alpha_t) && *alpha_t >= 0 && *alpha_t <= 1))
     throw ConfigError("alpha_t must lie in [0, 1]");
+  if (!(peak_tolerance >= 0 && peak_tolerance < 0.5)) throw ConfigError("--peak-tolerance must lie in [0, 0.5)");
 }
 
 namespace {
@@ -120,6 +121,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
 
   FitOptions sel_opt;  // the fit's own pre-peak rule, so both sides agree on "pre-peak"
   sel_opt.selection = RowSelection::PrePeak;
+  sel_opt.peak_tolerance = o.peak_tolerance;
   for (std::size_t f = 0; f < trajs.size(); ++f) {
     const Trajectory& t = trajs[f];
     S.files.push_back(t.path);

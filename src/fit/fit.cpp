@@ -84,6 +84,8 @@ ModelParameters canonical_gauge(const ModelParameters& p) {
 }
 
 void FitOptions::validate() const {
+  if (!(peak_tolerance >= 0 && peak_tolerance < 0.5))
+    throw ConfigError("peak_tolerance must lie in [0, 0.5) (a relative distance below the largest q/p)");
   if (selection == RowSelection::MaxStrain && !(std::isfinite(max_strain) && max_strain > 0))
     throw ConfigError("max_strain must be a positive finite eps_q bound");
   if (!(std::isfinite(loss_scale) && loss_scale >= 0))
@@ -141,9 +143,16 @@ FileSelection select_rows(const Trajectory& t, const FitOptions& o) {
     case RowSelection::PrePeak: {
       // First maximum of q/p in file order (the order of the run): the stress
       // peak. Post-peak softening departs from Eq. 29 (paper Sect. 6.2, Fig. 9).
+      // With a tolerance, the last row within it of the maximum (the end of a
+      // plateau; FitOptions::peak_tolerance).
       std::size_t k = 0;
       for (std::size_t i = 1; i < s.n_rows; ++i)
         if (t.rows[i].q_over_p > t.rows[k].q_over_p) k = i;
+      if (o.peak_tolerance > 0) {
+        const double qmax = t.rows[k].q_over_p, floor = qmax - o.peak_tolerance * std::abs(qmax);
+        for (std::size_t i = k + 1; i < s.n_rows; ++i)
+          if (t.rows[i].q_over_p >= floor) k = i;
+      }
       for (std::size_t i = 0; i <= k; ++i) s.used[i] = true;
       s.peak_row = k;
       s.peak_line = k < t.row_line.size() ? t.row_line[k] : 0;
@@ -155,8 +164,9 @@ FileSelection select_rows(const Trajectory& t, const FitOptions& o) {
                       s.peak_q_over_p, s.peak_eps_q);
       else
         std::snprintf(buf, sizeof buf,
-                      "%zu post-peak rows excluded (after the peak of q/p = %.4g at eps_q = %.4g, line %zu)",
-                      s.n_rows - k - 1, s.peak_q_over_p, s.peak_eps_q, s.peak_line);
+                      "%zu post-peak rows excluded (after the peak of q/p = %.4g at eps_q = %.4g, line %zu%s)",
+                      s.n_rows - k - 1, s.peak_q_over_p, s.peak_eps_q, s.peak_line,
+                      o.peak_tolerance > 0 ? "; the last row within --peak-tolerance of the largest q/p" : "");
       s.reason = buf;
       break;
     }
@@ -525,6 +535,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     in["rows"] = s.n_rows;
     in["rows_used"] = s.n_used;
     in["selection"] = to_string(o.selection);
+    if (o.selection == RowSelection::PrePeak) in["peak_tolerance"] = o.peak_tolerance;
     in["selection_detail"] = s.reason;
     for (const char* key : {"seed", "mu", "version", "p_over_estar"})
       if (const auto v = trajectories[f].meta(key)) in[key] = *v;

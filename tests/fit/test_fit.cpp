@@ -155,6 +155,32 @@ TEST(FitSelection, PrePeakTakesRowsUpToAndIncludingTheMaximum) {
   EXPECT_NE(rs.reason.find("last row"), std::string::npos);
 }
 
+TEST(FitSelection, PeakToleranceMovesThePeakToTheEndOfANoisyPlateau) {
+  // The q/p of trajectory-mu0.4-seed2 of the `standard` sphere campaign
+  // (2026-12-14): a plateau at 0.30-0.31 from the first instance on, its
+  // largest value at eps_q = 0.004 by 0.4 %, softening after 0.06.
+  const Trajectory t = small_trajectory(
+      {0.0083, 0.3072, 0.3109, 0.3121, 0.3015, 0.3045, 0.3097, 0.3104, 0.2930, 0.2741, 0.2662},
+      {0, 0.001, 0.002, 0.004, 0.008, 0.015, 0.03, 0.06, 0.09, 0.12, 0.15});
+  FitOptions o;
+  EXPECT_EQ(select_rows(t, o).peak_row, 3u);  // the noise's pick: 4 rows
+  o.peak_tolerance = 0.02;                    // last row >= 0.98 x 0.3121 = 0.3059
+  const FileSelection s = select_rows(t, o);
+  EXPECT_EQ(s.peak_row, 7u);
+  EXPECT_EQ(s.n_used, 8u);
+  EXPECT_DOUBLE_EQ(s.peak_eps_q, 0.06);
+  EXPECT_NE(s.reason.find("--peak-tolerance"), std::string::npos) << s.reason;
+  // Rows below the floor inside the plateau stay pre-peak; a tolerance too
+  // small for the noise changes nothing; the bounds are checked.
+  EXPECT_TRUE(s.used[4]);
+  o.peak_tolerance = 1e-4;
+  EXPECT_EQ(select_rows(t, o).peak_row, 3u);
+  o.peak_tolerance = 0.5;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.peak_tolerance = -0.01;
+  EXPECT_THROW(o.validate(), ConfigError);
+}
+
 TEST(FitSelection, DefaultFitUsesExactlyThePrePeakRowsOfEachFile) {
   const auto trajs = campaign(synthetic::paper_dodecahedra(), 11, 1.0, 30, 12);
   FitSummary sum;

@@ -48,6 +48,9 @@ struct ValidateOptions {
   /// trajectory that states one); the calibration's alpha_t is checked against
   /// the trajectories' anyway.
   std::optional<double> alpha_t;
+  /// Which rows are pre-peak: FitOptions::peak_tolerance of the same rule the
+  /// fit uses (give the calibration's own, so both sides agree).
+  double peak_tolerance = 0;
 
   /// Throws ConfigError for a value out of range.
   void validate() const;

@@ -96,6 +96,15 @@ struct FitOptions {
   double loss_scale = 0;
   RowSelection selection = RowSelection::PrePeak;
   double max_strain = 0;  ///< bound on eps_q for RowSelection::MaxStrain (> 0)
+  /// RowSelection::PrePeak: the peak is the last row whose q/p is within this
+  /// relative tolerance of the largest, in [0, 0.5); 0 = the largest itself.
+  /// Dense frictional packings reach a plateau of q/p at eps_q ~ 1e-3 and hold
+  /// it to eps_q ~ 0.05 before they soften; on the plateau the largest value is
+  /// whichever row the finite-size noise (~1-2 % at N = 1000) lifts highest,
+  /// often the second or third instance, and the rule "up to the largest"
+  /// then drops most pre-peak rows. A tolerance of the order of the noise puts
+  /// the peak at the end of the plateau instead.
+  double peak_tolerance = 0;
   /// Moduli that enter the fit (order C11 C22 C12 C23 C44 C55). C11, C22, C12,
   /// C23 fix the gauge (Eq. 23) and C55 has no other source, so only C44 may
   /// be left out, and only with constraints (then r44, s44 follow from Eq. 6).
