@@ -26,7 +26,7 @@ struct ValidateArgs {
   bool no_calibration_covariance = false;
   bool no_model_error = false;
   double alpha_t = -1;
-  double peak_tolerance = 0;
+  double peak_tolerance = -1;  ///< < 0: the calibration's own
 };
 
 void run_validate(const ValidateArgs& a) {
@@ -38,7 +38,7 @@ void run_validate(const ValidateArgs& a) {
   if (a.alpha_t >= 0) o.alpha_t = a.alpha_t;
   o.propagate_calibration = !a.no_calibration_covariance;
   o.model_error = !a.no_model_error;
-  o.peak_tolerance = a.peak_tolerance;
+  if (a.peak_tolerance >= 0) o.peak_tolerance = a.peak_tolerance;
   const ValidateSummary s = validate(cal, trajs, o);
   // The per-row table is written before anything is printed, atomically: a
   // failed run leaves neither a partial file nor a misleading summary.
@@ -93,9 +93,8 @@ void add_validate(CLI::App& app) {
                   "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
                   "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
                   "the end of the plateau"
-                  "; use the calibration's own (its provenance, inputs[].peak_tolerance)")
-      ->check(CLI::Range(0.0, 0.4999))
-      ->capture_default_str();
+                  " (default: the calibration's own, recorded by fit in its provenance, inputs[].peak_tolerance; 0 if none)")
+      ->check(CLI::Range(0.0, 0.4999));
   cmd->add_flag("--json", a->json, "Print the summary as JSON (schema polyelastic.validation/1) instead of tables");
   cmd->callback([a]() { run_validate(*a); });
 }

@@ -28,7 +28,8 @@ void ValidateOptions::validate() const {
   if (!(confidence > 0 && confidence < 1)) throw ConfigError("confidence must lie in (0, 1)");
   if (alpha_t && !(std::isfinite(*alpha_t) && *alpha_t >= 0 && *alpha_t <= 1))
     throw ConfigError("alpha_t must lie in [0, 1]");
-  if (!(peak_tolerance >= 0 && peak_tolerance < 0.5)) throw ConfigError("--peak-tolerance must lie in [0, 0.5)");
+  if (peak_tolerance && !(*peak_tolerance >= 0 && *peak_tolerance < 0.5))
+    throw ConfigError("--peak-tolerance must lie in [0, 0.5)");
 }
 
 namespace {
@@ -73,6 +74,22 @@ std::optional<std::array<double, kNumTIModuli>> recorded_sigma(const Calibration
     if (!(std::isfinite(s[j]) && s[j] > 0)) return std::nullopt;
   }
   return s;
+}
+
+// The pre-peak tolerance `polyelastic fit` recorded (inputs[].peak_tolerance,
+// the same for every input); 0 when there is none (older files, published rows).
+double recorded_peak_tolerance(const Calibration& c) {
+  try {
+    const nlohmann::json prov = nlohmann::json::parse(c.provenance_json);
+    if (!prov.is_object() || !prov.contains("inputs") || !prov["inputs"].is_array()) return 0;
+    for (const auto& in : prov["inputs"])
+      if (in.is_object() && in.contains("peak_tolerance") && in["peak_tolerance"].is_number()) {
+        const double t = in["peak_tolerance"].get<double>();
+        return t >= 0 && t < 0.5 ? t : 0;
+      }
+  } catch (const nlohmann::json::exception&) {
+  }
+  return 0;
 }
 
 InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre) {
@@ -121,7 +138,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
 
   FitOptions sel_opt;  // the fit's own pre-peak rule, so both sides agree on "pre-peak"
   sel_opt.selection = RowSelection::PrePeak;
-  sel_opt.peak_tolerance = o.peak_tolerance;
+  sel_opt.peak_tolerance = o.peak_tolerance ? *o.peak_tolerance : recorded_peak_tolerance(cal);
   for (std::size_t f = 0; f < trajs.size(); ++f) {
     const Trajectory& t = trajs[f];
     S.files.push_back(t.path);

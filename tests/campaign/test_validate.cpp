@@ -141,6 +141,28 @@ TEST(Validate, CoverageOverManySyntheticCampaignsIsNominal) {
 
 // The published parameters ARE the generator's: with them, the forward error
 // is pure noise and the sigma estimated from the residuals is the noise level.
+TEST(Validate, PrePeakRowsFollowTheCalibrationsRecordedPeakTolerance) {
+  std::vector<Trajectory> tr{read_trajectory(example("0.1")), read_trajectory(example("0.4")),
+                             read_trajectory(example("0.8"))};
+  const std::vector<Trajectory> held{read_trajectory(example("0.2"))};
+  FitOptions fo;
+  fo.peak_tolerance = 0.1;  // wide, so that it moves the peak of these synthetic runs
+  const Calibration cal = fit_calibration(tr, fo);
+  EXPECT_NE(cal.provenance_json.find("\"peak_tolerance\""), std::string::npos);
+  FileSelection expect_default = select_rows(held[0], FitOptions{});
+  FileSelection expect_wide = select_rows(held[0], fo);
+  ASSERT_GT(expect_wide.n_used, expect_default.n_used) << "the tolerance must matter for this test";
+  // Default: the calibration's own rule; an explicit value overrides it.
+  EXPECT_EQ(validate(cal, held, ValidateOptions{}).pre_peak.n_rows, expect_wide.n_used);
+  ValidateOptions zero;
+  zero.peak_tolerance = 0.0;
+  EXPECT_EQ(validate(cal, held, zero).pre_peak.n_rows, expect_default.n_used);
+  // A calibration without the key (older files, published rows): 0.
+  Calibration old = cal;
+  old.provenance_json = "{}";
+  EXPECT_EQ(validate(old, held, ValidateOptions{}).pre_peak.n_rows, expect_default.n_used);
+}
+
 TEST(Validate, PublishedCalibrationSigmaFromResiduals) {
   const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
   std::vector<Trajectory> tr;

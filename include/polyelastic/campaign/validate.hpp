@@ -48,9 +48,10 @@ struct ValidateOptions {
   /// trajectory that states one); the calibration's alpha_t is checked against
   /// the trajectories' anyway.
   std::optional<double> alpha_t;
-  /// Which rows are pre-peak: FitOptions::peak_tolerance of the same rule the
-  /// fit uses (give the calibration's own, so both sides agree).
-  double peak_tolerance = 0;
+  /// Which rows are pre-peak: FitOptions::peak_tolerance of the fit's rule.
+  /// nullopt = the calibration's own (its provenance, inputs[].peak_tolerance,
+  /// written by `fit`; 0 when it has none), so that both sides agree.
+  std::optional<double> peak_tolerance;
 
   /// Throws ConfigError for a value out of range.
   void validate() const;
