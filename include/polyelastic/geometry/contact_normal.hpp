@@ -25,8 +25,11 @@ namespace polyelastic {
 ///   count (Sect. 2: "the number of independent constraints is always 3").
 ///   Positions, overlaps and lever arms are unchanged. The price: the forces
 ///   are no longer the gradient of an energy (the mean normal turns with the
-///   pair, and the work of that turn is not accounted), so an undamped pair
-///   drifts in energy at a rate ~ theta k_n delta |v|.
+///   pair, and the work of that turn is not accounted): on the undamped
+///   tumbling cluster of tests/dem/test_polyhedra.cpp the energy drifts by
+///   2.3e-3 between point-set changes, against 8.4e-6 per point. Measured on
+///   N = 200 dodecahedra, it does not change the Z_c of the static packing at
+///   1e-4 (docs/relaxation.md, "One normal per pair, and kicks").
 enum class ContactNormal : std::uint8_t { PerPoint = 0, PerPair = 1 };
 
 /// "point" or "pair" (the names of the snapshot format and the command line).
