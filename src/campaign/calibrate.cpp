@@ -114,6 +114,13 @@ const char* to_string(CampaignStatus s) {
   return "unknown";
 }
 
+std::string shape_plural(const std::string& shape) {
+  const std::string hedron = "hedron";
+  if (shape.size() > hedron.size() && shape.compare(shape.size() - hedron.size(), hedron.size(), hedron) == 0)
+    return shape.substr(0, shape.size() - 2) + "a";  // polyhedron -> polyhedra
+  return shape + "s";
+}
+
 std::string run_label(double mu, std::uint64_t seed) {
   char b[64];
   std::snprintf(b, sizeof b, "mu%g-seed%llu", mu, static_cast<unsigned long long>(seed));
@@ -641,7 +648,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
       const auto tk = Clock::now();
       mon.event(CampaignProgress::Event::kPacking,
                 "packing seed " + std::to_string(seeds[k]) + ": isotropic compaction of " +
-                    std::to_string(opt.scene.particles) + " " + opt.shape + "s to p/E* = " +
+                    std::to_string(opt.scene.particles) + " " + shape_plural(opt.shape) + " to p/E* = " +
                     std::to_string(opt.scene.pressure));
       dem::IsotropicOptions po = packing_options(opt, seeds[k], fs::path(snap).parent_path().string());
       fs::create_directories(po.out_dir);

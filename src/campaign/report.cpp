@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/fit/fit.hpp"
 #include "polyelastic/model/trajectory.hpp"
@@ -138,8 +139,8 @@ std::string report_markdown(const ReportSummary& s, const std::string& command) 
   const std::time_t now = std::time(nullptr);
   char date[64];
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-  o << "# Error against run time: calibration campaigns of " << (s.rows.empty() ? "" : s.rows.front().shape)
-    << "s\n\n";
+  o << "# Error against run time: calibration campaigns of "
+    << (s.rows.empty() ? std::string() : shape_plural(s.rows.front().shape)) << "\n\n";
   o << "Made by `polyelastic report` on " << date << ":\n\n    " << command << "\n\n";
   o << "Each row is one campaign (`polyelastic calibrate`, its folder in the first column). *wall* is the\n"
        "wall time of all calls that worked on the folder (campaign.json), on the machine and load it ran\n"

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polyelastic/campaign/calibrate.hpp"
+#include "polyelastic/campaign/report.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/model/trajectory.hpp"
@@ -244,4 +245,59 @@ TEST(CalibrateCli, UnsupportedShapeAndHelp) {
   EXPECT_EQ(help.status, 0);
   for (const char* word : {"--preset", "--holdout", "--jobs", "--frictions", "resumes", "trajectory-mu"})
     EXPECT_NE(help.out.find(word), std::string::npos) << word;
+}
+
+TEST(Calibrate, ShapePluralsInMessages) {
+  EXPECT_EQ(shape_plural("sphere"), "spheres");
+  EXPECT_EQ(shape_plural("dodecahedron"), "dodecahedra");
+  EXPECT_EQ(shape_plural("icosahedron"), "icosahedra");
+  EXPECT_EQ(shape_plural("cube"), "cubes");
+}
+
+TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
+  // `polyelastic report` on two real (tiny) campaigns: N = 100 and N = 150,
+  // the larger the reference, validated on the reference's held-out runs.
+  const std::string da = temp_dir("report_a"), db = temp_dir("report_b");
+  ASSERT_EQ(calibrate(tiny(da)).status, CampaignStatus::kCompleted);
+  CalibrateOptions ob = tiny(db);
+  ob.scene.particles = 150;
+  ASSERT_EQ(calibrate(ob).status, CampaignStatus::kCompleted);
+
+  ReportOptions ro;
+  ro.campaigns = {db, da};  // the table orders them by fidelity, not by argument
+  ro.reference = db;
+  const ReportSummary s = error_vs_runtime(ro);
+  ASSERT_EQ(s.rows.size(), 2u);
+  const ReportRow &a = s.rows[0], &b = s.rows[1];
+  EXPECT_EQ(a.particles, 100);
+  EXPECT_EQ(b.particles, 150);
+  EXPECT_FALSE(a.is_reference);
+  EXPECT_TRUE(b.is_reference);
+  EXPECT_GT(a.wall_seconds, 0);
+  EXPECT_GT(b.wall_seconds, 0);
+  // The parameter errors are those of the two calibration files.
+  const Calibration ca = read_calibration(da + "/calibration.json"), cb = read_calibration(db + "/calibration.json");
+  EXPECT_NEAR(a.n_rel, std::abs(ca.params.n - cb.params.n) / std::abs(cb.params.n), 1e-12);
+  EXPECT_NEAR(a.m_rel, std::abs(ca.params.m - cb.params.m) / std::abs(cb.params.m), 1e-12);
+  EXPECT_EQ(b.n_rel, 0);
+  EXPECT_EQ(b.moduli_rms_vs_reference, 0);
+  // Default common rows: the reference's held-out runs (mu = 0.3, two seeds),
+  // their pre-peak rows, inverted by both calibrations.
+  ASSERT_EQ(s.trajectories.size(), 2u);
+  std::size_t pre = 0;
+  for (const auto& t : s.trajectories) pre += select_rows(read_trajectory(t), FitOptions{}).n_used;
+  EXPECT_EQ(a.inversion.n_inverted, pre);
+  EXPECT_EQ(b.inversion.n_inverted, pre);
+  const std::string md = report_markdown(s, "polyelastic report --campaign A B");
+  EXPECT_NE(md.find("# Error against run time: calibration campaigns of spheres"), std::string::npos) << md;
+  EXPECT_NE(md.find(fs::path(da).filename().string() + " |"), std::string::npos);
+  EXPECT_NE(md.find(fs::path(db).filename().string() + " **ref**"), std::string::npos);
+  EXPECT_NE(md.find("polyelastic report --campaign A B"), std::string::npos);
+
+  // A folder that is not a campaign is refused.
+  ro.campaigns = {da, temp_dir("report_none")};
+  ro.reference = da;
+  EXPECT_THROW(error_vs_runtime(ro), InputError);
+  fs::remove_all(da);
+  fs::remove_all(db);
 }

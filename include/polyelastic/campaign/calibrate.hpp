@@ -176,5 +176,8 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
 
 /// "mu0.2-seed1": %g of mu, the seed in decimal.
 std::string run_label(double mu, std::uint64_t seed);
+/// The plural of a shape name for messages: "spheres", "dodecahedra", a file
+/// path or other name + "s".
+std::string shape_plural(const std::string& shape);
 
 }  // namespace polyelastic
