@@ -246,9 +246,7 @@ void run_calibrate(const CalibrateArgs& a) {
 
   const FitSummary& f = s.fit;
   std::printf("\nRows used by the fit (%s):\n",
-              a.all_rows                ? "all rows"
-              : a.peak_tolerance > 0    ? "pre-peak: rows up to and including the last row within --peak-tolerance of the maximum of q/p in each file"
-                                        : "pre-peak: rows up to and including the maximum of q/p in each file");
+              a.all_rows ? "all rows" : pre_peak_rule(a.peak_tolerance));
   for (const auto& fs : f.files)
     std::printf("  %-40s %3zu of %3zu rows  %s\n", fs.path.c_str(), fs.n_used, fs.n_rows, fs.reason.c_str());
   std::printf("  %d rows, %d moduli values, chi2 %.1f on %d dof, RMS relative residual %.2f %%\n",
@@ -321,11 +319,7 @@ void add_calibrate(CLI::App& app) {
                   "Relaxation per strain probe, in tau (--moduli probe; default 100)");
   cmd->add_flag("--all-rows", a->all_rows, "Fit every row (default: rows up to and including the peak of q/p)");
   cmd->add_option("--peak-tolerance", a->peak_tolerance,
-                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
-                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
-                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
-                  "the end of the plateau"
-                  " (the held-out validation uses the same rule)")
+                  std::string(kPeakToleranceHelp) + " (the held-out validation uses the same rule)")
       ->check(CLI::Range(0.0, 0.4999))
       ->capture_default_str();
   cmd->add_option("--jobs", a->jobs,

@@ -102,8 +102,7 @@ void run_fit(const FitArgs& a) {
               o.method == FitMethod::Joint ? "joint (Ceres)" : "two-stage (paper Sect. 6.2, linear)",
               o.constraints ? "on (sum_w s = 0, Eq. 6)" : "off", to_string(o.loss));
   const char* rule = o.selection == RowSelection::PrePeak
-                         ? (o.peak_tolerance > 0 ? "pre-peak: rows up to and including the last row within --peak-tolerance of the maximum of q/p in each file"
-                                                 : "pre-peak: rows up to and including the maximum of q/p in each file")
+                         ? pre_peak_rule(o.peak_tolerance)
                          : o.selection == RowSelection::MaxStrain ? "rows with eps_q <= --max-strain"
                                                                    : "all rows";
   std::printf("\nRow selection (%s):\n", rule);
@@ -230,11 +229,7 @@ void add_fit(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--all-rows", a->all_rows,
                 "Use every row (default: rows up to and including the peak of q/p, per file)");
-  cmd->add_option("--peak-tolerance", a->peak_tolerance,
-                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
-                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
-                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
-                  "the end of the plateau")
+  cmd->add_option("--peak-tolerance", a->peak_tolerance, kPeakToleranceHelp)
       ->check(CLI::Range(0.0, 0.4999))
       ->capture_default_str();
   cmd->add_option("--alpha-t", a->alpha_t,

@@ -89,11 +89,8 @@ void add_validate(CLI::App& app) {
                   "beyond agreement with the trajectories' alpha_t metadata)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--peak-tolerance", a->peak_tolerance,
-                  "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
-                  "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
-                  "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
-                  "the end of the plateau"
-                  " (default: the calibration's own, recorded by fit in its provenance, inputs[].peak_tolerance; 0 if none)")
+                  std::string(kPeakToleranceHelp) +
+                      " (default: the calibration's own, recorded by fit in its provenance, inputs[].peak_tolerance; 0 if none)")
       ->check(CLI::Range(0.0, 0.4999));
   cmd->add_flag("--json", a->json, "Print the summary as JSON (schema polyelastic.validation/1) instead of tables");
   cmd->callback([a]() { run_validate(*a); });

@@ -18,4 +18,18 @@ void add_export_vtk(CLI::App& app); // cmd_export_vtk.cpp: packing -> VTK XML (P
 void add_convert(CLI::App& app);   // cmd_convert.cpp: snapshot <-> LAMMPS dump / data
 void add_plot(CLI::App& app);      // cmd_plot.cpp: figures with gnuplot (PNG, SVG)
 
+/// --peak-tolerance of fit, calibrate and validate (FitOptions::peak_tolerance).
+inline constexpr const char* kPeakToleranceHelp =
+    "Pre-peak rows: the peak of q/p is the last row within this relative distance of the largest q/p, "
+    "in [0, 0.5) (0 = the largest itself). On a noisy plateau of q/p (dense frictional packings) the "
+    "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
+    "the end of the plateau";
+
+/// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
+inline const char* pre_peak_rule(double peak_tolerance) {
+  return peak_tolerance > 0
+             ? "pre-peak: rows up to and including the last row within --peak-tolerance of the maximum of q/p in each file"
+             : "pre-peak: rows up to and including the maximum of q/p in each file";
+}
+
 }  // namespace polyelastic::app

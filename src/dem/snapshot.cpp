@@ -158,9 +158,11 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
     sc.rounding = r.num(3, "rounding radius");
     if (!(sc.rounding > 0)) r.fail("rounding radius must be positive");
     if (r.tok.size() == 5) {
-      if (r.tok[4] != "point" && r.tok[4] != "pair")
-        r.fail("contact normal '" + r.tok[4] + "': expected 'point' or 'pair'");
-      sc.contact_normal = parse_contact_normal(r.tok[4]);
+      try {
+        sc.contact_normal = parse_contact_normal(r.tok[4]);
+      } catch (const ConfigError& e) {
+        r.fail(e.what());
+      }
     }
   } else {
     r.keyword("shape", 1);
