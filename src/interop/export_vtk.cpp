@@ -16,16 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double meta_number(const dem::Snapshot& s, const std::string& path, const char* key, double def) {
-  auto it = s.metadata.find(key);
-  if (it == s.metadata.end()) return def;
-  char* end = nullptr;
-  const double v = std::strtod(it->second.c_str(), &end);
-  if (end == it->second.c_str() || !std::isfinite(v))
-    throw InputError(path, 0, std::string("metadata '") + key + "' is not a number: '" + it->second + "'");
-  return v;
-}
-
 // Frames of a series: <stem>-NNNN-*.vtp ("instance" for the triaxial
 // instances, "compaction" for the state rows of the isotropic compaction).
 std::string frame_name(int k, const std::string& stem = "instance") {
@@ -106,13 +96,13 @@ LoadedPacking frame_of(const dem::Engine& eng, const dem::Scene& scene, const Ex
 LoadedPacking load_snapshot_for_vtk(const dem::Snapshot& snap, const std::string& path, const ExportOptions& opt) {
   opt.validate();
   dem::EngineOptions eo;
-  eo.kn = meta_number(snap, path, "kn", eo.kn);
-  eo.alpha_t = meta_number(snap, path, "alpha_t", eo.alpha_t);
-  eo.mu = meta_number(snap, path, "mu", 0.0);
-  eo.restitution = meta_number(snap, path, "restitution", eo.restitution);
-  eo.tangential_damping = meta_number(snap, path, "tangential_damping", eo.tangential_damping);
-  eo.density = meta_number(snap, path, "density", eo.density);
-  eo.dt_fraction = meta_number(snap, path, "dt_tau", eo.dt_fraction);
+  eo.kn = dem::metadata_number(snap.metadata, "kn", eo.kn, path);
+  eo.alpha_t = dem::metadata_number(snap.metadata, "alpha_t", eo.alpha_t, path);
+  eo.mu = dem::metadata_number(snap.metadata, "mu", 0.0, path);
+  eo.restitution = dem::metadata_number(snap.metadata, "restitution", eo.restitution, path);
+  eo.tangential_damping = dem::metadata_number(snap.metadata, "tangential_damping", eo.tangential_damping, path);
+  eo.density = dem::metadata_number(snap.metadata, "density", eo.density, path);
+  eo.dt_fraction = dem::metadata_number(snap.metadata, "dt_tau", eo.dt_fraction, path);
   const dem::Engine eng(snap.scene, eo);
   LoadedPacking out = frame_of(eng, snap.scene, opt);
   out.kind = "snapshot";
