@@ -9,7 +9,8 @@
 int main(int argc, char** argv) {
   CLI::App app{
       "polyelastic: microstructure (Z_c, a_c) of granular packings from their elastic moduli,\n"
-      "C_ij = E* (n + m Phi Z_c)(r_ij + s_ij a_c) (Eq. 29 of Ouadfel et al.-type macro-elasticity; see docs/model.md).\n"
+      "C_ij = E* (n + m Phi Z_c)(r_ij + s_ij a_c) (Eq. 29 of \"Macro-elasticity of granular materials composed of\n"
+      "polyhedral particles\"; docs/model.md). Jobs: calibrate a shape, invert measured moduli, validate a calibration.\n"
       "Run 'polyelastic <command> --help' for the options of one command."};
   app.require_subcommand(1);
   app.set_version_flag("--version", "polyelastic 0.1.0");

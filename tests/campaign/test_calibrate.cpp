@@ -216,6 +216,47 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   fs::remove_all(db);
 }
 
+TEST(Calibrate, MoreSeedsOnAFinishedCampaignRunOnlyTheNewOnes) {
+  // A user who wants a second packing after the first campaign reruns it with
+  // --seeds 2: the seed-1 packing and runs are reused, only seed 2 is
+  // simulated, and the result is the campaign that had asked for 2 seeds.
+  const std::string dfresh = temp_dir("seeds_fresh");
+  const CalibrateSummary fresh = calibrate(tiny(dfresh));
+  ASSERT_EQ(fresh.status, CampaignStatus::kCompleted) << fresh.message;
+
+  const std::string d = temp_dir("seeds_more");
+  CalibrateOptions one = tiny(d);
+  one.seeds = 1;
+  const CalibrateSummary first = calibrate(one);
+  ASSERT_EQ(first.status, CampaignStatus::kCompleted) << first.message;
+  ASSERT_EQ(first.runs.size(), 3u);
+  const std::string seed1_rows = rows_of(d + "/trajectory-mu0.2-seed1.csv");
+
+  const CalibrateSummary more = calibrate(tiny(d));
+  ASSERT_EQ(more.status, CampaignStatus::kCompleted) << more.message;
+  ASSERT_EQ(more.runs.size(), 6u);
+  int reused = 0, done = 0;
+  for (const auto& r : more.runs) {
+    if (r.seed == 1) {
+      EXPECT_EQ(r.status, "reused") << r.label;
+      ++reused;
+    } else {
+      EXPECT_EQ(r.status, "done") << r.label;
+      ++done;
+    }
+  }
+  EXPECT_EQ(reused, 3);
+  EXPECT_EQ(done, 3);
+  EXPECT_EQ(rows_of(d + "/trajectory-mu0.2-seed1.csv"), seed1_rows);
+  for (const auto& r : fresh.runs) {
+    const std::string name = "/trajectory-" + r.label + ".csv";
+    EXPECT_EQ(rows_of(dfresh + name), rows_of(d + name)) << name;
+  }
+  EXPECT_EQ(comparable_calibration(dfresh), comparable_calibration(d));
+  fs::remove_all(dfresh);
+  fs::remove_all(d);
+}
+
 TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
   // The fit capped at one reweighting cannot converge: the campaign throws,
   // writes no calibration, but its manifest keeps the time spent, and the
