@@ -56,16 +56,21 @@ struct Acc {
   }
 };
 
+// The calibration's provenance as JSON; an empty object when it has none or
+// it does not parse (published and EMT rows, hand-written files).
+nlohmann::json provenance_of(const Calibration& c) {
+  try {
+    nlohmann::json prov = nlohmann::json::parse(c.provenance_json);
+    if (prov.is_object()) return prov;
+  } catch (const nlohmann::json::exception&) {
+  }
+  return nlohmann::json::object();
+}
+
 // Per-modulus relative sigma recorded by `polyelastic fit` in the provenance
 // ("sigma_rel": {"C11": ..., ...}); nullopt unless all six are there.
-std::optional<std::array<double, kNumTIModuli>> recorded_sigma(const Calibration& c) {
-  nlohmann::json prov;
-  try {
-    prov = nlohmann::json::parse(c.provenance_json);
-  } catch (const nlohmann::json::exception&) {
-    return std::nullopt;
-  }
-  if (!prov.is_object() || !prov.contains("sigma_rel") || !prov["sigma_rel"].is_object()) return std::nullopt;
+std::optional<std::array<double, kNumTIModuli>> recorded_sigma(const nlohmann::json& prov) {
+  if (!prov.contains("sigma_rel") || !prov["sigma_rel"].is_object()) return std::nullopt;
   std::array<double, kNumTIModuli> s{};
   for (std::size_t j = 0; j < kNumTIModuli; ++j) {
     const auto it = prov["sigma_rel"].find(kModulusNames[j]);
@@ -78,27 +83,38 @@ std::optional<std::array<double, kNumTIModuli>> recorded_sigma(const Calibration
 
 // The pre-peak tolerance `polyelastic fit` recorded (inputs[].peak_tolerance,
 // the same for every input); 0 when there is none (older files, published rows).
-double recorded_peak_tolerance(const Calibration& c) {
-  try {
-    const nlohmann::json prov = nlohmann::json::parse(c.provenance_json);
-    if (!prov.is_object() || !prov.contains("inputs") || !prov["inputs"].is_array()) return 0;
-    for (const auto& in : prov["inputs"])
-      if (in.is_object() && in.contains("peak_tolerance") && in["peak_tolerance"].is_number()) {
-        const double t = in["peak_tolerance"].get<double>();
-        return t >= 0 && t < 0.5 ? t : 0;
-      }
-  } catch (const nlohmann::json::exception&) {
-  }
+double recorded_peak_tolerance(const nlohmann::json& prov) {
+  if (!prov.contains("inputs") || !prov["inputs"].is_array()) return 0;
+  for (const auto& in : prov["inputs"])
+    if (in.is_object() && in.contains("peak_tolerance") && in["peak_tolerance"].is_number()) {
+      const double t = in["peak_tolerance"].get<double>();
+      return t >= 0 && t < 0.5 ? t : 0;
+    }
   return 0;
 }
 
-InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre) {
+// The smallest packing the calibration was fitted to (inputs[].particles,
+// recorded by `polyelastic fit` since 2026-12-14); nullopt when not recorded.
+std::optional<long> recorded_min_particles(const nlohmann::json& prov) {
+  if (!prov.contains("inputs") || !prov["inputs"].is_array()) return std::nullopt;
+  std::optional<long> n;
+  for (const auto& in : prov["inputs"])
+    if (in.is_object() && in.contains("particles") && in["particles"].is_number_integer()) {
+      const long v = in["particles"].get<long>();
+      if (v > 0 && (!n || v < *n)) n = v;
+    }
+  return n;
+}
+
+// Over the pre- or post-peak rows, of one file or (file = npos) of all.
+InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
+                               std::size_t file = std::string::npos) {
   InversionStats st;
   Acc zc, ac;
   double chi = 0;
   std::size_t nchi = 0;
   for (const ValidateRow& r : rows) {
-    if (r.pre_peak != pre) continue;
+    if (r.pre_peak != pre || (file != std::string::npos && r.file != file)) continue;
     ++st.n_rows;
     const InverseResult& inv = r.inversion;
     if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
@@ -135,13 +151,16 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   if (trajs.empty()) throw InputError("trajectories", 0, "no trajectory given");
   ValidateSummary S;
   S.confidence = o.confidence;
+  const nlohmann::json prov = provenance_of(cal);
+  S.calibration_particles = recorded_min_particles(prov);
 
   FitOptions sel_opt;  // the fit's own pre-peak rule, so both sides agree on "pre-peak"
   sel_opt.selection = RowSelection::PrePeak;
-  sel_opt.peak_tolerance = o.peak_tolerance ? *o.peak_tolerance : recorded_peak_tolerance(cal);
+  sel_opt.peak_tolerance = o.peak_tolerance ? *o.peak_tolerance : recorded_peak_tolerance(prov);
   for (std::size_t f = 0; f < trajs.size(); ++f) {
     const Trajectory& t = trajs[f];
     S.files.push_back(t.path);
+    S.file_particles.push_back(t.rows.empty() ? 0 : t.rows.front().n_particles);
     const auto shape = t.meta("shape");
     if (shape && !cal.shape.empty() && cal.shape != "any" && *shape != cal.shape)
       throw InputError(t.path, 0,
@@ -210,7 +229,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   } else if (o.sigma_rel) {
     S.sigma_rel.fill(*o.sigma_rel);
     S.sigma_source = SigmaSource::kGiven;
-  } else if (const auto rec = recorded_sigma(cal)) {
+  } else if (const auto rec = recorded_sigma(prov)) {
     S.sigma_rel = *rec;
     S.sigma_source = SigmaSource::kCalibration;
   } else {
@@ -268,6 +287,23 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   }
   S.pre_peak = inversion_stats(S.rows, true);
   S.post_peak = inversion_stats(S.rows, false);
+  for (std::size_t f = 0; f < S.files.size(); ++f) S.pre_peak_by_file.push_back(inversion_stats(S.rows, true, f));
+
+  // The calibration's error model (its model-error covariance or recorded
+  // sigmas) is the scatter of its own packings about Eq. 29. Smaller packings
+  // scatter more (finite-size fluctuations), so its intervals are too narrow
+  // for them: docs/validate.md, "Packing size", has the measurement.
+  const bool calibration_errors =
+      S.sigma_source == SigmaSource::kModelError || S.sigma_source == SigmaSource::kCalibration;
+  if (calibration_errors && S.calibration_particles)
+    for (std::size_t f = 0; f < S.files.size(); ++f)
+      if (S.file_particles[f] > 0 && S.file_particles[f] < *S.calibration_particles)
+        S.notes.push_back(S.files[f] + ": a packing of N = " + std::to_string(S.file_particles[f]) +
+                          ", the calibration's are N >= " + std::to_string(*S.calibration_particles) +
+                          "; its error model is the scatter of those larger packings, so the intervals of "
+                          "these rows may cover less than " +
+                          std::to_string(static_cast<int>(std::lround(100 * S.confidence))) +
+                          " % (docs/validate.md, \"Packing size\")");
   S.status = ValidateStatus::kOk;
   S.message = std::to_string(S.rows.size()) + " rows validated (" + std::to_string(S.pre_peak.n_rows) +
               " pre-peak, " + std::to_string(S.post_peak.n_rows) + " post-peak)";
@@ -383,6 +419,17 @@ std::string validate_summary_table(const ValidateSummary& S) {
   };
   cov("pre-peak", S.pre_peak);
   if (S.post_peak.n_rows > 0) cov("post-peak", S.post_peak);
+  if (S.files.size() > 1) {
+    o << "pre-peak coverage per trajectory:\n";
+    for (std::size_t f = 0; f < S.files.size(); ++f) {
+      const InversionStats& s = S.pre_peak_by_file[f];
+      std::snprintf(b, sizeof b, "  N %6ld  Z_c %5.1f%% (%zu/%zu)  a_c %5.1f%% (%zu/%zu)  ", S.file_particles[f],
+                    100 * s.zc_coverage, s.zc_covered, s.n_inverted, 100 * s.ac_coverage, s.ac_covered,
+                    s.n_inverted);
+      o << b << S.files[f] << "\n";
+    }
+  }
+  for (const std::string& n : S.notes) o << "note: " << n << "\n";
   return o.str();
 }
 
@@ -418,6 +465,13 @@ std::string validate_summary_json(const ValidateSummary& S) {
     fw[kModulusNames[k]] = json{{"pre_peak", err(S.pre_peak_error[k])}, {"post_peak", err(S.post_peak_error[k])}};
   j["forward_relative_error"] = fw;
   j["inversion"] = json{{"pre_peak", invs(S.pre_peak)}, {"post_peak", invs(S.post_peak)}};
+  json per = json::array();
+  for (std::size_t f = 0; f < S.files.size(); ++f)
+    per.push_back(json{{"path", S.files[f]}, {"particles", S.file_particles[f]},
+                       {"pre_peak", invs(S.pre_peak_by_file[f])}});
+  j["per_file"] = per;
+  if (S.calibration_particles) j["calibration_particles"] = *S.calibration_particles;
+  j["notes"] = S.notes;
   return j.dump(2) + "\n";
 }
 

@@ -539,6 +539,9 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     in["selection_detail"] = s.reason;
     for (const char* key : {"seed", "mu", "version", "p_over_estar"})
       if (const auto v = trajectories[f].meta(key)) in[key] = *v;
+    // The packing size: the model error estimated from these rows is the
+    // scatter of packings of this size (validate compares it with its rows').
+    if (!trajectories[f].rows.empty()) in["particles"] = trajectories[f].rows.front().n_particles;
     inputs.push_back(in);
   }
   prov["inputs"] = inputs;

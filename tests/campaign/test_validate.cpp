@@ -163,6 +163,52 @@ TEST(Validate, PrePeakRowsFollowTheCalibrationsRecordedPeakTolerance) {
   EXPECT_EQ(validate(old, held, ValidateOptions{}).pre_peak.n_rows, expect_default.n_used);
 }
 
+TEST(Validate, RowsOfSmallerPackingsThanTheCalibrationsGetANoteAndTheirOwnCoverage) {
+  // The fit records each input's packing size; validate says per file how the
+  // intervals covered, and warns for packings smaller than the calibration's,
+  // whose larger scatter its error model does not include (docs/validate.md,
+  // "Packing size": a one-packing N = 8000 calibration covered 52-71 % of most
+  // N = 1000 rows and 100 % of N = 8000 rows of another packing).
+  const Calibration cal = fitted_on_shipped();
+  const nlohmann::json prov = nlohmann::json::parse(cal.provenance_json);
+  ASSERT_EQ(prov.at("inputs").size(), 3u);
+  for (const auto& in : prov.at("inputs")) EXPECT_EQ(in.at("particles").get<long>(), 1000);
+
+  const Trajectory same = read_trajectory(example("0.2"));
+  Trajectory small = same;  // the same rows, said to come from 250 particles
+  small.path = "small-packing.csv";
+  for (auto& r : small.rows) r.n_particles = 250;
+  const ValidateSummary s = validate(cal, {same, small}, ValidateOptions{});
+  ASSERT_EQ(s.status, ValidateStatus::kOk);
+  ASSERT_TRUE(s.calibration_particles.has_value());
+  EXPECT_EQ(*s.calibration_particles, 1000);
+  ASSERT_EQ(s.file_particles.size(), 2u);
+  EXPECT_EQ(s.file_particles[0], 1000);
+  EXPECT_EQ(s.file_particles[1], 250);
+  ASSERT_EQ(s.notes.size(), 1u);
+  EXPECT_NE(s.notes[0].find("small-packing.csv"), std::string::npos) << s.notes[0];
+  EXPECT_NE(s.notes[0].find("N = 250"), std::string::npos) << s.notes[0];
+  // Per-file coverage: both files hold the same rows, so the same figures, and
+  // together they make the overall one.
+  ASSERT_EQ(s.pre_peak_by_file.size(), 2u);
+  EXPECT_EQ(s.pre_peak_by_file[0].zc_covered, s.pre_peak_by_file[1].zc_covered);
+  EXPECT_EQ(s.pre_peak_by_file[0].n_inverted + s.pre_peak_by_file[1].n_inverted, s.pre_peak.n_inverted);
+  EXPECT_EQ(s.pre_peak_by_file[0].ac_covered + s.pre_peak_by_file[1].ac_covered, s.pre_peak.ac_covered);
+  const std::string table = validate_summary_table(s);
+  EXPECT_NE(table.find("pre-peak coverage per trajectory"), std::string::npos) << table;
+  EXPECT_NE(table.find("note: small-packing.csv"), std::string::npos) << table;
+  const nlohmann::json j = nlohmann::json::parse(validate_summary_json(s));
+  EXPECT_EQ(j.at("per_file").size(), 2u);
+  EXPECT_EQ(j.at("per_file")[1].at("particles").get<long>(), 250);
+  EXPECT_EQ(j.at("notes").size(), 1u);
+
+  // Same-size rows, or a calibration that did not record sizes: no note.
+  EXPECT_TRUE(validate(cal, {same}, ValidateOptions{}).notes.empty());
+  Calibration old = cal;
+  old.provenance_json = "{}";
+  EXPECT_TRUE(validate(old, {same, small}, ValidateOptions{}).notes.empty());
+}
+
 TEST(Validate, PublishedCalibrationSigmaFromResiduals) {
   const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
   std::vector<Trajectory> tr;

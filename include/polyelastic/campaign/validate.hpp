@@ -112,6 +112,15 @@ struct ValidateSummary {
   std::array<ErrorStats, kNumModuli> pre_peak_error{}, post_peak_error{};
   InversionStats pre_peak, post_peak;
   std::vector<ValidateRow> rows;
+  /// Per file: N of its packing (0 when unknown) and its pre-peak inversion.
+  std::vector<long> file_particles;
+  std::vector<InversionStats> pre_peak_by_file;
+  /// The smallest packing the calibration was fitted to (provenance
+  /// inputs[].particles), when recorded.
+  std::optional<long> calibration_particles;
+  /// Warnings about what the figures mean, e.g. rows from packings smaller than
+  /// the calibration's, whose scatter its error model underestimates.
+  std::vector<std::string> notes;
 };
 
 /// Validates `calibration` on `trajectories`. Throws ConfigError (options),
