@@ -116,33 +116,6 @@ void print_progress(const CampaignProgress& p) {
   std::fflush(stderr);
 }
 
-void print_parameters(const Calibration& cal) {
-  const Table1Row* t1 = table1_for(cal.shape);
-  const ParameterVector p = cal.params.to_vector();
-  ParameterVector t1g = ParameterVector::Zero();
-  if (t1) {
-    ParameterVector v;
-    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
-    t1g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
-    std::printf("\nParameters of Eq. 29 (gauge sum_w r = 1, Eq. 23 weights) next to paper Table 1, "
-                "'Simulation (%s)':\n",
-                t1->label);
-    std::printf("  %-6s %10s %9s | %9s %14s %10s\n", "", "this fit", "sigma", "Table 1", "Table 1 gauged",
-                "diff/sigma");
-  } else {
-    std::printf("\nParameters of Eq. 29 (no paper Table 1 row for shape '%s'):\n", cal.shape.c_str());
-  }
-  for (int k = 0; k < kNumModelParameters; ++k) {
-    const double s = cal.covariance ? std::sqrt(std::max(0.0, (*cal.covariance)(k, k))) : NAN;
-    std::printf("  %-6s %10.4f %9.4f", parameter_names()[k].c_str(), p[k], s);
-    if (t1) std::printf(" | %9.3f %14.4f %10.1f", t1->v[k], t1g[k], s > 0 ? (p[k] - t1g[k]) / s : NAN);
-    std::printf("\n");
-  }
-  if (t1)
-    std::printf("  'Table 1 gauged': the printed row scaled to this gauge ((n, m) x c, (r, s) / c, c = its "
-                "sum_w r); Eq. 29's predictions are the same.\n");
-}
-
 void run_calibrate(const CalibrateArgs& a) {
   CalibrateOptions o;
   o.shape = a.shape;
@@ -254,7 +227,7 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("  relative noise per modulus (estimated):");
   for (std::size_t j = 0; j < 6; ++j) std::printf("  %s %.2f %%", kModulusNames[j], 100 * f.sigma_rel[j]);
   std::printf("\n");
-  print_parameters(*s.calibration);
+  print_parameter_table(*s.calibration, s.fit);
   if (s.holdout_validation) {
     std::printf("\nHeld-out runs (validate):\n");
     std::fputs(validate_summary_table(*s.holdout_validation).c_str(), stdout);

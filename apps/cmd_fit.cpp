@@ -143,39 +143,7 @@ void run_fit(const FitArgs& a) {
     }
   }
 
-  const Table1Row* t1 = table1_for(cal.shape);
-  // Table 1 in this fit's gauge (sum_w r = 1), so that the difference in
-  // sigma units compares like with like.
-  ParameterVector t1g = ParameterVector::Zero();
-  double c = 1;
-  if (t1) {
-    ParameterVector v;
-    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
-    const ModelParameters g = canonical_gauge(ModelParameters::from_vector(v));
-    t1g = g.to_vector();
-    c = g.n / v[kIndexN];
-  }
-  std::printf("\nParameters (gauge sum_w r = 1, Eq. 23 weights: K = E*(n + m Phi Z_c) at a_c = 0):\n");
-  if (t1) {
-    std::printf("  reference column: paper Table 1, 'Simulation (%s)', published values as printed,\n"
-                "  shown for comparison only\n",
-                t1->label);
-    std::printf("  %-6s %10s %10s  | %8s %10s\n", "", "value", "sigma", "Table 1", "diff/sigma");
-  } else
-    std::printf("  %-6s %10s %10s   (no paper Table 1 row for shape '%s')\n", "", "value", "sigma",
-                cal.shape.c_str());
-  const ParameterVector p = cal.params.to_vector();
-  for (int k = 0; k < kNumModelParameters; ++k) {
-    const double s = std::sqrt(std::max(0.0, (*cal.covariance)(k, k)));
-    std::printf("  %-6s %10.4f %10.4f", parameter_names()[k].c_str(), p[k], s);
-    if (t1)
-      std::printf("  | %8.3f %10.1f", t1->v[k], s > 0 ? (p[k] - t1g[k]) / s : 0.0);
-    std::printf("\n");
-  }
-  if (t1)
-    std::printf("  diff/sigma compares with the Table 1 row brought to this gauge (its sum_w r = %.4f:\n"
-                "  (n, m) x %.4f, (r, s) / %.4f).\n",
-                c, c, c);
+  print_parameter_table(cal, sum);
   std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
   std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
               o.constraints ? "  (imposed)"

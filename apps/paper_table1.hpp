@@ -2,11 +2,16 @@
 // Paper Table 1, the "Simulation" rows, AS PRINTED - for display next to a fit
 // only (reference, never used in any computation). Order: n m r11 r22 r12 r23
 // r44 r55 s11 s22 s12 s23 s44 s55 (parameter_names()). Shared by the commands
-// that print a calibration next to the paper (fit, calibrate).
+// that print a calibration next to the paper (fit, calibrate), with the one
+// parameter table both print.
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <string>
 
+#include "polyelastic/fit/fit.hpp"
+#include "polyelastic/model/calibration.hpp"
 #include "polyelastic/model/model.hpp"
 
 namespace polyelastic::app {
@@ -29,6 +34,50 @@ inline const Table1Row* table1_for(std::string shape) {
   if (shape.rfind("icosahed", 0) == 0) return &kTable1[1];
   if (shape.rfind("sphere", 0) == 0) return &kTable1[2];
   return nullptr;
+}
+
+/// The parameter table of fit and calibrate: value, sigma, the spread between
+/// packings when known, and the Table 1 row as printed and in this gauge.
+inline void print_parameter_table(const Calibration& cal, const FitSummary& fit) {
+  const Table1Row* t1 = table1_for(cal.shape);
+  const ParameterVector p = cal.params.to_vector();
+  const bool jk = fit.packing_se.has_value();
+  ParameterVector t1g = ParameterVector::Zero();
+  if (t1) {
+    ParameterVector v;
+    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
+    t1g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
+    std::printf("\nParameters of Eq. 29 (gauge sum_w r = 1, Eq. 23 weights: K = E*(n + m Phi Z_c) at a_c = 0)\n"
+                "next to paper Table 1, 'Simulation (%s)', for comparison only:\n",
+                t1->label);
+    std::printf("  %-6s %10s %9s%s | %9s %14s %10s\n", "", "this fit", "sigma", jk ? "  se packings" : "",
+                "Table 1", "Table 1 gauged", jk ? "diff/unc" : "diff/sigma");
+  } else {
+    std::printf("\nParameters of Eq. 29 (no paper Table 1 row for shape '%s'):\n", cal.shape.c_str());
+    if (jk) std::printf("  %-6s %10s %9s  se packings\n", "", "this fit", "sigma");
+  }
+  for (int k = 0; k < kNumModelParameters; ++k) {
+    const double s = cal.covariance ? std::sqrt(std::max(0.0, (*cal.covariance)(k, k))) : NAN;
+    std::printf("  %-6s %10.4f %9.4f", parameter_names()[k].c_str(), p[k], s);
+    if (jk) std::printf("  %11.4f", (*fit.packing_se)[k]);
+    // With the spread between packings known, the difference is counted in
+    // the larger of the two uncertainties.
+    const double u = jk ? std::max(s, (*fit.packing_se)[k]) : s;
+    if (t1) std::printf(" | %9.3f %14.4f %10.1f", t1->v[k], t1g[k], u > 0 ? (p[k] - t1g[k]) / u : NAN);
+    std::printf("\n");
+  }
+  if (t1)
+    std::printf("  'Table 1 gauged': the printed row scaled to this gauge ((n, m) x c, (r, s) / c, c = its "
+                "sum_w r); Eq. 29's predictions are the same.\n");
+  if (fit.packing_se)
+    std::printf("  se packings: leave-one-packing-out jackknife over %d packings. sigma treats the rows as\n"
+                "  independent; the rows of one packing share its deviation from Eq. 29, so se packings is the\n"
+                "  uncertainty to quote between packings (rough with 2-3 packings; docs/calibrate.md).\n"
+                "  diff/unc: the difference from Table 1 over the larger of sigma and se packings.\n",
+                fit.n_packings);
+  else if (!fit.packing_note.empty())
+    std::printf("  between packings: %s (docs/calibrate.md, \"Spread between packings\").\n",
+                fit.packing_note.c_str());
 }
 
 }  // namespace polyelastic::app

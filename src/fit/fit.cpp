@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <map>
 #include <set>
 
 #include <Eigen/Eigenvalues>
@@ -249,6 +250,14 @@ std::string utc_now() {
   return buf;
 }
 
+// Which packing a trajectory was simulated from: the snapshot its run started
+// from ("source"), else its seed; "" when it says neither.
+std::string packing_key(const Trajectory& t) {
+  if (const auto s = t.meta("source"); s && !s->empty() && *s != "resumed") return "source:" + *s;
+  if (const auto s = t.meta("seed"); s && !s->empty()) return "seed:" + *s;
+  return "";
+}
+
 double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
   return std::sqrt(std::max(0.0, c.dot(cov * c)));
 }
@@ -448,6 +457,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
                            std::to_string(frictions.size()) + "): each fold must still span the model");
     FitOptions fo = o;
     fo.model_error = ModelErrorMethod::None;
+    fo.packing_jackknife = false;
     fo.command_line.clear();
     Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
     int n_pred = 0;
@@ -500,6 +510,49 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
                          "parameter part was not subtracted: the difference is not positive semi-definite)";
     }
     sum.model_error = me;
+  }
+
+  // Spread between packings: leave-one-packing-out jackknife,
+  // se^2 = (K - 1)/K sum_k (theta_(k) - mean)^2 over the K refits.
+  {
+    std::map<std::string, std::vector<std::size_t>> groups;
+    bool keyed = true;
+    for (std::size_t f = 0; f < trajectories.size(); ++f) {
+      const std::string key = packing_key(trajectories[f]);
+      keyed = keyed && !key.empty();
+      groups[key].push_back(f);
+    }
+    sum.n_packings = keyed ? static_cast<int>(groups.size()) : 0;
+    if (!keyed)
+      sum.packing_note = "packings unknown (a trajectory has neither 'source' nor 'seed' metadata)";
+    else if (groups.size() < 2)
+      sum.packing_note = "one packing: the spread between packings is not known, and sigma does not include it";
+    else if (!o.packing_jackknife)
+      sum.packing_note = "jackknife over packings not asked for";
+    else {
+      FitOptions fo = o;
+      fo.packing_jackknife = false;
+      fo.model_error = ModelErrorMethod::None;
+      fo.command_line.clear();
+      std::vector<ParameterVector> theta;
+      try {
+        for (const auto& [key, members] : groups) {
+          std::vector<Trajectory> train;
+          for (std::size_t f = 0; f < trajectories.size(); ++f)
+            if (std::find(members.begin(), members.end(), f) == members.end()) train.push_back(trajectories[f]);
+          theta.push_back(fit_calibration(train, fo).params.to_vector());
+        }
+        ParameterVector mean = ParameterVector::Zero();
+        for (const auto& t : theta) mean += t;
+        mean /= static_cast<double>(theta.size());
+        ParameterVector dev2 = ParameterVector::Zero();
+        for (const auto& t : theta) dev2 += (t - mean).cwiseAbs2();
+        const double k = static_cast<double>(theta.size());
+        sum.packing_se = ((k - 1) / k * dev2).cwiseSqrt();
+      } catch (const Error& e) {
+        sum.packing_note = std::string("jackknife over packings not computed: a refit failed (") + e.what() + ")";
+      }
+    }
   }
 
   Calibration cal;
@@ -570,6 +623,17 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     }
     prov["lofo_folds"] = folds;
   }
+  nlohmann::json bp;
+  bp["packings"] = sum.n_packings;
+  if (sum.packing_se) {
+    bp["method"] = "leave-one-packing-out jackknife";
+    nlohmann::json se;
+    for (int k = 0; k < kNumModelParameters; ++k) se[parameter_names()[k]] = (*sum.packing_se)[k];
+    bp["se"] = se;
+  } else {
+    bp["note"] = sum.packing_note;
+  }
+  prov["between_packings"] = bp;
   prov["s_K"] = {{"value", sum.s_K}, {"sigma", sum.s_K_sigma}};
   prov["eq6_residual_r"] = {{"value", sum.ti_r}, {"sigma", sum.ti_r_sigma}};
   prov["eq6_residual_s"] = {{"value", sum.ti_s}, {"sigma", sum.ti_s_sigma}};

@@ -9,6 +9,7 @@
 
 #include <Eigen/Dense>
 #include <gsl/gsl_cdf.h>
+#include <nlohmann/json.hpp>
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/fit/fit.hpp"
@@ -473,4 +474,68 @@ TEST(FitExample, ShippedSyntheticExampleRecoversTheGeneratingParameters) {
   EXPECT_EQ(sum.status, FitStatus::Converged);
   expect_recovered(c, canonical_gauge(synthetic::paper_dodecahedra()), 13, "shipped example");
   for (const auto& f : sum.files) EXPECT_LT(f.n_used, f.n_rows);  // post-peak rows excluded
+}
+
+TEST(FitPackings, JackknifeSeesTheSpreadBetweenPackingsThatSigmaDoesNot) {
+  // Six synthetic "packings", each with its own n (sd 0.03 about the paper's:
+  // the finite-size deviation a real packing shares over all its rows), four
+  // frictions each, small row noise. The joint fit's n is about the mean of the
+  // six, whose standard error is 0.03 / sqrt(6) = 0.0122. The fit's sigma counts
+  // the 480 rows as independent; the leave-one-packing-out jackknife counts
+  // packings.
+  const ModelParameters base = canonical_gauge(synthetic::paper_dodecahedra());
+  const double sd_n = 0.03;
+  const int k_packings = 6;
+  synthetic::Rng offsets(4242);
+  auto sigma = synthetic::default_sigma_rel();
+  for (auto& s : sigma) s *= 0.5;
+  std::vector<Trajectory> all;
+  std::vector<double> n_k;
+  for (int k = 0; k < k_packings; ++k) {
+    ModelParameters pk = base;
+    pk.n += sd_n * offsets.gauss();
+    n_k.push_back(pk.n);
+    // make_campaign labels every file with its seed: one seed = one packing.
+    for (auto& t : synthetic::make_campaign(pk, synthetic::campaign_paths(20, 0, 0.0), sigma, 100 + k)) {
+      t.path += "-packing" + std::to_string(k);
+      all.push_back(std::move(t));
+    }
+  }
+  FitSummary sum;
+  const Calibration cal = fit_calibration(all, FitOptions{}, &sum);
+  ASSERT_EQ(sum.status, FitStatus::Converged) << sum.message;
+  EXPECT_EQ(sum.n_packings, k_packings);
+  ASSERT_TRUE(sum.packing_se.has_value()) << sum.packing_note;
+  const double se_n = (*sum.packing_se)[kIndexN], sigma_n = sigma_of(cal, kIndexN);
+  const double expected = sd_n / std::sqrt(static_cast<double>(k_packings));
+  // The jackknife se of a mean is s / sqrt(K) with s the sample sd of the six
+  // n_k drawn here; the joint fit's n is close to their mean (equal rows per
+  // packing), so its jackknife se must be close to that.
+  double mean = 0, s2 = 0;
+  for (double v : n_k) mean += v / k_packings;
+  for (double v : n_k) s2 += (v - mean) * (v - mean) / (k_packings - 1);
+  const double realized = std::sqrt(s2 / k_packings);
+  std::printf("[ packings ] n: jackknife se %.4f; s/sqrt(K) of the drawn n_k %.4f; sd_n/sqrt(K) %.4f; "
+              "fit sigma %.4f\n", se_n, realized, expected, sigma_n);
+  EXPECT_NEAR(se_n / realized, 1.0, 0.25);
+  // And s^2 ~ chi2_5 / 5 sd_n^2: the draw itself is inside its 99 % range
+  // [0.29, 1.83] x sd_n / sqrt(K) (a check of the test's own draw).
+  EXPECT_GT(realized, 0.29 * expected);
+  EXPECT_LT(realized, 1.83 * expected);
+  // Written into the provenance.
+  const nlohmann::json prov = nlohmann::json::parse(cal.provenance_json);
+  EXPECT_EQ(prov.at("between_packings").at("packings").get<int>(), k_packings);
+  EXPECT_NEAR(prov.at("between_packings").at("se").at("n").get<double>(), se_n, 1e-12);
+
+  // One packing: no spread known, and it says so; turned off: not computed.
+  FitSummary one;
+  fit_calibration(std::vector<Trajectory>(all.begin(), all.begin() + 4), FitOptions{}, &one);
+  EXPECT_EQ(one.n_packings, 1);
+  EXPECT_FALSE(one.packing_se.has_value());
+  EXPECT_NE(one.packing_note.find("one packing"), std::string::npos) << one.packing_note;
+  FitOptions off;
+  off.packing_jackknife = false;
+  FitSummary none;
+  fit_calibration(all, off, &none);
+  EXPECT_FALSE(none.packing_se.has_value());
 }

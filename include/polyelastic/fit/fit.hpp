@@ -116,6 +116,14 @@ struct FitOptions {
   std::optional<double> alpha_t;
   /// Model-error covariance carried in the calibration (see "Model error" above).
   ModelErrorMethod model_error = ModelErrorMethod::TrainingResiduals;
+  /// With trajectories from two or more packings (their "source" snapshot, or
+  /// else their "seed"), refit once without each packing and report the
+  /// jackknife standard error of every parameter (FitSummary::packing_se).
+  /// The fit's own sigma counts rows as independent, but the rows of one
+  /// packing share its finite-size deviation from Eq. 29, so it does not see
+  /// the spread between packings (dodecahedra, N = 150: n of three packings
+  /// fitted alone -0.441, -0.287, -0.330, each with sigma ~0.01).
+  bool packing_jackknife = true;
   int max_iterations = 200;   ///< Ceres iterations per solve
   /// Outer IRLS / variance-estimation iterations. The fixed point is reached
   /// linearly; a dodecahedra quick-poly campaign (N = 150, 3 frictions)
@@ -175,6 +183,14 @@ struct FitSummary {
   /// Leave-one-friction-out: mean relative prediction error per fold and modulus
   /// (the between-friction bias), in the order of lofo_frictions.
   std::vector<std::array<double, 6>> lofo_mean_error;
+  /// Packings among the trajectories (distinct "source", else "seed"
+  /// metadata); 0 when some trajectory names neither.
+  int n_packings = 0;
+  /// Leave-one-packing-out jackknife standard error per parameter
+  /// (parameter_names() order, gauge sum_w r = 1), when n_packings >= 2 and
+  /// FitOptions::packing_jackknife; packing_note says why not otherwise.
+  std::optional<ParameterVector> packing_se;
+  std::string packing_note;
 };
 
 /// Fits Eq. 29 to the selected rows of all trajectories jointly (Ceres, or the
