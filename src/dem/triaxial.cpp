@@ -100,6 +100,36 @@ StressState stress_state(const Eigen::Matrix3d& s) {
 
 }  // namespace
 
+namespace {
+
+// What the stress and the cell were when the loading failed, for the run's
+// message. A frictional packing flows at sigma_zz / sigma_lateral of a few (the
+// peak q/p of the paper's Fig. 3 is 0.3-0.5, i.e. 2-4); far beyond that the
+// packing no longer flows and the imposed strain compresses it elastically,
+// as a rigid column across the periodic cell along z would, which a small
+// cell allows (N = 75 dodecahedra, L_z = 3.6 d: sigma_zz / sigma_lateral 66
+// when the cores met, q/p having jumped from 0.30 to 0.73 at eps_q 0.08).
+// The run is deterministic, so a resume fails the same way.
+std::string loading_failure_context(const Eigen::Matrix3d& sigma, double p_lateral, const PeriodicCell& cell) {
+  const StressState ss = stress_state(sigma);
+  const double lat = 0.5 * (sigma(0, 0) + sigma(1, 1));
+  const double ratio = lat > 0 ? sigma(2, 2) / lat : INFINITY;
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "at that point p/E* = %.3g (lateral target %.3g), q/p = %.3f, sigma_zz/sigma_lateral = %.3g, "
+                "cell %.3g x %.3g x %.3g d",
+                ss.p, p_lateral, ss.p > 0 ? ss.q / ss.p : 0.0, ratio, cell.h()(0, 0), cell.h()(1, 1),
+                cell.h()(2, 2));
+  std::string m = b;
+  if (ratio > 10)
+    m += ": far above the stress ratio of frictional flow, so the packing no longer flows but is compressed "
+         "elastically, as by a rigid column of particles across the periodic cell along z; a larger cell (more "
+         "particles) avoids it";
+  return m + ". The run is deterministic: resuming it repeats the same loading";
+}
+
+}  // namespace
+
 bool load_triaxial(Engine& eng, LateralServo& servo, double axial_rate, std::int64_t steps) {
   const std::int64_t chunk = 10;
   for (std::int64_t s = 0; s < steps; s += chunk) {
@@ -429,7 +459,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     }
     if (!load_triaxial(*eng, servo, rate, chunk)) {
       sum.status = RunStatus::Failed;
-      sum.message = eng->failure() + "; resume from the last snapshot";
+      sum.message = eng->failure() + "; " + loading_failure_context(eng->stress() / estar, p_lat, eng->cell());
       break;
     }
     if ((opt.progress || opt.loading_status) && wall() - last_status > opt.progress_interval) {
