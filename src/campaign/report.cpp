@@ -127,6 +127,19 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
     const ValidateSummary val = validate(r.calibration, common, ValidateOptions{});
     r.inversion = val.pre_peak;
     r.forward = val.pre_peak_error;
+    InversionStats& own = r.inversion_own_size;
+    for (std::size_t f = 0; f < val.files.size(); ++f) {
+      if (val.file_particles[f] < r.particles) continue;
+      const InversionStats& pf = val.pre_peak_by_file[f];
+      own.n_rows += pf.n_rows;
+      own.n_inverted += pf.n_inverted;
+      own.zc_covered += pf.zc_covered;
+      own.ac_covered += pf.ac_covered;
+    }
+    if (own.n_inverted > 0) {
+      own.zc_coverage = static_cast<double>(own.zc_covered) / static_cast<double>(own.n_inverted);
+      own.ac_coverage = static_cast<double>(own.ac_covered) / static_cast<double>(own.n_inverted);
+    }
   }
   std::stable_sort(sum.rows.begin(), sum.rows.end(),
                    [](const ReportRow& a, const ReportRow& b) { return fidelity(a) < fidelity(b); });
@@ -149,23 +162,33 @@ std::string report_markdown(const ReportSummary& s, const std::string& command) 
        "difference of the C11..C55 the two calibrations predict on the common rows. Z_c and a_c: each\n"
        "calibration inverts the pre-peak rows of the common held-out trajectories (below; `validate`,\n"
        "Φ given, σ from the calibration's fit, calibration covariance propagated); RMS error against the\n"
-       "rows' true values and coverage of the 95 % intervals.\n\n";
+       "rows' true values and coverage of the 95 % intervals. *cov., N ≥ own*: the coverage over the\n"
+       "common trajectories from packings at least as large as the campaign's, the rows its error model is\n"
+       "for (smaller packings scatter more: docs/validate.md, \"Packing size\").\n\n";
   o << "| campaign | preset | N | seeds | I bound | instances | moduli | wall (s) | CPU (s) | n | m | Δn/n | Δm/m | "
-       "max Δr | max Δs | ΔC rms | Z_c rms err | a_c rms err | Z_c cov. | a_c cov. |\n";
-  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+       "max Δr | max Δs | ΔC rms | Z_c rms err | a_c rms err | Z_c cov. | a_c cov. | Z_c cov., N ≥ own | "
+       "a_c cov., N ≥ own |\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : s.rows) {
     const auto& in = r.inversion;
     char cpu[32] = "–";
     if (r.cpu_seconds >= 0) std::snprintf(cpu, sizeof cpu, "%.0f", r.cpu_seconds);
     std::snprintf(b, sizeof b,
                   "| %s%s | %s | %d | %d | %.0e | %d to %.2g | %s | %.0f | %s | %.4f | %.4f | %.1f %% | %.1f %% | "
-                  "%.3f | %.3f | %.1f %% | %.4f | %.4f | %.0f %% (%zu/%zu) | %.0f %% (%zu/%zu) |\n",
+                  "%.3f | %.3f | %.1f %% | %.4f | %.4f | %.0f %% (%zu/%zu) | %.0f %% (%zu/%zu) |",
                   fs::path(r.folder).filename().string().c_str(), r.is_reference ? " **ref**" : "",
                   r.preset.c_str(), r.particles, r.seeds, r.inertial_number, r.instances, r.max_strain,
                   r.moduli.c_str(), r.wall_seconds, cpu, r.calibration.params.n, r.calibration.params.m,
                   100 * r.n_rel, 100 * r.m_rel, r.r_max_abs, r.s_max_abs, 100 * r.moduli_rms_vs_reference,
                   in.zc.rms, in.ac.rms, 100 * in.zc_coverage, in.zc_covered, in.n_inverted,
                   100 * in.ac_coverage, in.ac_covered, in.n_inverted);
+    o << b;
+    const auto& own = r.inversion_own_size;
+    if (own.n_inverted > 0)
+      std::snprintf(b, sizeof b, " %.0f %% (%zu/%zu) | %.0f %% (%zu/%zu) |\n", 100 * own.zc_coverage,
+                    own.zc_covered, own.n_inverted, 100 * own.ac_coverage, own.ac_covered, own.n_inverted);
+    else
+      std::snprintf(b, sizeof b, " – | – |\n");
     o << b;
   }
   o << "\nCommon held-out trajectories:";

@@ -329,11 +329,30 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
   for (const auto& t : s.trajectories) pre += select_rows(read_trajectory(t), FitOptions{}).n_used;
   EXPECT_EQ(a.inversion.n_inverted, pre);
   EXPECT_EQ(b.inversion.n_inverted, pre);
+  // The common rows come from N = 150 packings: at least as large as both
+  // campaigns', so the "N >= own" coverage is over all of them.
+  EXPECT_EQ(a.inversion_own_size.n_inverted, pre);
+  EXPECT_EQ(a.inversion_own_size.zc_covered, a.inversion.zc_covered);
+  EXPECT_EQ(b.inversion_own_size.ac_covered, b.inversion.ac_covered);
   const std::string md = report_markdown(s, "polyelastic report --campaign A B");
   EXPECT_NE(md.find("# Error against run time: calibration campaigns of spheres"), std::string::npos) << md;
   EXPECT_NE(md.find(fs::path(da).filename().string() + " |"), std::string::npos);
   EXPECT_NE(md.find(fs::path(db).filename().string() + " **ref**"), std::string::npos);
   EXPECT_NE(md.find("polyelastic report --campaign A B"), std::string::npos);
+  EXPECT_NE(md.find("Z_c cov., N ≥ own"), std::string::npos);
+
+  // With the N = 100 campaign's own held-out runs as the common rows, the
+  // N = 150 reference has no row from a packing as large as its own.
+  ro.trajectories = {da + "/trajectory-mu0.3-seed1.csv"};
+  const ReportSummary s2 = error_vs_runtime(ro);
+  for (const auto& r : s2.rows) {
+    if (r.particles == 150) {
+      EXPECT_EQ(r.inversion_own_size.n_inverted, 0u);
+    } else {
+      EXPECT_EQ(r.inversion_own_size.n_inverted, r.inversion.n_inverted);
+    }
+  }
+  EXPECT_NE(report_markdown(s2, "x").find("| – | – |"), std::string::npos);
 
   // A folder that is not a campaign is refused.
   ro.campaigns = {da, temp_dir("report_none")};
