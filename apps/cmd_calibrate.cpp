@@ -44,7 +44,7 @@ struct CalibrateArgs {
   double pressure = 0, inertial_number = 0, max_strain = 0, alpha_t = -1, relax_max_time = 0;
   double polydispersity = -1, probe_relax_time = 0;
   std::string moduli = "linear";
-  bool all_rows = false, quiet = false;
+  bool all_rows = false, quiet = false, skip_failed = false;
   double peak_tolerance = 0;
   std::string out;
   std::vector<std::string> from_packings;
@@ -72,6 +72,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.probe_relax_time > 0) s << " --probe-relax-time " << a.probe_relax_time;
   if (a.all_rows) s << " --all-rows";
   if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
+  if (a.skip_failed) s << " --skip-failed";
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -148,6 +149,7 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.all_rows && a.peak_tolerance > 0) throw ConfigError("--peak-tolerance applies to the pre-peak rows, not with --all-rows");
   if (a.all_rows) o.fit.selection = RowSelection::All;
   o.fit.peak_tolerance = a.peak_tolerance;
+  o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
   o.out_dir = a.out;
   o.command_line = command_line(a);
@@ -307,6 +309,10 @@ void add_calibrate(CLI::App& app) {
       ->expected(1, -1);
   cmd->add_option("--out", a->out, "Campaign folder (created; holding a campaign: resumed)")->required();
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
+  cmd->add_flag("--skip-failed", a->skip_failed,
+                "Fit and validate without the runs that failed (named in the output and in the calibration's "
+                "provenance) once every other run is done. The runs are deterministic: without this flag a failed "
+                "run fails again on every rerun and the campaign never fits");
   cmd->callback([a]() { run_calibrate(*a); });
 }
 

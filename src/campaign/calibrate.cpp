@@ -826,14 +826,20 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   });
   const bool any_failed =
       std::any_of(sum.runs.begin(), sum.runs.end(), [](const RunRecord& r) { return r.status == "failed"; });
-  if (!all_done) {
+  const bool only_failed_left = std::all_of(sum.runs.begin(), sum.runs.end(), [](const RunRecord& r) {
+    return r.status == "done" || r.status == "reused" || r.status == "failed";
+  });
+  const bool skipping = opt.skip_failed_runs && any_failed && only_failed_left;
+  if (!all_done && !skipping) {
     sum.status = any_failed ? CampaignStatus::kRunFailed : CampaignStatus::kInterrupted;
     int rows = 0, total = 0;
     for (const auto& r : sum.runs) {
       rows += r.rows;
       total += opt.scene.instances;
     }
-    sum.message = any_failed ? "a run failed (see its message); the others are complete or resumable"
+    sum.message = any_failed ? "a run failed (see its message); the others are complete or resumable. The runs "
+                               "are deterministic: the same command fails the same way; with --skip-failed it "
+                               "fits without the failed runs once the others are done"
                              : "interrupted with " + std::to_string(rows) + " of " + std::to_string(total) +
                                    " instances measured; run the same command again to resume";
     sum.wall_seconds = seconds_since(t0);
@@ -845,7 +851,18 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   const auto tf = Clock::now();
   mon.event(CampaignProgress::Event::kFit, "fit: Eq. 29 to the training runs");
   std::vector<Trajectory> train, held;
-  for (const auto& r : sum.runs) (r.held_out ? held : train).push_back(read_trajectory(r.trajectory));
+  std::vector<const RunRecord*> skipped;
+  for (const auto& r : sum.runs) {
+    if (r.status == "failed") {
+      skipped.push_back(&r);
+      continue;
+    }
+    (r.held_out ? held : train).push_back(read_trajectory(r.trajectory));
+  }
+  if (train.empty()) {
+    write_manifest("error");
+    throw InputError(dir, 0, "every training run failed: nothing to fit");
+  }
   FitOptions fo = opt.fit;
   if (fo.command_line.empty()) fo.command_line = opt.command_line;
   // A failed fit still records the campaign's time (the next call adds to it).
@@ -872,6 +889,11 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
                         {"frictions_held_out", nlohmann::json::array()}, {"seeds", seeds}};
     for (const auto& r : sum.runs)
       if (r.seed == seeds.front()) c[r.held_out ? "frictions_held_out" : "frictions_fitted"].push_back(r.mu);
+    if (!skipped.empty()) {
+      nlohmann::json f = nlohmann::json::array();
+      for (const RunRecord* r : skipped) f.push_back({{"label", r->label}, {"message", r->message}});
+      c["runs_failed"] = f;
+    }
     prov["campaign"] = c;
     cal.provenance_json = prov.dump();
   }
@@ -884,6 +906,11 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   sum.fit_seconds = seconds_since(tf);
   sum.status = CampaignStatus::kCompleted;
   sum.message = "calibration written";
+  if (!skipped.empty()) {
+    sum.message += " without the failed run(s)";
+    for (const RunRecord* r : skipped) sum.message += " " + r->label;
+    sum.message += " (--skip-failed)";
+  }
   sum.wall_seconds = seconds_since(t0);
   write_manifest("completed");
   return sum;

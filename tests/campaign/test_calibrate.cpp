@@ -257,6 +257,55 @@ TEST(Calibrate, MoreSeedsOnAFinishedCampaignRunOnlyTheNewOnes) {
   fs::remove_all(d);
 }
 
+TEST(Calibrate, SkipFailedFitsWithoutARunThatFailsOnEveryRerun) {
+  // A run whose loading fails (here: a checkpoint edited so that two spheres
+  // overlap by 0.7 d, beyond the engine's overlap guard) fails again on every
+  // rerun, as a physical failure does (the runs are deterministic). Without
+  // --skip-failed the campaign stops before the fit and says how to go on;
+  // with it, the fit and the validation leave the run out and say which.
+  const std::string d = temp_dir("skipfail");
+  std::atomic<bool> stop{false};
+  int rows = 0;
+  CalibrateOptions o = tiny(d);
+  o.jobs = 1;
+  o.cancel = &stop;
+  const auto count_rows = [&](const CampaignProgress& p) {
+    if (p.event == CampaignProgress::Event::kRow && ++rows >= 2) stop = true;
+  };
+  const CalibrateSummary first = calibrate(o, count_rows);
+  ASSERT_EQ(first.status, CampaignStatus::kInterrupted);
+  std::string broken;
+  for (const auto& r : first.runs) {
+    const std::string label = r.label;
+    const std::string snap = d + "/work/" + label + "/snapshot.txt";
+    if (r.held_out || r.status != "interrupted" || !fs::exists(snap) || !broken.empty()) continue;
+    dem::Snapshot sn = dem::read_snapshot(snap);
+    auto& x = sn.scene.particles.x;
+    for (int k = 0; k < 3; ++k) x[3 + k] = x[k] + (k == 0 ? 0.3 : 0.0);
+    dem::write_snapshot(snap, sn);
+    broken = label;
+  }
+  ASSERT_FALSE(broken.empty()) << "no run had a checkpoint to edit";
+  stop = false;
+  const CalibrateSummary failed = calibrate(o);
+  EXPECT_EQ(failed.status, CampaignStatus::kRunFailed);
+  EXPECT_NE(failed.message.find("--skip-failed"), std::string::npos) << failed.message;
+  EXPECT_FALSE(fs::exists(d + "/calibration.json"));
+  const CalibrateSummary again = calibrate(o);  // deterministic: the same failure
+  EXPECT_EQ(again.status, CampaignStatus::kRunFailed);
+
+  o.skip_failed_runs = true;
+  const CalibrateSummary s = calibrate(o);
+  ASSERT_EQ(s.status, CampaignStatus::kCompleted) << s.message;
+  EXPECT_NE(s.message.find(broken), std::string::npos) << s.message;
+  for (const auto& f : s.fit.files) EXPECT_EQ(f.path.find(broken), std::string::npos) << f.path;
+  const nlohmann::json prov = nlohmann::json::parse(s.calibration->provenance_json);
+  ASSERT_EQ(prov.at("campaign").at("runs_failed").size(), 1u);
+  EXPECT_EQ(prov.at("campaign").at("runs_failed")[0].at("label"), broken);
+  EXPECT_FALSE(prov.at("campaign").at("runs_failed")[0].at("message").get<std::string>().empty());
+  fs::remove_all(d);
+}
+
 TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
   // The fit capped at one reweighting cannot converge: the campaign throws,
   // writes no calibration, but its manifest keeps the time spent, and the

@@ -97,6 +97,13 @@ struct CalibrateOptions {
   /// N is taken from them (all the same); scene.pressure must be the pressure
   /// they were made at (it is the lateral stress of the runs).
   std::vector<std::string> from_packings;
+  /// Fit (and validate) without the runs that failed, once every other run is
+  /// done. A run fails by its physics (e.g. a packing that stops flowing in
+  /// a small cell) and the runs are deterministic, so the same command fails
+  /// the same way again; false (default): a failed run stops the campaign
+  /// before the fit. The failed runs are named in the calibration's provenance
+  /// (campaign.runs_failed) and in the summary's message.
+  bool skip_failed_runs = false;
   /// The processes the campaign is farmed over (see above); nullptr: this
   /// process alone. Not owned.
   farm::Group* group = nullptr;
