@@ -55,6 +55,41 @@ std::string uncertainty_note(const Inverter& inv) {
   return s;
 }
 
+// How many packings the calibration was fitted to, from the provenance `fit`
+// writes (between_packings); "" for calibrations without it (published rows,
+// older files). With one packing the parameters' sigma misses the spread
+// between packings, which for small polyhedral packings is several sigma
+// (docs/calibrate.md, "Spread between packings").
+std::string packings_note(const Calibration& c, int* packings) {
+  *packings = 0;
+  nlohmann::json prov;
+  try {
+    prov = nlohmann::json::parse(c.provenance_json);
+  } catch (const nlohmann::json::exception&) {
+    return "";
+  }
+  if (!prov.is_object() || !prov.contains("between_packings") || !prov["between_packings"].is_object()) return "";
+  const auto& bp = prov["between_packings"];
+  if (!bp.contains("packings") || !bp["packings"].is_number_integer()) return "";
+  *packings = bp["packings"].get<int>();
+  if (*packings == 1)
+    return "fitted to 1 packing: the calibration's sigma does not include the spread between packings, "
+           "which can be several sigma (docs/calibrate.md, \"Spread between packings\")";
+  if (*packings >= 2 && bp.contains("se") && bp["se"].is_object() && bp["se"].contains("n") &&
+      bp["se"]["n"].is_number()) {
+    char b[200];
+    std::snprintf(b, sizeof b, "fitted to %d packings; spread between them (jackknife se) of n %.3g", *packings,
+                  bp["se"]["n"].get<double>());
+    std::string r = b;
+    if (c.covariance) {
+      std::snprintf(b, sizeof b, " against sigma %.3g", std::sqrt((*c.covariance)(kIndexN, kIndexN)));
+      r += b;
+    }
+    return r;
+  }
+  return *packings >= 2 ? "fitted to " + std::to_string(*packings) + " packings" : "";
+}
+
 std::string default_sigma_note(const InverseOptions& o) {
   char buf[120];
   if (o.sigma_abs > 0)
@@ -118,6 +153,9 @@ std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
   j["calibration"] = {{"path", ctx.calibration_path},   {"shape", c.shape},
                       {"alpha_t", c.alpha_t},           {"published", c.published},
                       {"has_covariance", c.covariance.has_value()}};
+  int packings = 0;
+  if (const std::string pn = packings_note(c, &packings); !pn.empty())
+    j["calibration"]["packings"] = {{"count", packings}, {"note", pn}};
   j["measurements"] = ctx.measurements_source;
   j["options"] = {{"sigma_rel", o.sigma_rel},
                   {"sigma_abs", o.sigma_abs},
@@ -178,6 +216,8 @@ std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
   std::snprintf(line, sizeof line, "calibration  %s (shape %s, alpha_t %g%s)\n", ctx.calibration_path.c_str(),
                 c.shape.c_str(), c.alpha_t, c.published ? ", published values" : "");
   out += line;
+  int packings = 0;
+  if (const std::string pn = packings_note(c, &packings); !pn.empty()) out += "packings     " + pn + "\n";
   out += "measurements " + ctx.measurements_source + "\n";
   out += "uncertainty  " + uncertainty_note(inv) + "\n";
   out += "sigma        " + default_sigma_note(o) + " for moduli without their own sigma";

@@ -201,3 +201,38 @@ TEST(Cli, LabInputsAndTheirInconsistencies) {
     EXPECT_EQ(slurp(out), "previous\n") << args;
   }
 }
+
+TEST(Output, TableAndJsonSayHowManyPackingsTheCalibrationCameFrom) {
+  // `fit` records between_packings in the provenance (docs/calibrate.md,
+  // "Spread between packings"); a user inverting with a one-packing
+  // calibration is told that its sigma misses the spread between packings.
+  Calibration cal = test::dodecahedra_calibration();
+  Measurement m = test::exact_measurement(cal.params, 6, 0.2);
+  m.id = "x";
+  InversionContext ctx;
+  ctx.calibration_path = "cal.json";
+  ctx.measurements_source = "test";
+  auto table_of = [&](const Calibration& c) {
+    const Inverter inv(c, InverseOptions{});
+    return results_to_table(inv, ctx, inv.invert(std::vector<Measurement>{m}));
+  };
+  auto json_of = [&](const Calibration& c) {
+    const Inverter inv(c, InverseOptions{});
+    return nlohmann::json::parse(results_to_json(inv, ctx, inv.invert(std::vector<Measurement>{m})));
+  };
+  cal.provenance_json = "{}";
+  EXPECT_EQ(table_of(cal).find("packings"), std::string::npos);
+  EXPECT_FALSE(json_of(cal)["calibration"].contains("packings"));
+
+  cal.provenance_json = R"({"between_packings": {"packings": 1, "note": "one packing"}})";
+  const std::string one = table_of(cal);
+  EXPECT_NE(one.find("packings     fitted to 1 packing: the calibration's sigma does not include"), std::string::npos)
+      << one;
+  EXPECT_EQ(json_of(cal)["calibration"]["packings"]["count"], 1);
+
+  cal.provenance_json = R"({"between_packings": {"packings": 3, "method": "leave-one-packing-out jackknife",
+                            "se": {"n": 0.077, "m": 0.0096}}})";
+  const std::string three = table_of(cal);
+  EXPECT_NE(three.find("fitted to 3 packings; spread between them (jackknife se) of n 0.077"), std::string::npos)
+      << three;
+}
