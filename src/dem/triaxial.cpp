@@ -98,10 +98,6 @@ StressState stress_state(const Eigen::Matrix3d& s) {
   return {s.trace() / 3.0, (s(2, 2) - 0.5 * (s(0, 0) + s(1, 1))) / 3.0};
 }
 
-}  // namespace
-
-namespace {
-
 // What the stress and the cell were when the loading failed, for the run's
 // message. A frictional packing flows at sigma_zz / sigma_lateral of a few (the
 // peak q/p of the paper's Fig. 3 is 0.3-0.5, i.e. 2-4); far beyond that the
