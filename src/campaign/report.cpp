@@ -127,19 +127,8 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
     const ValidateSummary val = validate(r.calibration, common, ValidateOptions{});
     r.inversion = val.pre_peak;
     r.forward = val.pre_peak_error;
-    InversionStats& own = r.inversion_own_size;
-    for (std::size_t f = 0; f < val.files.size(); ++f) {
-      if (val.file_particles[f] < r.particles) continue;
-      const InversionStats& pf = val.pre_peak_by_file[f];
-      own.n_rows += pf.n_rows;
-      own.n_inverted += pf.n_inverted;
-      own.zc_covered += pf.zc_covered;
-      own.ac_covered += pf.ac_covered;
-    }
-    if (own.n_inverted > 0) {
-      own.zc_coverage = static_cast<double>(own.zc_covered) / static_cast<double>(own.n_inverted);
-      own.ac_coverage = static_cast<double>(own.ac_covered) / static_cast<double>(own.n_inverted);
-    }
+    r.inversion_own_size =
+        pre_peak_stats(val, [&](std::size_t f) { return val.file_particles[f] >= r.particles; });
   }
   std::stable_sort(sum.rows.begin(), sum.rows.end(),
                    [](const ReportRow& a, const ReportRow& b) { return fidelity(a) < fidelity(b); });

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -106,15 +107,15 @@ std::optional<long> recorded_min_particles(const nlohmann::json& prov) {
   return n;
 }
 
-// Over the pre- or post-peak rows, of one file or (file = npos) of all.
+// Over the pre- or post-peak rows of the files keep(file) accepts (all when empty).
 InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
-                               std::size_t file = std::string::npos) {
+                               const std::function<bool(std::size_t)>& keep = {}) {
   InversionStats st;
   Acc zc, ac;
   double chi = 0;
   std::size_t nchi = 0;
   for (const ValidateRow& r : rows) {
-    if (r.pre_peak != pre || (file != std::string::npos && r.file != file)) continue;
+    if (r.pre_peak != pre || (keep && !keep(r.file))) continue;
     ++st.n_rows;
     const InverseResult& inv = r.inversion;
     if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
@@ -287,7 +288,8 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   }
   S.pre_peak = inversion_stats(S.rows, true);
   S.post_peak = inversion_stats(S.rows, false);
-  for (std::size_t f = 0; f < S.files.size(); ++f) S.pre_peak_by_file.push_back(inversion_stats(S.rows, true, f));
+  for (std::size_t f = 0; f < S.files.size(); ++f)
+    S.pre_peak_by_file.push_back(inversion_stats(S.rows, true, [f](std::size_t g) { return g == f; }));
 
   // The calibration's error model (its model-error covariance or recorded
   // sigmas) is the scatter of its own packings about Eq. 29. Smaller packings
@@ -327,6 +329,10 @@ std::string csv_cell(const std::string& s) {
 }
 
 }  // namespace
+
+InversionStats pre_peak_stats(const ValidateSummary& s, const std::function<bool(std::size_t)>& keep) {
+  return inversion_stats(s.rows, true, keep);
+}
 
 std::string validate_rows_to_csv(const ValidateSummary& S) {
   std::ostringstream o;

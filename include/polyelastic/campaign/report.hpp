@@ -44,10 +44,10 @@ struct ReportRow {
   double moduli_rms_vs_reference = 0;
   /// validate() on the common trajectories (pre-peak rows).
   InversionStats inversion;
-  /// Coverage counts of the same inversion over the common trajectories from
-  /// packings at least as large as this campaign's: the rows its error model
-  /// is for (docs/validate.md, "Packing size"). Only the counts and coverages
-  /// are filled; n_inverted = 0 when no common trajectory is that large.
+  /// The same inversion over the common trajectories from packings at least
+  /// as large as this campaign's: the rows its error model is for
+  /// (docs/validate.md, "Packing size"); n_inverted = 0 when no common
+  /// trajectory is that large.
   InversionStats inversion_own_size;
   std::array<ErrorStats, kNumModuli> forward{};  ///< Eq. 29 against the measured moduli
 };

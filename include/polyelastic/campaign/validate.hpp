@@ -10,6 +10,7 @@
 // (Sect. 6.2). See docs/validate.md.
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -131,6 +132,10 @@ struct ValidateSummary {
 /// Eq. 23 of C11..C23, not an independent measurement (fit.hpp).
 ValidateSummary validate(const Calibration& calibration, const std::vector<Trajectory>& trajectories,
                          const ValidateOptions& options);
+
+/// The pre-peak inversion statistics of s over the files keep(file index)
+/// accepts, e.g. those from packings of at least some size (file_particles).
+InversionStats pre_peak_stats(const ValidateSummary& s, const std::function<bool(std::size_t)>& keep);
 
 /// The per-row table as CSV (columns documented in docs/formats.md, "Validation CSV").
 std::string validate_rows_to_csv(const ValidateSummary& s);
