@@ -44,7 +44,7 @@ struct CalibrateArgs {
   double pressure = 0, inertial_number = 0, max_strain = 0, alpha_t = -1, relax_max_time = 0;
   double polydispersity = -1, probe_relax_time = 0;
   std::string moduli = "linear";
-  bool all_rows = false, quiet = false, skip_failed = false;
+  bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
   double peak_tolerance = 0;
   std::string out;
   std::vector<std::string> from_packings;
@@ -73,6 +73,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.all_rows) s << " --all-rows";
   if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (a.skip_failed) s << " --skip-failed";
+  if (a.uniform_model_error) s << " --uniform-model-error";
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -149,6 +150,7 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.all_rows && a.peak_tolerance > 0) throw ConfigError("--peak-tolerance applies to the pre-peak rows, not with --all-rows");
   if (a.all_rows) o.fit.selection = RowSelection::All;
   o.fit.peak_tolerance = a.peak_tolerance;
+  o.fit.model_error_ac = !a.uniform_model_error;
   o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
   o.out_dir = a.out;
@@ -229,6 +231,7 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("  relative noise per modulus (estimated):");
   for (std::size_t j = 0; j < 6; ++j) std::printf("  %s %.2f %%", kModulusNames[j], 100 * f.sigma_rel[j]);
   std::printf("\n");
+  if (!a.uniform_model_error) print_model_error_growth(f, "  ");
   print_parameter_table(*s.calibration, s.fit);
   if (s.holdout_validation) {
     std::printf("\nHeld-out runs (validate):\n");
@@ -297,6 +300,7 @@ void add_calibrate(CLI::App& app) {
                   std::string(kPeakToleranceHelp) + " (the held-out validation uses the same rule)")
       ->check(CLI::Range(0.0, 0.4999))
       ->capture_default_str();
+  cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
                   "under mpirun/srun with R > 1 ranks: 1 per rank)")

@@ -32,6 +32,7 @@ struct FitArgs {
   double sigma_rel = 0;
   std::string moduli = "C11,C22,C12,C23,C44,C55";
   std::string model_error = "residuals";
+  bool uniform_model_error = false;
 };
 
 std::string command_line(const FitArgs& a) {
@@ -49,6 +50,7 @@ std::string command_line(const FitArgs& a) {
   if (a.sigma_rel > 0) s << " --sigma-rel " << a.sigma_rel;
   if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
   if (a.model_error != FitArgs{}.model_error) s << " --model-error " << a.model_error;
+  if (a.uniform_model_error) s << " --uniform-model-error";
   return s.str();
 }
 
@@ -85,6 +87,7 @@ void run_fit(const FitArgs& a) {
     }
   }
   o.model_error = model_error_method_from_string(a.model_error);
+  o.model_error_ac = !a.uniform_model_error;
   o.command_line = command_line(a);
   o.validate();
 
@@ -135,6 +138,7 @@ void run_fit(const FitArgs& a) {
         if (o.use_modulus[static_cast<std::size_t>(k)]) std::printf(" %+.2f", R(j, k) / std::sqrt(R(j, j) * R(k, k)));
       std::printf("\n");
     }
+    if (o.model_error_ac) print_model_error_growth(sum, "    ");
     for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {
       std::printf("    fold mu = %g, mean relative prediction error:", sum.lofo_frictions[f]);
       for (std::size_t j = 0; j < 6; ++j)
@@ -215,6 +219,7 @@ void add_fit(CLI::App& app) {
                   "includes the variation between frictions); none")
       ->check(CLI::IsMember({"none", "residuals", "lofo"}))
       ->capture_default_str();
+  cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--moduli", a->moduli,
                   "Comma-separated moduli to fit; only C44 may be left out, with --constraints")
       ->capture_default_str();

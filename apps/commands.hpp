@@ -25,6 +25,12 @@ inline constexpr const char* kPeakToleranceHelp =
     "largest value can be the 2nd or 3rd row; a tolerance of the noise, e.g. 0.02, puts the peak at "
     "the end of the plateau";
 
+/// --uniform-model-error of fit and calibrate (FitOptions::model_error_ac = false).
+inline constexpr const char* kUniformModelErrorHelp =
+    "One model-error covariance for every state. Default: its variance grows with the anisotropy as "
+    "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
+    "test (docs/calibrate.md, 'Model error')";
+
 /// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
 inline const char* pre_peak_rule(double peak_tolerance) {
   return peak_tolerance > 0

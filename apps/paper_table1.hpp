@@ -36,6 +36,16 @@ inline const Table1Row* table1_for(std::string shape) {
   return nullptr;
 }
 
+/// The growth of the model error with a_c (FitOptions::model_error_ac), for fit
+/// and calibrate; nothing when no model error was estimated or the growth was off.
+inline void print_model_error_growth(const FitSummary& s, const char* indent) {
+  if (!s.model_error) return;
+  std::printf("%smodel error grows with the anisotropy: variance x (1 + beta a_c^2), beta = %.4g", indent,
+              s.model_error->ac_beta);
+  if (std::isfinite(s.model_error_ac_beta_se)) std::printf(" +- %.2g", s.model_error_ac_beta_se);
+  std::printf(" (likelihood ratio against none %.3g, p = %.2g)\n", s.model_error_ac_lr, s.model_error_ac_p);
+}
+
 /// The parameter table of fit and calibrate: value, sigma, the spread between
 /// packings when known, and the Table 1 row as printed and in this gauge.
 inline void print_parameter_table(const Calibration& cal, const FitSummary& fit) {

@@ -268,7 +268,10 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   const Inverter inv(cal, io);
   S.calibration_propagated = inv.propagates_calibration();
   S.model_error_used = inv.uses_model_error();
-  if (S.model_error_used) S.model_error_method = cal.model_error->method;
+  if (S.model_error_used) {
+    S.model_error_method = cal.model_error->method;
+    S.model_error_ac_beta = cal.model_error->ac_beta;
+  }
   for (std::size_t k = 0; k < S.rows.size(); ++k) {
     ValidateRow& r = S.rows[k];
     const TrajectoryRow& tr = trajs[r.file].rows[r.row];
@@ -394,6 +397,10 @@ std::string validate_summary_table(const ValidateSummary& S) {
       std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.model_error_sd[j]);
       o << b;
     }
+    if (S.model_error_ac_beta > 0) {
+      std::snprintf(b, sizeof b, " at a_c = 0, variance x (1 + %.3g a_c^2)", S.model_error_ac_beta);
+      o << b;
+    }
     std::snprintf(b, sizeof b, ", correlated; measurement sigma_rel %.3g%%", 100 * S.sigma_rel[0]);
     o << b;
   } else {
@@ -465,7 +472,10 @@ std::string validate_summary_json(const ValidateSummary& S) {
   j["sigma_rel"] = sig;
   j["calibration_propagated"] = S.calibration_propagated;
   j["model_error_used"] = S.model_error_used;
-  if (S.model_error_used) j["model_error_method"] = S.model_error_method;
+  if (S.model_error_used) {
+    j["model_error_method"] = S.model_error_method;
+    j["model_error_ac_beta"] = S.model_error_ac_beta;
+  }
   json fw = json::object();
   for (std::size_t k = 0; k < kNumModuli; ++k)
     fw[kModulusNames[k]] = json{{"pre_peak", err(S.pre_peak_error[k])}, {"post_peak", err(S.post_peak_error[k])}};

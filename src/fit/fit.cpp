@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <limits>
 #include <map>
 #include <set>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include <nlohmann/json.hpp>
@@ -270,20 +272,104 @@ ParameterVector relative_gradient(const ModelParameters& mp, int j, double x, do
 }
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-// In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / sqrt((N - H_j)(N - H_k)).
-Mat6 residual_model_error(const FitData& data, const ModelParameters& mp, const std::array<double, 6>& lev) {
-  Mat6 S = Mat6::Zero();
-  const std::size_t N = data.rows();
-  for (std::size_t i = 0; i < N; ++i) {
-    Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+// Growth of the model error with the anisotropy (fit.hpp, "Model error"):
+// the relative misfit e_i of state i is taken as N(0, w_i R0), w_i = 1 + beta a_i^2.
+// For a given beta the maximum-likelihood R0 is sum_i e_i e_i^T / (w_i N), and
+// the profile log-likelihood is, up to a constant,
+//   l(beta) = -1/2 [ k sum_i ln w_i + N ln det R0(beta) ],
+// k the moduli used. beta = argmax over [0, kMaxAcBeta] (a grid in ln(1 + beta),
+// then golden section). beta = 0 is on the boundary of the parameter space, so
+// the likelihood-ratio statistic is a 50:50 mixture of 0 and chi^2_1 under
+// "one R for every state" (Self and Liang 1987): p = erfc(sqrt(LR / 2)) / 2.
+constexpr double kMaxAcBeta = 1e4;  // sd x 100 at a_c = 1: far beyond any measured growth
+
+struct AcScale {
+  double beta = 0, se = std::numeric_limits<double>::quiet_NaN(), lr = 0, p = 1;
+};
+
+AcScale fit_ac_scale(const std::vector<Vec6>& e, const std::vector<double>& a, const std::array<bool, 6>& use) {
+  std::vector<int> idx;
+  for (int j = 0; j < 6; ++j)
+    if (use[static_cast<std::size_t>(j)]) idx.push_back(j);
+  const int k = static_cast<int>(idx.size());
+  const double N = static_cast<double>(e.size());
+  AcScale out;
+  if (e.size() <= static_cast<std::size_t>(k) + 1) return out;
+  // -2 l(beta); +inf when R0 is not positive definite.
+  auto neg2l = [&](double beta) {
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(k, k);
+    double sum_lnw = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const double w = 1.0 + beta * a[i] * a[i];
+      sum_lnw += std::log(w);
+      Eigen::VectorXd v(k);
+      for (int q = 0; q < k; ++q) v[q] = e[i][idx[static_cast<std::size_t>(q)]];
+      S.noalias() += v * v.transpose() / w;
+    }
+    Eigen::LLT<Eigen::MatrixXd> llt(S / N);
+    if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+    const double logdet = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
+    return k * sum_lnw + N * logdet;
+  };
+  const double f0 = neg2l(0.0);
+  if (!std::isfinite(f0)) return out;
+  const int n_grid = 120;
+  const double u_max = std::log1p(kMaxAcBeta);
+  std::vector<double> f(n_grid + 1);
+  int best = 0;
+  for (int g = 0; g <= n_grid; ++g) {
+    f[static_cast<std::size_t>(g)] = g == 0 ? f0 : neg2l(std::expm1(u_max * g / n_grid));
+    if (f[static_cast<std::size_t>(g)] < f[static_cast<std::size_t>(best)]) best = g;
+  }
+  if (best == 0) return out;  // no growth: beta = 0, LR = 0
+  double lo = u_max * (best - 1) / n_grid, hi = u_max * std::min(best + 1, n_grid) / n_grid;
+  const double gr = 0.5 * (std::sqrt(5.0) - 1);
+  double c1 = hi - gr * (hi - lo), c2 = lo + gr * (hi - lo);
+  double f1 = neg2l(std::expm1(c1)), f2 = neg2l(std::expm1(c2));
+  for (int it = 0; it < 100 && hi - lo > 1e-10; ++it) {
+    if (f1 < f2) {
+      hi = c2; c2 = c1; f2 = f1; c1 = hi - gr * (hi - lo); f1 = neg2l(std::expm1(c1));
+    } else {
+      lo = c1; c1 = c2; f1 = f2; c2 = lo + gr * (hi - lo); f2 = neg2l(std::expm1(c2));
+    }
+  }
+  const double u = 0.5 * (lo + hi);
+  out.beta = std::expm1(u);
+  const double fb = neg2l(out.beta);
+  out.lr = std::max(0.0, f0 - fb);
+  out.p = 0.5 * std::erfc(std::sqrt(0.5 * out.lr));
+  // Standard error from the curvature of l in beta (observed information).
+  if (best < n_grid) {
+    const double h = 1e-3 * std::max(out.beta, 1e-3);
+    if (out.beta - h > 0) {
+      const double d2 = (neg2l(out.beta + h) - 2 * fb + neg2l(out.beta - h)) / (h * h);
+      if (d2 > 0) out.se = std::sqrt(2.0 / d2);
+    }
+  }
+  return out;
+}
+
+// The relative misfit (C_obs - C_model) / C_model of every used row, zero for moduli not used.
+std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters& mp) {
+  std::vector<Vec6> out(data.rows(), Vec6::Zero());
+  for (std::size_t i = 0; i < data.rows(); ++i)
     for (int j = 0; j < 6; ++j) {
       if (!data.use[j]) continue;
       const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
-      e[j] = (data.y[i][j] - mu) / mu;
+      out[i][j] = (data.y[i][j] - mu) / mu;
     }
-    S.noalias() += e * e.transpose();
-  }
+  return out;
+}
+
+// In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / w / sqrt((N - H_j)(N - H_k)),
+// w = 1 + beta a_c^2 the growth with the anisotropy (1 when beta = 0).
+Mat6 residual_model_error(const FitData& data, const std::vector<Vec6>& e, double beta,
+                          const std::array<double, 6>& lev) {
+  Mat6 S = Mat6::Zero();
+  const std::size_t N = data.rows();
+  for (std::size_t i = 0; i < N; ++i) S.noalias() += e[i] * e[i].transpose() / (1.0 + beta * data.a[i] * data.a[i]);
   Mat6 R = Mat6::Zero();
   for (int j = 0; j < 6; ++j)
     for (int k = 0; k < 6; ++k) {
@@ -441,7 +527,15 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     ModelErrorCovariance me;
     me.method = "training-residuals";
     me.n_rows = static_cast<int>(data.rows());
-    me.matrix = residual_model_error(data, mp, res.leverage);
+    const std::vector<Vec6> e = training_residuals(data, mp);
+    if (o.model_error_ac) {
+      const AcScale sc = fit_ac_scale(e, data.a, data.use);
+      me.ac_beta = sc.beta;
+      sum.model_error_ac_beta_se = sc.se;
+      sum.model_error_ac_lr = sc.lr;
+      sum.model_error_ac_p = sc.p;
+    }
+    me.matrix = residual_model_error(data, e, me.ac_beta, res.leverage);
     sum.model_error = me;
   } else if (o.model_error == ModelErrorMethod::LeaveOneFrictionOut) {
     std::vector<double> mus;
@@ -459,7 +553,10 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     fo.model_error = ModelErrorMethod::None;
     fo.packing_jackknife = false;
     fo.command_line.clear();
-    Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
+    // Per out-of-fold row: its relative error, a_c and parameter part G Sigma_fold G^T.
+    std::vector<Vec6> errs;
+    std::vector<double> acs;
+    std::vector<Mat6> parts;
     int n_pred = 0;
     for (double mu_out : frictions) {
       std::vector<Trajectory> train;
@@ -485,8 +582,9 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
             G.row(j) = relative_gradient(cf.params, j, r.phi_zc(), r.ac).transpose();
             mean[static_cast<std::size_t>(j)] += e[j];
           }
-          S.noalias() += e * e.transpose();
-          if (cf.covariance) Sp.noalias() += G * (*cf.covariance) * G.transpose();
+          errs.push_back(e);
+          acs.push_back(r.ac);
+          parts.push_back(cf.covariance ? Mat6(G * (*cf.covariance) * G.transpose()) : Mat6(Mat6::Zero()));
           ++n_fold;
         }
       }
@@ -499,6 +597,20 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     ModelErrorCovariance me;
     me.method = "leave-one-friction-out";
     me.n_rows = n_pred;
+    if (o.model_error_ac) {
+      // From the raw errors: the parameter part is small beside them and has the same a_c trend.
+      const AcScale sc = fit_ac_scale(errs, acs, data.use);
+      me.ac_beta = sc.beta;
+      sum.model_error_ac_beta_se = sc.se;
+      sum.model_error_ac_lr = sc.lr;
+      sum.model_error_ac_p = sc.p;
+    }
+    Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
+    for (std::size_t i = 0; i < errs.size(); ++i) {
+      const double wi = me.scale(acs[i]);
+      S.noalias() += errs[i] * errs[i].transpose() / wi;
+      Sp.noalias() += parts[i] / wi;
+    }
     const Mat6 raw = S / n_pred, corrected = (S - Sp) / n_pred;
     if (positive_semidefinite(corrected)) {
       me.matrix = 0.5 * (corrected + corrected.transpose());
@@ -613,6 +725,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     prov["loss_scale"] = o.loss_scale > 0 ? o.loss_scale : (o.loss == FitLoss::Huber ? 1.345 : 2.385);
   prov["model_error"] = to_string(o.model_error);
   if (!model_error_note.empty()) prov["model_error_detail"] = model_error_note;
+  if (sum.model_error) {
+    nlohmann::json ac;
+    ac["form"] = "covariance of a state (1 + ac_beta a_c^2) R";
+    ac["estimated"] = o.model_error_ac;
+    if (o.model_error_ac) {
+      ac["ac_beta"] = sum.model_error->ac_beta;
+      if (std::isfinite(sum.model_error_ac_beta_se)) ac["ac_beta_se"] = sum.model_error_ac_beta_se;
+      ac["likelihood_ratio"] = sum.model_error_ac_lr;
+      ac["p_value"] = sum.model_error_ac_p;
+    }
+    prov["model_error_ac"] = ac;
+  }
   if (!sum.lofo_frictions.empty()) {
     nlohmann::json folds = nlohmann::json::array();
     for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {

@@ -237,6 +237,9 @@ struct Problem {
   // model error) when R is there.
   bool has_R = false;
   Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Zero();
+  // R grows with the anisotropy of the state: (1 + ac_beta a^2) R6 at a_c = a
+  // (ModelErrorCovariance::ac_beta), evaluated at the current estimate.
+  double ac_beta = 0;
   Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxK, 6> T;
   std::array<double, kMaxK> sigma0{};
 };
@@ -532,7 +535,7 @@ MatK base_covariance(const Problem& P, const ModelParameters& mp, double x, doub
   Eigen::Matrix<double, 6, 1> f;
   const double h = scale_h(P, x);
   for (int j = 0; j < 6; ++j) f[j] = h * mp.modulus(static_cast<Modulus>(j), x, a);
-  const Eigen::Matrix<double, 6, 6> Ra = f.asDiagonal() * P.R6 * f.asDiagonal();
+  const Eigen::Matrix<double, 6, 6> Ra = (1.0 + P.ac_beta * a * a) * (f.asDiagonal() * P.R6 * f.asDiagonal());
   MatK B = P.T * Ra * P.T.transpose();
   for (int i = 0; i < P.k; ++i) B(i, i) += P.sigma[i] * P.sigma[i];
   return 0.5 * (B + B.transpose());
@@ -661,6 +664,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   P.has_R = use_model_error_;
   if (P.has_R) {
     P.R6 = cal_.model_error->matrix;
+    P.ac_beta = cal_.model_error->ac_beta;
     P.T.setZero(P.k, 6);
     for (int i = 0; i < P.k; ++i) {
       if (P.id[i] == Modulus::K) {
@@ -820,7 +824,8 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
           xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
           f6[j] = scale_h(P, F.x) * cal_.params.modulus(static_cast<Modulus>(j), F.x, P.fit_ac ? F.a : 0.0);
         }
-        const Eigen::Matrix<double, 6, 1> d = f6.cwiseProduct(model_error_sqrt_ * xi);
+        const double grow = std::sqrt(cal_.model_error->scale(P.fit_ac ? F.a : 0.0));
+        const Eigen::Matrix<double, 6, 1> d = grow * f6.cwiseProduct(model_error_sqrt_ * xi);
         for (int i = 0; i < P.k; ++i) Q.y[i] += P.T.row(i).dot(d);
       }
       // The model error stays in the refit's weights (it is data error, like

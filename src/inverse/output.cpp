@@ -49,7 +49,7 @@ std::string uncertainty_note(const Inverter& inv) {
     s += "; calibration covariance NOT propagated (asked)";
   if (inv.uses_model_error())
     s += "; model-error covariance of Eq. 29 (" + inv.calibration().model_error->method +
-         ", correlated across moduli) added";
+         ", correlated across moduli" + inv.calibration().model_error->growth_text() + ") added";
   else if (inv.calibration().model_error)
     s += "; model-error covariance NOT added (asked)";
   return s;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -212,11 +213,27 @@ void check_covariance(const Reader& rd, const CovMatrix& M) {
 }
 
 
-// "model_error": {"order": [C11 ...], "matrix": 6 x 6, "method": ..., "rows": N}.
+}  // namespace
+
+std::string ModelErrorCovariance::growth_text() const {
+  if (!(ac_beta > 0)) return "";
+  char b[96];
+  std::snprintf(b, sizeof b, ", variance x (1 + %.3g a_c^2)", ac_beta);
+  return b;
+}
+
+namespace {
+
+// "model_error": {"order": [C11 ...], "matrix": 6 x 6, "method": ..., "rows": N, "ac_beta": b}.
 ModelErrorCovariance parse_model_error(const Reader& rd, const json& v) {
-  if (!v.is_object()) rd.fail("model_error", "expected null or an object {order, matrix, method, rows}");
-  rd.only_keys(v, "model_error", {"order", "matrix", "method", "rows"});
+  if (!v.is_object()) rd.fail("model_error", "expected null or an object {order, matrix, method, rows, ac_beta}");
+  rd.only_keys(v, "model_error", {"order", "matrix", "method", "rows", "ac_beta"});
   ModelErrorCovariance me;
+  if (v.contains("ac_beta")) {
+    me.ac_beta = rd.as_number(v["ac_beta"], "model_error.ac_beta");
+    if (!(me.ac_beta >= 0))
+      rd.fail("model_error.ac_beta", "must be >= 0 (the variance factor 1 + ac_beta a_c^2 cannot fall below 1)");
+  }
   me.method = rd.string(v, "method", "model_error");
   if (me.method != "training-residuals" && me.method != "leave-one-friction-out")
     rd.fail("model_error.method", "'" + me.method + "' is not training-residuals or leave-one-friction-out");
@@ -437,6 +454,7 @@ std::string calibration_to_json(const Calibration& c) {
     me["matrix"] = mat;
     me["method"] = c.model_error->method;
     me["rows"] = c.model_error->n_rows;
+    me["ac_beta"] = c.model_error->ac_beta;
     j["model_error"] = me;
   }
   json f;

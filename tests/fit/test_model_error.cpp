@@ -32,7 +32,8 @@ Mat6 known_model_error() {
 // Noiseless synthetic paths, then C_j *= 1 + (L xi)_j per row (R = L L^T);
 // `tilt` scales the a_c dependence per friction: C_j *= 1 + tilt (mu - 0.3) s_j a_c / (r_j + s_j a_c)
 // is a friction-dependent s_ij, the between-friction variation Eq. 29 does not have.
-std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, double tilt = 0) {
+// `beta`: the scatter of a row grows with its anisotropy, covariance (1 + beta a_c^2) R.
+std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, double tilt = 0, double beta = 0) {
   const ModelParameters p = synthetic::consistent_dodecahedra();
   std::array<double, 6> zero{};
   auto trajs = synthetic::make_campaign(p, synthetic::campaign_paths(n_pre, 0, 0.0), zero, seed);
@@ -43,7 +44,7 @@ std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, d
     for (auto& r : t.rows) {
       Eigen::Matrix<double, 6, 1> xi;
       for (int j = 0; j < 6; ++j) xi[j] = rng.gauss();
-      const Eigen::Matrix<double, 6, 1> e = L * xi;
+      const Eigen::Matrix<double, 6, 1> e = std::sqrt(1 + beta * r.ac * r.ac) * (L * xi);
       double* c[6] = {&r.C11, &r.C22, &r.C12, &r.C23, &r.C44, &r.C55};
       const auto rr = p.r.as_array(), ss = p.s.as_array();
       for (int j = 0; j < 6; ++j) {
@@ -86,6 +87,7 @@ TEST(FitModelError, RecoversKnownCorrelatedResidualCovariance) {
 // correction is large (20 rows, 13 free parameters).
 TEST(FitModelError, DiagonalIsTheDofCorrectedSigma) {
   FitOptions o;
+  o.model_error_ac = false;  // with the growth, R is the covariance at a_c = 0, below the average sigma^2
   FitSummary s;
   const Calibration c = fit_calibration(campaign(known_model_error(), 5, 99), o, &s);
   ASSERT_TRUE(c.model_error.has_value());
@@ -147,4 +149,32 @@ TEST(FitModelError, RoundTripsThroughTheCalibrationFile) {
   const Calibration n = fit_calibration(campaign(known_model_error(), 20, 5), o);
   EXPECT_FALSE(n.model_error.has_value());
   EXPECT_EQ(calibration_to_json(n).find("model_error\": {"), std::string::npos);
+}
+
+// The growth of the scatter with a_c, (1 + beta a_c^2) R: recovered by maximum
+// likelihood within its standard error, and R with it; on data without growth
+// the likelihood-ratio test does not see any.
+TEST(FitModelError, GrowthWithAnisotropyIsRecoveredAndNotInventedWithoutIt) {
+  const Mat6 R = known_model_error();
+  const double beta = 20;
+  FitSummary s;
+  const Calibration c = fit_calibration(campaign(R, 100, 4242, 0, beta), FitOptions{}, &s);
+  ASSERT_TRUE(c.model_error.has_value());
+  std::printf("growth: beta %.2f +- %.2f (true %.0f), likelihood ratio %.1f, p %.2g\n", c.model_error->ac_beta,
+              s.model_error_ac_beta_se, beta, s.model_error_ac_lr, s.model_error_ac_p);
+  ASSERT_TRUE(std::isfinite(s.model_error_ac_beta_se));
+  EXPECT_NEAR(c.model_error->ac_beta, beta, 4 * s.model_error_ac_beta_se);
+  EXPECT_LT(s.model_error_ac_p, 1e-6);
+  for (int j = 0; j < 6; ++j)  // 400 rows: variance estimate to 7 % (1 sd), plus beta's own error
+    EXPECT_NEAR(c.model_error->matrix(j, j) / R(j, j), 1.0, 4 * std::sqrt(2.0 / 400) + 0.1) << kModulusNames[j];
+
+  FitSummary s0;
+  const Calibration c0 = fit_calibration(campaign(R, 100, 4242), FitOptions{}, &s0);
+  std::printf("no growth: beta %.3f, likelihood ratio %.2f, p %.2g\n", c0.model_error->ac_beta, s0.model_error_ac_lr,
+              s0.model_error_ac_p);
+  EXPECT_GT(s0.model_error_ac_p, 1e-3);  // a false alarm at this level has probability 1e-3
+
+  FitOptions off;
+  off.model_error_ac = false;
+  EXPECT_EQ(fit_calibration(campaign(R, 100, 4242, 0, beta), off).model_error->ac_beta, 0.0);
 }

@@ -38,16 +38,19 @@ Mat6 correlated_model_error(double scale) {
 struct Coverage {
   int n = 0, zc = 0, ac = 0, failed = 0;
   double chi2 = 0;
+  int n_hi = 0, zc_hi = 0;  // the states with a_c >= 0.2
 };
 
 bool covers(const Estimate& e, double truth) { return e.available && e.lower <= truth && truth <= e.upper; }
 
 // States drawn as in the round-trip test; moduli C_j = f_j (1 + (L xi)_j), R = L L^T.
+// beta_true: the draws' covariance is (1 + beta_true a^2) R_true at a_c = a;
+// beta_used: the calibration's ac_beta.
 Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_used, int N, unsigned long seed,
-             int mc_samples = 0) {
+             int mc_samples = 0, double beta_true = 0, double beta_used = 0) {
   Calibration cal = truth_cal;
   cal.published = false;
-  cal.model_error = ModelErrorCovariance{R_used, "training-residuals", 1000};
+  cal.model_error = ModelErrorCovariance{R_used, "training-residuals", 1000, beta_used};
   InverseOptions opt;
   opt.monte_carlo_samples = mc_samples;
   const Inverter inv(cal, opt);
@@ -62,7 +65,7 @@ Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_use
     const double phi = gsl_ran_flat(rng.get(), 0.55, 0.65);
     Eigen::Matrix<double, 6, 1> xi;
     for (int j = 0; j < 6; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
-    const Eigen::Matrix<double, 6, 1> e = L * xi;
+    const Eigen::Matrix<double, 6, 1> e = std::sqrt(1 + beta_true * a * a) * (L * xi);
     Measurement m;
     m.id = "t" + std::to_string(t);
     m.phi = phi;
@@ -78,6 +81,10 @@ Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_use
     ++c.n;
     c.zc += covers(r.zc, x / phi);
     c.ac += covers(r.ac, a);
+    if (a >= 0.2) {
+      ++c.n_hi;
+      c.zc_hi += covers(r.zc, x / phi);
+    }
     c.chi2 += r.chi2;
   }
   return c;
@@ -134,6 +141,53 @@ TEST(ModelError, MonteCarloDrawsTheModelError) {
   // 300 states: sd of a 95 % coverage 1.26 %; +-4 sd.
   EXPECT_NEAR(double(mc.zc) / mc.n, 0.95, 0.05);
   EXPECT_NEAR(double(mc.ac) / mc.n, 0.95, 0.05);
+}
+
+// A model error that grows with the anisotropy, (1 + beta a_c^2) R
+// (ModelErrorCovariance::ac_beta): with the growth the intervals cover at the
+// nominal rate at small and at large a_c; one R of the same average size
+// (the mean of 1 + beta a^2 over a in [0, 0.4]) covers too much at small a_c
+// and too little at large a_c, with the total close to 95 %.
+TEST(ModelError, GrowthWithAnisotropyCoversAtSmallAndLargeAc) {
+  const Calibration cal = test::dodecahedra_calibration();
+  const double beta = 25;  // sd x 2.2 at a_c = 0.4; measured: 7-35 (docs/calibrate.md)
+  const Mat6 R = correlated_model_error(0.3);
+  const double mean_w = 1 + beta * 0.16 / 3;  // E[1 + beta a^2], a uniform on [0, 0.4]
+  const int N = 2000;
+  const Coverage grow = run(cal, R, R, N, 515, 0, beta, beta);
+  const Coverage flat = run(cal, R, mean_w * R, N, 515, 0, beta, 0);  // same states and draws
+  ASSERT_EQ(grow.failed, 0);
+  ASSERT_EQ(flat.failed, 0);
+  const int n_lo = grow.n - grow.n_hi;
+  const double g_lo = double(grow.zc - grow.zc_hi) / n_lo, g_hi = double(grow.zc_hi) / grow.n_hi;
+  const double f_lo = double(flat.zc - flat.zc_hi) / n_lo, f_hi = double(flat.zc_hi) / flat.n_hi;
+  std::printf("Z_c coverage, a_c < 0.2 (%d states) / a_c >= 0.2 (%d): with the growth %.3f / %.3f, "
+              "one R %.3f / %.3f\n", n_lo, grow.n_hi, g_lo, g_hi, f_lo, f_hi);
+  // ~1000 states per half: binomial sd 0.69 %; +-4 sd.
+  EXPECT_NEAR(g_lo, 0.95, 0.028);
+  EXPECT_NEAR(g_hi, 0.95, 0.028);
+  EXPECT_GT(f_lo, 0.95 + 4 * 0.0069);
+  EXPECT_LT(f_hi, 0.95 - 4 * 0.0069);
+}
+
+// Exact data, model error only: the covariance of the estimate is that of the
+// data, so the sigmas scale by exactly sqrt(1 + beta a_c^2).
+TEST(ModelError, GrowthScalesTheSigmasBySqrtOfItsFactor) {
+  Calibration cal = test::dodecahedra_calibration();
+  cal.covariance.reset();
+  cal.model_error = ModelErrorCovariance{correlated_model_error(1.0), "training-residuals", 100};
+  Calibration grown = cal;
+  grown.model_error->ac_beta = 30;
+  const Inverter flat(cal, InverseOptions{}), grow(grown, InverseOptions{});
+  Measurement m = test::exact_measurement(cal.params, 6.0, 0.35);
+  for (int j = 0; j < 6; ++j) m.sigma[static_cast<std::size_t>(j)] = 0.0;
+  const InverseResult a = flat.invert(m), b = grow.invert(m);
+  ASSERT_EQ(a.status, InverseStatus::kConverged) << a.message;
+  ASSERT_EQ(b.status, InverseStatus::kConverged) << b.message;
+  const double f = std::sqrt(1 + 30 * 0.35 * 0.35);
+  EXPECT_NEAR(b.ac.value, 0.35, 1e-9);
+  EXPECT_NEAR(b.phi_zc.sigma / a.phi_zc.sigma, f, 1e-6 * f);
+  EXPECT_NEAR(b.ac.sigma / a.ac.sigma, f, 1e-6 * f);
 }
 
 // Zero measurement sigma needs the model error: without it the row is refused.

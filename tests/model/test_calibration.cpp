@@ -477,3 +477,29 @@ TEST(Calibration, WriteRefusesNonFiniteValuesAndLeavesNoFile) {
   c.provenance_json = "[1]";
   EXPECT_THROW((void)calibration_to_json(c), ConfigError);
 }
+
+// The growth of the model error with a_c (ModelErrorCovariance::ac_beta):
+// written and read back exactly, 0 for files without the key, refused below 0.
+TEST(Calibration, ModelErrorGrowthRoundTripsAndIsChecked) {
+  Calibration c = full_calibration();
+  ModelErrorCovariance me;
+  me.matrix = Eigen::Matrix<double, 6, 6>(Eigen::Matrix<double, 6, 1>::Constant(0.01).asDiagonal());
+  me.n_rows = 50;
+  me.ac_beta = 12.345678901234567;
+  c.model_error = me;
+  const Calibration b = parse_calibration(calibration_to_json(c), "cal.json");
+  ASSERT_TRUE(b.model_error.has_value());
+  EXPECT_EQ(b.model_error->ac_beta, me.ac_beta);
+  EXPECT_DOUBLE_EQ(b.model_error->scale(0.5), 1 + me.ac_beta * 0.25);
+  EXPECT_NE(b.model_error->growth_text().find("a_c^2"), std::string::npos);
+
+  json j = json::parse(calibration_to_json(c));
+  j["model_error"].erase("ac_beta");  // files written before the key existed
+  const Calibration old = parse_calibration(j.dump(), "cal.json");
+  EXPECT_EQ(old.model_error->ac_beta, 0.0);
+  EXPECT_EQ(old.model_error->growth_text(), "");
+  j["model_error"]["ac_beta"] = -1.0;
+  expect_input_error(j, "key 'model_error.ac_beta': must be >= 0");
+  j["model_error"]["ac_beta"] = "big";
+  expect_input_error(j, "model_error.ac_beta");
+}

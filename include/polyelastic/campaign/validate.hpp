@@ -107,7 +107,8 @@ struct ValidateSummary {
   bool calibration_propagated = false;  ///< calibration covariance entered the intervals
   bool model_error_used = false;        ///< the calibration's model-error covariance entered V
   std::string model_error_method;       ///< its method, when used
-  std::array<double, kNumTIModuli> model_error_sd{};  ///< sqrt of its diagonal (relative)
+  std::array<double, kNumTIModuli> model_error_sd{};  ///< sqrt of its diagonal (relative), at a_c = 0
+  double model_error_ac_beta = 0;       ///< its growth with a_c: variance x (1 + beta a_c^2)
   double confidence = 0.95;
   /// Per modulus (kModulusNames order, K last): forward errors.
   std::array<ErrorStats, kNumModuli> pre_peak_error{}, post_peak_error{};

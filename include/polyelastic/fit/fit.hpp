@@ -48,8 +48,16 @@
 // inverting a state of a friction outside the fit. The fold fit's parameter
 // uncertainty G Sigma_fold G^T (G the relative gradients) is subtracted from
 // each row's e e^T, as its counterpart of the leverage correction.
+// The misfit grows with the fabric anisotropy of the state (the fabric beyond
+// a_c that Eq. 29 does not see grows with it): with model_error_ac both
+// estimates take e_i ~ N(0, (1 + beta a_i^2) R), beta >= 0 by maximum of the
+// profile likelihood, R the sums above with each row divided by its factor.
+// Measured on N = 150 dodecahedra (3 packings, 248 pre-peak rows): the RMS
+// relative misfit is 6 % at a_c < 0.15 and 14 % at a_c > 0.3; one R for all
+// states gave intervals of Z_c twice too wide at mu = 0.1 and too narrow at 0.4.
 #include <array>
 #include <cstddef>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -116,6 +124,10 @@ struct FitOptions {
   std::optional<double> alpha_t;
   /// Model-error covariance carried in the calibration (see "Model error" above).
   ModelErrorMethod model_error = ModelErrorMethod::TrainingResiduals;
+  /// Let the model-error covariance grow with the anisotropy of the state,
+  /// (1 + beta a_c^2) R (ModelErrorCovariance::ac_beta), beta >= 0 by maximum
+  /// likelihood (see "Model error" above); false = one R for every state.
+  bool model_error_ac = true;
   /// With trajectories from two or more packings (their "source" snapshot, or
   /// else their "seed"), refit once without each packing and report the
   /// jackknife standard error of every parameter (FitSummary::packing_se).
@@ -179,6 +191,14 @@ struct FitSummary {
   /// The model-error covariance written to the calibration (relative, C11..C55),
   /// when estimated; for leave-one-friction-out also the folds' frictions.
   std::optional<ModelErrorCovariance> model_error;
+  /// Growth of the model error with a_c (FitOptions::model_error_ac): the
+  /// estimate of beta is model_error->ac_beta; here its standard error (from
+  /// the curvature of the profile log-likelihood; NaN when beta is on its
+  /// bound 0) and the likelihood-ratio statistic 2 (l(beta) - l(0)) against
+  /// one R for every state, with its chi^2_1 p-value.
+  double model_error_ac_beta_se = std::numeric_limits<double>::quiet_NaN();
+  double model_error_ac_lr = 0;
+  double model_error_ac_p = 1;
   std::vector<double> lofo_frictions;
   /// Leave-one-friction-out: mean relative prediction error per fold and modulus
   /// (the between-friction bias), in the order of lofo_frictions.

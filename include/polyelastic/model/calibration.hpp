@@ -40,6 +40,17 @@ struct ModelErrorCovariance {
   /// (out-of-sample predictions of each friction from the others).
   std::string method = "training-residuals";
   int n_rows = 0;  ///< states it was estimated from (0 = unknown)
+  /// The misfit grows with the fabric anisotropy: the covariance of a state
+  /// with anisotropy a_c is (1 + ac_beta a_c^2) matrix (key "ac_beta"; 0 =
+  /// the same for every state, and the value of files without the key). The
+  /// fit estimates ac_beta by maximum likelihood (docs/calibrate.md, "Model
+  /// error"); N = 150 dodecahedra: the relative misfit is 6 % at a_c < 0.15
+  /// and 14 % at a_c > 0.3.
+  double ac_beta = 0;
+  /// Variance factor of a state with anisotropy ac.
+  double scale(double ac) const { return 1.0 + ac_beta * ac * ac; }
+  /// ", variance x (1 + <beta> a_c^2)" for output lines; "" when ac_beta = 0.
+  std::string growth_text() const;
 };
 
 struct Calibration {
