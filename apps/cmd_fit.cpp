@@ -139,10 +139,13 @@ void run_fit(const FitArgs& a) {
       std::printf("\n");
     }
     if (o.model_error_ac) print_model_error_growth(sum, "    ");
-    for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {
-      std::printf("    fold mu = %g, mean relative prediction error:", sum.lofo_frictions[f]);
+    for (std::size_t f = 0; f < sum.fold_mean_error.size(); ++f) {
+      if (!sum.lofo_frictions.empty())
+        std::printf("    fold mu = %g, mean relative prediction error:", sum.lofo_frictions[f]);
+      else
+        std::printf("    fold %s, mean relative prediction error:", sum.lopo_packings[f].c_str());
       for (std::size_t j = 0; j < 6; ++j)
-        if (o.use_modulus[j]) std::printf(" %s %+.2f %%", kModulusNames[j], 100 * sum.lofo_mean_error[f][j]);
+        if (o.use_modulus[j]) std::printf(" %s %+.2f %%", kModulusNames[j], 100 * sum.fold_mean_error[f][j]);
       std::printf("\n");
     }
   }
@@ -216,8 +219,10 @@ void add_fit(CLI::App& app) {
                   "Model-error covariance carried in the calibration (the correlated 6 x 6 misfit of Eq. 29 "
                   "that invert/validate add to the data covariance): residuals = from the fit's residuals, "
                   "dof-corrected; lofo = from leave-one-friction-out predictions (needs >= 3 frictions; "
-                  "includes the variation between frictions); none")
-      ->check(CLI::IsMember({"none", "residuals", "lofo"}))
+                  "includes the variation between frictions); lopo = from leave-one-packing-out predictions "
+                  "(needs >= 2 packings; the error for a NEW packing of the calibration's size, its finite-size "
+                  "offset included); none")
+      ->check(CLI::IsMember({"none", "residuals", "lofo", "lopo"}))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--moduli", a->moduli,

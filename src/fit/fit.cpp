@@ -43,6 +43,7 @@ const char* to_string(ModelErrorMethod m) {
     case ModelErrorMethod::None: return "none";
     case ModelErrorMethod::TrainingResiduals: return "residuals";
     case ModelErrorMethod::LeaveOneFrictionOut: return "lofo";
+    case ModelErrorMethod::LeaveOnePackingOut: return "lopo";
   }
   return "none";
 }
@@ -51,7 +52,8 @@ ModelErrorMethod model_error_method_from_string(const std::string& s) {
   if (s == "none") return ModelErrorMethod::None;
   if (s == "residuals") return ModelErrorMethod::TrainingResiduals;
   if (s == "lofo") return ModelErrorMethod::LeaveOneFrictionOut;
-  throw ConfigError("unknown model-error method '" + s + "' (expected none, residuals or lofo)");
+  if (s == "lopo") return ModelErrorMethod::LeaveOnePackingOut;
+  throw ConfigError("unknown model-error method '" + s + "' (expected none, residuals, lofo or lopo)");
 }
 
 FitMethod fit_method_from_string(const std::string& s) {
@@ -537,18 +539,37 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     }
     me.matrix = residual_model_error(data, e, me.ac_beta, res.leverage);
     sum.model_error = me;
-  } else if (o.model_error == ModelErrorMethod::LeaveOneFrictionOut) {
-    std::vector<double> mus;
-    for (const auto& t : trajectories) {
-      const auto mu = t.meta_number("mu");
-      if (!mu)
-        throw InputError(t.path, 0, "leave-one-friction-out needs the friction of every trajectory ('mu' metadata)");
-      mus.push_back(*mu);
+  } else if (o.model_error == ModelErrorMethod::LeaveOneFrictionOut ||
+             o.model_error == ModelErrorMethod::LeaveOnePackingOut) {
+    // Folds: one friction (lofo) or one packing (lopo) left out at a time.
+    const bool by_friction = o.model_error == ModelErrorMethod::LeaveOneFrictionOut;
+    const char* what = by_friction ? "leave-one-friction-out" : "leave-one-packing-out";
+    std::vector<std::string> fold_of(trajectories.size());
+    std::vector<double> mus(trajectories.size(), 0.0);
+    std::vector<std::string> folds;  // in first-seen order
+    for (std::size_t f = 0; f < trajectories.size(); ++f) {
+      const Trajectory& t = trajectories[f];
+      if (by_friction) {
+        const auto mu = t.meta_number("mu");
+        if (!mu)
+          throw InputError(t.path, 0, "leave-one-friction-out needs the friction of every trajectory ('mu' metadata)");
+        mus[f] = *mu;
+        fold_of[f] = std::to_string(*mu);
+      } else {
+        fold_of[f] = packing_key(t);
+        if (fold_of[f].empty())
+          throw InputError(t.path, 0, "leave-one-packing-out needs the packing of every trajectory "
+                                      "('source' or 'seed' metadata)");
+      }
+      if (std::find(folds.begin(), folds.end(), fold_of[f]) == folds.end()) folds.push_back(fold_of[f]);
     }
-    if (frictions.size() < 3)
+    if (by_friction && frictions.size() < 3)
       throw InputError(trajectories.front().path, 0,
                        "leave-one-friction-out needs at least 3 frictions in the fit (found " +
                            std::to_string(frictions.size()) + "): each fold must still span the model");
+    if (!by_friction && folds.size() < 2)
+      throw InputError(trajectories.front().path, 0,
+                       "leave-one-packing-out needs trajectories of at least 2 packings (found 1)");
     FitOptions fo = o;
     fo.model_error = ModelErrorMethod::None;
     fo.packing_jackknife = false;
@@ -558,13 +579,25 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     std::vector<double> acs;
     std::vector<Mat6> parts;
     int n_pred = 0;
-    for (double mu_out : frictions) {
+    for (const std::string& fold : folds) {
       std::vector<Trajectory> train;
       std::vector<const Trajectory*> test;
-      for (std::size_t f = 0; f < trajectories.size(); ++f)
-        (std::abs(mus[f] - mu_out) <= 1e-12 * std::max(1.0, mu_out) ? test.push_back(&trajectories[f])
-                                                                    : train.push_back(trajectories[f]));
-      const Calibration cf = fit_calibration(train, fo);
+      double mu_out = 0;
+      for (std::size_t f = 0; f < trajectories.size(); ++f) {
+        if (fold_of[f] == fold) {
+          test.push_back(&trajectories[f]);
+          mu_out = mus[f];
+        } else {
+          train.push_back(trajectories[f]);
+        }
+      }
+      Calibration cf;
+      try {
+        cf = fit_calibration(train, fo);
+      } catch (const Error& e) {
+        throw NumericalError(std::string(what) + ": the fit without " + (by_friction ? "friction " : "packing ") +
+                             fold + " failed (" + e.what() + ")");
+      }
       std::array<double, 6> mean{};
       int n_fold = 0;
       for (const Trajectory* t : test) {
@@ -589,13 +622,16 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
         }
       }
       for (auto& v : mean) v /= std::max(n_fold, 1);
-      sum.lofo_frictions.push_back(mu_out);
-      sum.lofo_mean_error.push_back(mean);
+      if (by_friction)
+        sum.lofo_frictions.push_back(mu_out);
+      else
+        sum.lopo_packings.push_back(fold);
+      sum.fold_mean_error.push_back(mean);
       n_pred += n_fold;
     }
-    if (n_pred < 7) throw InputError(trajectories.front().path, 0, "too few rows for leave-one-friction-out");
+    if (n_pred < 7) throw InputError(trajectories.front().path, 0, std::string("too few rows for ") + what);
     ModelErrorCovariance me;
-    me.method = "leave-one-friction-out";
+    me.method = what;
     me.n_rows = n_pred;
     if (o.model_error_ac) {
       // From the raw errors: the parameter part is small beside them and has the same a_c trend.
@@ -737,15 +773,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     }
     prov["model_error_ac"] = ac;
   }
-  if (!sum.lofo_frictions.empty()) {
+  if (!sum.fold_mean_error.empty()) {
     nlohmann::json folds = nlohmann::json::array();
-    for (std::size_t f = 0; f < sum.lofo_frictions.size(); ++f) {
+    for (std::size_t f = 0; f < sum.fold_mean_error.size(); ++f) {
       nlohmann::json me;
       for (std::size_t j = 0; j < 6; ++j)
-        if (data.use[j]) me[kModulusNames[j]] = sum.lofo_mean_error[f][j];
-      folds.push_back({{"mu", sum.lofo_frictions[f]}, {"mean_relative_error", me}});
+        if (data.use[j]) me[kModulusNames[j]] = sum.fold_mean_error[f][j];
+      if (!sum.lofo_frictions.empty())
+        folds.push_back({{"mu", sum.lofo_frictions[f]}, {"mean_relative_error", me}});
+      else
+        folds.push_back({{"packing", sum.lopo_packings[f]}, {"mean_relative_error", me}});
     }
-    prov["lofo_folds"] = folds;
+    prov[sum.lofo_frictions.empty() ? "lopo_folds" : "lofo_folds"] = folds;
   }
   nlohmann::json bp;
   bp["packings"] = sum.n_packings;

@@ -235,8 +235,10 @@ ModelErrorCovariance parse_model_error(const Reader& rd, const json& v) {
       rd.fail("model_error.ac_beta", "must be >= 0 (the variance factor 1 + ac_beta a_c^2 cannot fall below 1)");
   }
   me.method = rd.string(v, "method", "model_error");
-  if (me.method != "training-residuals" && me.method != "leave-one-friction-out")
-    rd.fail("model_error.method", "'" + me.method + "' is not training-residuals or leave-one-friction-out");
+  if (me.method != "training-residuals" && me.method != "leave-one-friction-out" &&
+      me.method != "leave-one-packing-out")
+    rd.fail("model_error.method", "'" + me.method +
+                                      "' is not training-residuals, leave-one-friction-out or leave-one-packing-out");
   if (v.contains("rows")) me.n_rows = rd.count_or_null(v, "rows", "model_error");
   const json& order = rd.member(v, "order", "model_error");
   if (!order.is_array() || order.size() != kNumTIModuli)

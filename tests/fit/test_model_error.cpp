@@ -127,7 +127,7 @@ TEST(FitModelError, LeaveOneFrictionOutSeesBetweenFrictionVariation) {
               std::sqrt(ci.model_error->matrix(c11, c11)), std::sqrt(cl.model_error->matrix(c11, c11)),
               std::sqrt(R(c11, c11)));
   EXPECT_GT(cl.model_error->matrix(c11, c11), 1.2 * ci.model_error->matrix(c11, c11));
-  EXPECT_LT(st.lofo_mean_error.front()[c11] * st.lofo_mean_error.back()[c11], 0.0);
+  EXPECT_LT(st.fold_mean_error.front()[c11] * st.fold_mean_error.back()[c11], 0.0);
 }
 
 TEST(FitModelError, LeaveOneFrictionOutNeedsThreeFrictions) {
@@ -177,4 +177,56 @@ TEST(FitModelError, GrowthWithAnisotropyIsRecoveredAndNotInventedWithoutIt) {
   FitOptions off;
   off.model_error_ac = false;
   EXPECT_EQ(fit_calibration(campaign(R, 100, 4242, 0, beta), off).model_error->ac_beta, 0.0);
+}
+
+// Leave-one-packing-out on K synthetic packings, each with its own relative
+// offset delta_kj of every modulus (common to all its rows; the finite-size
+// deviation of a packing) on top of a small row scatter. The pooled fit
+// absorbs the mean offset (r_j, s_j scale freely), so its residuals carry
+// (delta_k - mean delta) and a state of a packing left out carries
+// delta_k - mean_{-k} delta = K/(K - 1) (delta_k - mean delta): the ratio of
+// the two estimates is K^2/(K - 1)^2 up to the row scatter, the fold fits'
+// parameter part and the leverage correction.
+TEST(FitModelError, LeaveOnePackingOutSeesTheOffsetOfANewPacking) {
+  const int K = 4;
+  const double tau = 0.05;
+  const ModelParameters p = synthetic::consistent_dodecahedra();
+  std::array<double, 6> noise;
+  noise.fill(0.002);
+  std::vector<Trajectory> trajs;
+  synthetic::Rng rng(2027);
+  for (int k = 1; k <= K; ++k) {
+    auto pk = synthetic::make_campaign(p, synthetic::campaign_paths(40, 0, 0.0), noise, static_cast<std::uint64_t>(k));
+    std::array<double, 6> delta;
+    for (auto& d : delta) d = tau * rng.gauss();
+    for (auto& t : pk) {
+      t.path += "-packing" + std::to_string(k);
+      for (auto& r : t.rows) {
+        double* c[6] = {&r.C11, &r.C22, &r.C12, &r.C23, &r.C44, &r.C55};
+        for (int j = 0; j < 6; ++j) *c[j] *= 1 + delta[static_cast<std::size_t>(j)];
+        r.K = (r.C11 + 2 * r.C22 + 4 * r.C12 + 2 * r.C23) / 9;
+      }
+      trajs.push_back(t);
+    }
+  }
+  FitOptions res, lopo;
+  res.model_error_ac = lopo.model_error_ac = false;
+  lopo.model_error = ModelErrorMethod::LeaveOnePackingOut;
+  FitSummary s;
+  const Calibration cr = fit_calibration(trajs, res), cl = fit_calibration(trajs, lopo, &s);
+  ASSERT_TRUE(cl.model_error.has_value());
+  EXPECT_EQ(cl.model_error->method, "leave-one-packing-out");
+  ASSERT_EQ(s.lopo_packings.size(), static_cast<std::size_t>(K));
+  EXPECT_EQ(s.lopo_packings.front(), "seed:1");
+  const double expected = double(K * K) / ((K - 1) * (K - 1));
+  for (int j = 0; j < 6; ++j) {
+    const double ratio = cl.model_error->matrix(j, j) / cr.model_error->matrix(j, j);
+    std::printf("%s: sd residuals %.4f, leave-one-packing-out %.4f, ratio of variances %.3f (K^2/(K-1)^2 = %.3f)\n",
+                kModulusNames[j], std::sqrt(cr.model_error->matrix(j, j)), std::sqrt(cl.model_error->matrix(j, j)),
+                ratio, expected);
+    EXPECT_NEAR(ratio, expected, 0.15 * expected) << kModulusNames[j];
+  }
+  // One packing: nothing to leave out.
+  std::vector<Trajectory> one(trajs.begin(), trajs.begin() + 4);
+  EXPECT_THROW(fit_calibration(one, lopo), InputError);
 }

@@ -48,6 +48,12 @@
 // inverting a state of a friction outside the fit. The fold fit's parameter
 // uncertainty G Sigma_fold G^T (G the relative gradients) is subtracted from
 // each row's e e^T, as its counterpart of the leverage correction.
+// LeaveOnePackingOut does the same with one packing (trajectory "source", else
+// "seed") left out at a time: a state of a packing the fit has not seen,
+// whose finite-size offset from Eq. 29 is common to all its states. Measured:
+// the residuals' R covered the states of a new N = 150 dodecahedra packing at
+// 53-97 % (Z_c), because R holds the spread between the fitted packings only
+// as far as the pooled fit does not absorb it.
 // The misfit grows with the fabric anisotropy of the state (the fabric beyond
 // a_c that Eq. 29 does not see grows with it): with model_error_ac both
 // estimates take e_i ~ N(0, (1 + beta a_i^2) R), beta >= 0 by maximum of the
@@ -74,6 +80,10 @@ enum class ModelErrorMethod {
   None,                 ///< not estimated (the calibration carries none)
   TrainingResiduals,    ///< from the fit's own residuals, dof-corrected (default)
   LeaveOneFrictionOut,  ///< from predictions of each friction by a fit to the others
+  /// From predictions of each packing by a fit to the others: the error of a
+  /// state of a NEW packing of the calibration's size, its finite-size offset
+  /// from Eq. 29 included (needs >= 2 packings).
+  LeaveOnePackingOut,
 };
 enum class FitLoss { None, Huber, Cauchy };
 enum class RowSelection {
@@ -86,7 +96,7 @@ const char* to_string(FitMethod m);
 const char* to_string(FitLoss l);
 const char* to_string(RowSelection s);
 const char* to_string(ModelErrorMethod m);
-/// "none" | "residuals" | "lofo"; ConfigError otherwise.
+/// "none" | "residuals" | "lofo" | "lopo"; ConfigError otherwise.
 ModelErrorMethod model_error_method_from_string(const std::string& s);
 /// "joint" | "two-stage", "none" | "huber" | "cauchy"; ConfigError otherwise.
 FitMethod fit_method_from_string(const std::string& s);
@@ -200,9 +210,12 @@ struct FitSummary {
   double model_error_ac_lr = 0;
   double model_error_ac_p = 1;
   std::vector<double> lofo_frictions;
-  /// Leave-one-friction-out: mean relative prediction error per fold and modulus
-  /// (the between-friction bias), in the order of lofo_frictions.
-  std::vector<std::array<double, 6>> lofo_mean_error;
+  /// Leave-one-packing-out: the folds' packings ("source:<file>" or "seed:<k>").
+  std::vector<std::string> lopo_packings;
+  /// Leave-one-friction-out / -packing-out: mean relative prediction error per
+  /// fold and modulus (the between-friction or between-packing bias), in the
+  /// order of lofo_frictions or lopo_packings.
+  std::vector<std::array<double, 6>> fold_mean_error;
   /// Packings among the trajectories (distinct "source", else "seed"
   /// metadata); 0 when some trajectory names neither.
   int n_packings = 0;

@@ -36,8 +36,9 @@ struct FitDiagnostics {
 /// diag(f) matrix diag(f) to the data covariance (docs/inverse.md).
 struct ModelErrorCovariance {
   Eigen::Matrix<double, 6, 6> matrix = Eigen::Matrix<double, 6, 6>::Zero();
-  /// "training-residuals" (in-sample, dof-corrected) or "leave-one-friction-out"
-  /// (out-of-sample predictions of each friction from the others).
+  /// "training-residuals" (in-sample, dof-corrected), "leave-one-friction-out"
+  /// (out-of-sample predictions of each friction from the others) or
+  /// "leave-one-packing-out" (of each packing from the others).
   std::string method = "training-residuals";
   int n_rows = 0;  ///< states it was estimated from (0 = unknown)
   /// The misfit grows with the fabric anisotropy: the covariance of a state
