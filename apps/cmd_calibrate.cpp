@@ -237,6 +237,10 @@ void run_calibrate(const CalibrateArgs& a) {
     std::printf("\nHeld-out runs (validate):\n");
     std::fputs(validate_summary_table(*s.holdout_validation).c_str(), stdout);
   }
+  if (s.new_packing_validation) {
+    std::printf("\n");
+    std::fputs(new_packing_table(*s.new_packing_validation).c_str(), stdout);
+  }
   std::printf("\nwrote %s\n", s.calibration_path.c_str());
 }
 

@@ -903,6 +903,18 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   ValidateOptions vo;
   vo.peak_tolerance = fo.peak_tolerance;  // the fit's own pre-peak rule
   if (!held.empty()) sum.holdout_validation = validate(cal, held, vo);
+  if (sum.fit.n_packings >= 2) {
+    std::vector<Trajectory> targets = train;
+    targets.insert(targets.end(), held.begin(), held.end());
+    try {
+      sum.new_packing_validation = validate_new_packings(train, targets, fo, vo);
+    } catch (const Error& e) {
+      // The calibration is written and valid; only this check could not be made.
+      NewPackingValidation nv;
+      nv.note = std::string("a refit without one packing failed: ") + e.what();
+      sum.new_packing_validation = nv;
+    }
+  }
   sum.fit_seconds = seconds_since(tf);
   sum.status = CampaignStatus::kCompleted;
   sum.message = "calibration written";

@@ -337,6 +337,68 @@ InversionStats pre_peak_stats(const ValidateSummary& s, const std::function<bool
   return inversion_stats(s.rows, true, keep);
 }
 
+NewPackingValidation validate_new_packings(const std::vector<Trajectory>& training,
+                                           const std::vector<Trajectory>& targets, const FitOptions& fit,
+                                           const ValidateOptions& options) {
+  NewPackingValidation out;
+  std::vector<std::string> keys;
+  for (const auto& t : training) {
+    const std::string k = packing_key(t);
+    if (k.empty()) {
+      out.note = "packings unknown (" + t.path + " has neither 'source' nor 'seed' metadata)";
+      return out;
+    }
+    if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+  }
+  if (keys.size() < 2) {
+    out.note = "one packing: no packing to leave out";
+    return out;
+  }
+  FitOptions fo = fit;
+  fo.packing_jackknife = false;  // one refit per fold is all that is needed
+  fo.command_line.clear();
+  std::vector<ValidateRow> all;
+  for (const std::string& key : keys) {
+    std::vector<Trajectory> train, test;
+    for (const auto& t : training)
+      if (packing_key(t) != key) train.push_back(t);
+    for (const auto& t : targets)
+      if (packing_key(t) == key) test.push_back(t);
+    if (test.empty()) continue;
+    const Calibration cal = fit_calibration(train, fo);
+    const ValidateSummary v = validate(cal, test, options);
+    NewPackingFold f;
+    f.packing = key;
+    f.n_files = test.size();
+    f.pre_peak = v.pre_peak;
+    out.folds.push_back(f);
+    all.insert(all.end(), v.rows.begin(), v.rows.end());
+  }
+  if (out.folds.empty()) out.note = "no trajectory of the packings to validate";
+  out.pre_peak = inversion_stats(all, true);
+  return out;
+}
+
+std::string new_packing_table(const NewPackingValidation& v) {
+  std::ostringstream o;
+  if (v.folds.empty()) {
+    o << "new packings: not validated (" << v.note << ")\n";
+    return o.str();
+  }
+  char b[320];
+  auto line = [&](const InversionStats& s) {
+    std::snprintf(b, sizeof b, "Z_c %5.1f%% (%zu/%zu), a_c %5.1f%% (%zu/%zu), mean Z_c error %+.4f, chi2/dof %.2f",
+                  100 * s.zc_coverage, s.zc_covered, s.n_inverted, 100 * s.ac_coverage, s.ac_covered, s.n_inverted,
+                  s.zc.mean, s.mean_chi2_over_dof);
+    return std::string(b);
+  };
+  o << "new packings (each packing's runs validated with a fit to the other packings): pre-peak coverage of the "
+       "95% intervals "
+    << line(v.pre_peak) << "\n";
+  for (const auto& f : v.folds) o << "  " << f.packing << " (" << f.n_files << " runs): " << line(f.pre_peak) << "\n";
+  return o.str();
+}
+
 std::string validate_rows_to_csv(const ValidateSummary& S) {
   std::ostringstream o;
   o << "file,line,row,pre_peak,eps_q,q_over_p,phi,zc,ac";

@@ -256,11 +256,6 @@ std::string utc_now() {
 
 // Which packing a trajectory was simulated from: the snapshot its run started
 // from ("source"), else its seed; "" when it says neither.
-std::string packing_key(const Trajectory& t) {
-  if (const auto s = t.meta("source"); s && !s->empty() && *s != "resumed") return "source:" + *s;
-  if (const auto s = t.meta("seed"); s && !s->empty()) return "seed:" + *s;
-  return "";
-}
 
 double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
   return std::sqrt(std::max(0.0, c.dot(cov * c)));
@@ -393,6 +388,12 @@ bool positive_semidefinite(const Mat6& R) {
 }
 
 }  // namespace
+
+std::string packing_key(const Trajectory& t) {
+  if (const auto s = t.meta("source"); s && !s->empty() && *s != "resumed") return "source:" + *s;
+  if (const auto s = t.meta("seed"); s && !s->empty()) return "seed:" + *s;
+  return "";
+}
 
 Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const FitOptions& o,
                             FitSummary* summary_out) {

@@ -340,3 +340,66 @@ TEST(ValidateCli, ErrorsExitCodesAndNoPartialOutput) {
 }
 
 }  // namespace
+
+// A packing the fit has not seen (validate_new_packings): four synthetic
+// packings, each with its own offset of every modulus, common to all its rows
+// (a packing's finite-size deviation from Eq. 29; 5 %, correlated across the
+// moduli with the one-factor loadings of the measured misfit), and 0.2 % row
+// noise. The held-out friction shares its packings with the fit and is
+// covered. A packing left out is not: the pooled fit's residuals hold the
+// offsets of the fitted packings only, (K - 1)/K of their variance and in the
+// K - 1 directions they span, while a new packing's offset has (1 + 1/(K - 1))
+// of it in any direction.
+TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
+  const ModelParameters p = synthetic::consistent_dodecahedra();
+  std::array<double, 6> noise;
+  noise.fill(0.002);
+  const double load[6] = {0.3, 0.95, -0.8, 0.2, 0.92, 0.95};
+  std::vector<Trajectory> all, training, held;
+  synthetic::Rng rng(77);
+  for (int k = 1; k <= 4; ++k) {
+    auto pk = synthetic::make_campaign(p, synthetic::campaign_paths(30, 0, 0.0), noise, static_cast<std::uint64_t>(k));
+    const double common = rng.gauss();
+    std::array<double, 6> delta;
+    for (int j = 0; j < 6; ++j)
+      delta[static_cast<std::size_t>(j)] =
+          0.05 * (load[j] * common + std::sqrt(1 - load[j] * load[j]) * rng.gauss());
+    for (auto& t : pk) {
+      for (auto& r : t.rows) {
+        double* c[6] = {&r.C11, &r.C22, &r.C12, &r.C23, &r.C44, &r.C55};
+        for (int j = 0; j < 6; ++j) *c[j] *= 1 + delta[static_cast<std::size_t>(j)];
+        r.K = (r.C11 + 2 * r.C22 + 4 * r.C12 + 2 * r.C23) / 9;
+      }
+      all.push_back(t);
+      (t.metadata["mu"] == "0.2" ? held : training).push_back(t);
+    }
+  }
+  ASSERT_EQ(held.size(), 4u);
+  FitOptions res;
+  res.model_error_ac = false;
+  const ValidateOptions vo;
+  const ValidateSummary h = validate(fit_calibration(training, res), held, vo);
+  const NewPackingValidation nr = validate_new_packings(training, all, res, vo);
+  FitOptions lopo = res;
+  lopo.model_error = ModelErrorMethod::LeaveOnePackingOut;
+  const NewPackingValidation nl = validate_new_packings(training, all, lopo, vo);
+  std::printf("held-out friction: Z_c %.3f a_c %.3f (%zu rows); new packings, residuals: Z_c %.3f a_c %.3f, "
+              "lopo: Z_c %.3f a_c %.3f (%zu rows)\n",
+              h.pre_peak.zc_coverage, h.pre_peak.ac_coverage, h.pre_peak.n_inverted, nr.pre_peak.zc_coverage,
+              nr.pre_peak.ac_coverage, nl.pre_peak.zc_coverage, nl.pre_peak.ac_coverage, nr.pre_peak.n_inverted);
+  std::fputs(new_packing_table(nr).c_str(), stdout);
+  ASSERT_EQ(nr.folds.size(), 4u);
+  for (const auto& f : nr.folds) EXPECT_EQ(f.n_files, 4u);  // its training and held-out runs
+  EXPECT_EQ(nr.folds.front().packing, "seed:1");
+  EXPECT_EQ(nr.pre_peak.n_inverted, h.pre_peak.n_inverted * 4);
+  // The coverages of one packing's rows move together (one offset), so the
+  // figures are those of 4 packings more than of 480 rows: the test is the
+  // ordering, by a margin far beyond the row-level binomial spread (~1 %).
+  EXPECT_GT(h.pre_peak.zc_coverage, 0.9);
+  EXPECT_LT(nr.pre_peak.zc_coverage, h.pre_peak.zc_coverage - 0.1);
+
+  std::vector<Trajectory> one(training.begin(), training.begin() + 3);
+  const NewPackingValidation n1 = validate_new_packings(one, one, res, vo);
+  EXPECT_TRUE(n1.folds.empty());
+  EXPECT_NE(n1.note.find("one packing"), std::string::npos) << n1.note;
+}

@@ -171,6 +171,10 @@ struct CalibrateSummary {
   std::string calibration_path;
   /// Held-out frictions: validate() of the calibration on their trajectories.
   std::optional<ValidateSummary> holdout_validation;
+  /// Two or more packings: each packing's runs validated with a fit to the
+  /// training runs of the others (validate_new_packings), the situation of a
+  /// user's sample, which no fit has seen.
+  std::optional<NewPackingValidation> new_packing_validation;
 };
 
 /// Runs (or resumes) the campaign. Throws ConfigError (options, or DIR holds

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "polyelastic/elasticity/voigt.hpp"
+#include "polyelastic/fit/fit.hpp"
 #include "polyelastic/inverse/inverse.hpp"
 #include "polyelastic/model/calibration.hpp"
 #include "polyelastic/model/trajectory.hpp"
@@ -133,6 +134,32 @@ struct ValidateSummary {
 /// Eq. 23 of C11..C23, not an independent measurement (fit.hpp).
 ValidateSummary validate(const Calibration& calibration, const std::vector<Trajectory>& trajectories,
                          const ValidateOptions& options);
+
+/// A packing the fit has not seen. Each packing of `training` (packing_key:
+/// its "source" snapshot, else its "seed") is left out in turn, Eq. 29 is
+/// refitted with `fit` to the training trajectories of the other packings,
+/// and that packing's trajectories in `targets` (training and held-out runs)
+/// are validated with the refit. The held-out friction of `calibrate` shares
+/// its packings with the fit; a user's sample does not (docs/calibrate.md, "A
+/// packing the fit has not seen").
+struct NewPackingFold {
+  std::string packing;         ///< packing_key of the packing left out
+  std::size_t n_files = 0;     ///< its trajectories validated
+  InversionStats pre_peak;     ///< their pre-peak inversion
+};
+struct NewPackingValidation {
+  std::vector<NewPackingFold> folds;
+  InversionStats pre_peak;     ///< all folds' pre-peak rows together
+  std::string note;            ///< why nothing was validated, when folds is empty
+};
+/// Needs two or more packings in `training`, each with trajectories in
+/// `targets`; otherwise returns no folds and a note. Throws what
+/// fit_calibration and validate throw.
+NewPackingValidation validate_new_packings(const std::vector<Trajectory>& training,
+                                           const std::vector<Trajectory>& targets, const FitOptions& fit,
+                                           const ValidateOptions& options);
+/// "new packings (each validated with a fit to the others): pre-peak coverage ..." and one line per fold.
+std::string new_packing_table(const NewPackingValidation& v);
 
 /// The pre-peak inversion statistics of s over the files keep(file index)
 /// accepts, e.g. those from packings of at least some size (file_particles).

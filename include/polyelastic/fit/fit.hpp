@@ -236,6 +236,11 @@ struct FitSummary {
 Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const FitOptions& options,
                             FitSummary* summary = nullptr);
 
+/// The packing a trajectory comes from: "source:<snapshot>" (its "source"
+/// metadata), else "seed:<k>", else "" (unknown). Trajectories with the same
+/// key share a packing (jackknife, leave-one-packing-out).
+std::string packing_key(const Trajectory& t);
+
 /// Row selection of one file (exposed for reporting and tests).
 FileSelection select_rows(const Trajectory& t, const FitOptions& options);
 
