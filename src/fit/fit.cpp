@@ -254,9 +254,6 @@ std::string utc_now() {
   return buf;
 }
 
-// Which packing a trajectory was simulated from: the snapshot its run started
-// from ("source"), else its seed; "" when it says neither.
-
 double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
   return std::sqrt(std::max(0.0, c.dot(cov * c)));
 }
@@ -389,6 +386,8 @@ bool positive_semidefinite(const Mat6& R) {
 
 }  // namespace
 
+// Which packing a trajectory was simulated from: the snapshot its run started
+// from ("source"), else its seed; "" when it says neither.
 std::string packing_key(const Trajectory& t) {
   if (const auto s = t.meta("source"); s && !s->empty() && *s != "resumed") return "source:" + *s;
   if (const auto s = t.meta("seed"); s && !s->empty()) return "seed:" + *s;
