@@ -221,8 +221,9 @@ void add_fit(CLI::App& app) {
                   "dof-corrected; lofo = from leave-one-friction-out predictions (needs >= 3 frictions; "
                   "includes the variation between frictions); lopo = from leave-one-packing-out predictions "
                   "(needs >= 2 packings; the error for a NEW packing of the calibration's size, its finite-size "
-                  "offset included); none")
-      ->check(CLI::IsMember({"none", "residuals", "lofo", "lopo"}))
+                  "offset included); new-packing = within-packing misfit plus the spread between packings "
+                  "(needs >= 2 packings; the same question, of full rank); none")
+      ->check(CLI::IsMember({"none", "residuals", "lofo", "lopo", "new-packing"}))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--moduli", a->moduli,

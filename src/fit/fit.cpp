@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <limits>
 #include <map>
@@ -44,6 +45,7 @@ const char* to_string(ModelErrorMethod m) {
     case ModelErrorMethod::TrainingResiduals: return "residuals";
     case ModelErrorMethod::LeaveOneFrictionOut: return "lofo";
     case ModelErrorMethod::LeaveOnePackingOut: return "lopo";
+    case ModelErrorMethod::NewPacking: return "new-packing";
   }
   return "none";
 }
@@ -53,7 +55,8 @@ ModelErrorMethod model_error_method_from_string(const std::string& s) {
   if (s == "residuals") return ModelErrorMethod::TrainingResiduals;
   if (s == "lofo") return ModelErrorMethod::LeaveOneFrictionOut;
   if (s == "lopo") return ModelErrorMethod::LeaveOnePackingOut;
-  throw ConfigError("unknown model-error method '" + s + "' (expected none, residuals, lofo or lopo)");
+  if (s == "new-packing") return ModelErrorMethod::NewPacking;
+  throw ConfigError("unknown model-error method '" + s + "' (expected none, residuals, lofo, lopo or new-packing)");
 }
 
 FitMethod fit_method_from_string(const std::string& s) {
@@ -357,6 +360,63 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
   return out;
 }
 
+// Error of a state of a new packing (fit.hpp, "Model error", NewPacking):
+// e_i = b_k + w_i, b_k the offset of packing k (covariance B), w_i the
+// state's own misfit (W). With m_k the mean residual of packing k (n_k rows),
+//   W = sum_k sum_i (e_i - m_k)(e_i - m_k)^T / (N - K),
+//   diag B = K/(K - 1) [mean_k m_k m_k^T - mean_k W / n_k]   (the pooled fit removes the grand mean),
+// and B takes W's correlations: its own off-diagonal, from K - 1 offsets, has
+// rank K - 1 and would leave a new packing's offset in any other direction
+// unseen. R = W + (1 + 1/K) B, each row divided by its a_c growth factor first.
+// Returns false (R untouched) with fewer than 2 packings.
+bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, double beta, Mat6& R,
+                             std::string& note) {
+  std::map<std::string, std::vector<std::size_t>> rows;
+  for (std::size_t i = 0; i < data.rows(); ++i) rows[data.packing[i]].push_back(i);
+  const std::size_t K = rows.size();
+  if (K < 2 || rows.count("")) return false;
+  const double N = static_cast<double>(data.rows());
+  std::vector<Vec6> m;
+  std::vector<double> n;
+  Mat6 W = Mat6::Zero();
+  for (const auto& [key, idx] : rows) {
+    Vec6 mk = Vec6::Zero();
+    for (std::size_t i : idx) mk += e[i] / std::sqrt(1.0 + beta * data.a[i] * data.a[i]);
+    mk /= static_cast<double>(idx.size());
+    for (std::size_t i : idx) {
+      const Vec6 d = e[i] / std::sqrt(1.0 + beta * data.a[i] * data.a[i]) - mk;
+      W.noalias() += d * d.transpose();
+    }
+    m.push_back(mk);
+    n.push_back(static_cast<double>(idx.size()));
+  }
+  if (!(N > static_cast<double>(K))) return false;
+  W /= (N - static_cast<double>(K));
+  const double Kd = static_cast<double>(K);
+  Vec6 b = Vec6::Zero();
+  for (std::size_t k = 0; k < K; ++k) b += (m[k].cwiseAbs2() - W.diagonal() / n[k]) / Kd;
+  b *= Kd / (Kd - 1);
+  int clipped = 0;
+  for (int j = 0; j < 6; ++j)
+    if (b[j] < 0) {
+      b[j] = 0;  // no spread between packings beyond the rows' own in this modulus
+      ++clipped;
+    }
+  Mat6 B = Mat6::Zero();
+  for (int j = 0; j < 6; ++j)
+    for (int q = 0; q < 6; ++q)
+      if (W(j, j) > 0 && W(q, q) > 0) B(j, q) = std::sqrt(b[j] * b[q]) * W(j, q) / std::sqrt(W(j, j) * W(q, q));
+  R = W + (1 + 1 / Kd) * B;
+  R = 0.5 * (R + R.transpose());
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "within-packing covariance W plus (1 + 1/K) B, K = %zu packings, B's variances from the packing "
+                "means and its correlations from W%s",
+                K, clipped ? " (a negative variance estimate of B set to 0)" : "");
+  note = buf;
+  return true;
+}
+
 // In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / w / sqrt((N - H_j)(N - H_k)),
 // w = 1 + beta a_c^2 the growth with the anisotropy (1 when beta = 0).
 Mat6 residual_model_error(const FitData& data, const std::vector<Vec6>& e, double beta,
@@ -434,6 +494,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       data.a.push_back(r.ac);
       data.y.push_back(y);
       data.where.push_back(t.where(i));
+      data.packing.push_back(packing_key(t));
     }
     sum.files.push_back(std::move(sel));
   }
@@ -538,6 +599,23 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       sum.model_error_ac_p = sc.p;
     }
     me.matrix = residual_model_error(data, e, me.ac_beta, res.leverage);
+    sum.model_error = me;
+  } else if (o.model_error == ModelErrorMethod::NewPacking) {
+    ModelErrorCovariance me;
+    me.method = "new-packing";
+    me.n_rows = static_cast<int>(data.rows());
+    const std::vector<Vec6> e = training_residuals(data, mp);
+    if (o.model_error_ac) {
+      const AcScale sc = fit_ac_scale(e, data.a, data.use);
+      me.ac_beta = sc.beta;
+      sum.model_error_ac_beta_se = sc.se;
+      sum.model_error_ac_lr = sc.lr;
+      sum.model_error_ac_p = sc.p;
+    }
+    if (!new_packing_model_error(data, e, me.ac_beta, me.matrix, model_error_note))
+      throw InputError(trajectories.front().path, 0,
+                       "the new-packing model error needs trajectories of at least 2 known packings "
+                       "('source' or 'seed' metadata)");
     sum.model_error = me;
   } else if (o.model_error == ModelErrorMethod::LeaveOneFrictionOut ||
              o.model_error == ModelErrorMethod::LeaveOnePackingOut) {

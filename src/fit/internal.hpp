@@ -19,6 +19,7 @@ struct FitData {
   std::vector<double> a;                    ///< a_c per row
   std::vector<std::array<double, 6>> y;     ///< C11..C55 / E* per row
   std::vector<std::string> where;           ///< "file:line" per row, for messages
+  std::vector<std::string> packing;         ///< packing_key of the row's trajectory
   std::array<bool, 6> use{};                ///< moduli that enter the fit
   std::size_t rows() const { return x.size(); }
   int points() const;

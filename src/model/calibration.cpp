@@ -236,9 +236,10 @@ ModelErrorCovariance parse_model_error(const Reader& rd, const json& v) {
   }
   me.method = rd.string(v, "method", "model_error");
   if (me.method != "training-residuals" && me.method != "leave-one-friction-out" &&
-      me.method != "leave-one-packing-out")
+      me.method != "leave-one-packing-out" && me.method != "new-packing")
     rd.fail("model_error.method", "'" + me.method +
-                                      "' is not training-residuals, leave-one-friction-out or leave-one-packing-out");
+                                      "' is not training-residuals, leave-one-friction-out, leave-one-packing-out "
+                                      "or new-packing");
   if (v.contains("rows")) me.n_rows = rd.count_or_null(v, "rows", "model_error");
   const json& order = rd.member(v, "order", "model_error");
   if (!order.is_array() || order.size() != kNumTIModuli)

@@ -383,6 +383,11 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   FitOptions lopo = res;
   lopo.model_error = ModelErrorMethod::LeaveOnePackingOut;
   const NewPackingValidation nl = validate_new_packings(training, all, lopo, vo);
+  FitOptions np = res;
+  np.model_error = ModelErrorMethod::NewPacking;
+  const NewPackingValidation nn = validate_new_packings(training, all, np, vo);
+  std::printf("new packings, new-packing model error: Z_c %.3f a_c %.3f\n", nn.pre_peak.zc_coverage,
+              nn.pre_peak.ac_coverage);
   std::printf("held-out friction: Z_c %.3f a_c %.3f (%zu rows); new packings, residuals: Z_c %.3f a_c %.3f, "
               "lopo: Z_c %.3f a_c %.3f (%zu rows)\n",
               h.pre_peak.zc_coverage, h.pre_peak.ac_coverage, h.pre_peak.n_inverted, nr.pre_peak.zc_coverage,
@@ -397,6 +402,11 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   // ordering, by a margin far beyond the row-level binomial spread (~1 %).
   EXPECT_GT(h.pre_peak.zc_coverage, 0.9);
   EXPECT_LT(nr.pre_peak.zc_coverage, h.pre_peak.zc_coverage - 0.1);
+  // The random-effects R has the spread between packings in every direction,
+  // but each fold estimates its variances from 3 packings (2 dof), so it helps
+  // without reaching 95 % (measured: Z_c 0.40 -> 0.50, a_c 0.07 -> 0.75).
+  EXPECT_GE(nn.pre_peak.zc_coverage, nr.pre_peak.zc_coverage);
+  EXPECT_GT(nn.pre_peak.ac_coverage, nr.pre_peak.ac_coverage + 0.3);
 
   std::vector<Trajectory> one(training.begin(), training.begin() + 3);
   const NewPackingValidation n1 = validate_new_packings(one, one, res, vo);

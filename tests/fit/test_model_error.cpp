@@ -226,7 +226,22 @@ TEST(FitModelError, LeaveOnePackingOutSeesTheOffsetOfANewPacking) {
                 ratio, expected);
     EXPECT_NEAR(ratio, expected, 0.15 * expected) << kModulusNames[j];
   }
-  // One packing: nothing to leave out.
+  // The random-effects estimate (NewPacking): B's variance in modulus j is the
+  // sample variance s_j^2 of the K offsets, and R = W + (1 + 1/K) B, against
+  // the residuals' W + (K - 1)/K s_j^2: a ratio (K + 1)/(K - 1) = 5/3 when the
+  // offsets dominate.
+  FitOptions np = res;
+  np.model_error = ModelErrorMethod::NewPacking;
+  const Calibration cn = fit_calibration(trajs, np);
+  EXPECT_EQ(cn.model_error->method, "new-packing");
+  for (int j = 0; j < 6; ++j) {
+    const double ratio = cn.model_error->matrix(j, j) / cr.model_error->matrix(j, j);
+    std::printf("%s: new-packing sd %.4f, ratio to the residuals' variance %.3f ((K+1)/(K-1) = %.3f)\n",
+                kModulusNames[j], std::sqrt(cn.model_error->matrix(j, j)), ratio, double(K + 1) / (K - 1));
+    EXPECT_NEAR(ratio, double(K + 1) / (K - 1), 0.1 * (K + 1) / (K - 1)) << kModulusNames[j];
+  }
+  // One packing: nothing to leave out, no spread to estimate.
   std::vector<Trajectory> one(trajs.begin(), trajs.begin() + 4);
   EXPECT_THROW(fit_calibration(one, lopo), InputError);
+  EXPECT_THROW(fit_calibration(one, np), InputError);
 }

@@ -84,6 +84,11 @@ enum class ModelErrorMethod {
   /// state of a NEW packing of the calibration's size, its finite-size offset
   /// from Eq. 29 included (needs >= 2 packings).
   LeaveOnePackingOut,
+  /// Random effects over packings: the rows' misfit within a packing (W) plus
+  /// the spread between packings (B, variances from the packing means,
+  /// correlations from W, so of full rank), R = W + (1 + 1/K) B: the error of a
+  /// state of a new packing of the calibration's size (needs >= 2 packings).
+  NewPacking,
 };
 enum class FitLoss { None, Huber, Cauchy };
 enum class RowSelection {
@@ -96,7 +101,7 @@ const char* to_string(FitMethod m);
 const char* to_string(FitLoss l);
 const char* to_string(RowSelection s);
 const char* to_string(ModelErrorMethod m);
-/// "none" | "residuals" | "lofo" | "lopo"; ConfigError otherwise.
+/// "none" | "residuals" | "lofo" | "lopo" | "new-packing"; ConfigError otherwise.
 ModelErrorMethod model_error_method_from_string(const std::string& s);
 /// "joint" | "two-stage", "none" | "huber" | "cauchy"; ConfigError otherwise.
 FitMethod fit_method_from_string(const std::string& s);

@@ -38,7 +38,8 @@ struct ModelErrorCovariance {
   Eigen::Matrix<double, 6, 6> matrix = Eigen::Matrix<double, 6, 6>::Zero();
   /// "training-residuals" (in-sample, dof-corrected), "leave-one-friction-out"
   /// (out-of-sample predictions of each friction from the others) or
-  /// "leave-one-packing-out" (of each packing from the others).
+  /// "leave-one-packing-out" (of each packing from the others) or "new-packing"
+  /// (within-packing misfit plus the spread between packings).
   std::string method = "training-residuals";
   int n_rows = 0;  ///< states it was estimated from (0 = unknown)
   /// The misfit grows with the fabric anisotropy: the covariance of a state
