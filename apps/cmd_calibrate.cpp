@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "paper_table1.hpp"
 #include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/common/error.hpp"
@@ -23,16 +24,8 @@ namespace polyelastic::app {
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-
-extern "C" void on_signal(int sig) {
-  g_stop.store(true);
-  static const char msg[] =
-      "\npolyelastic calibrate: stopping at the runs' last checkpoints (signal again to kill now)\n";
-  const ssize_t w = ::write(2, msg, sizeof msg - 1);
-  (void)w;
-  std::signal(sig, SIG_DFL);
-}
+constexpr char kStopMessage[] =
+    "\npolyelastic calibrate: stopping at the runs' last checkpoints (signal again, 2 s or more later, to kill now)\n";
 
 struct CalibrateArgs {
   std::string shape = "sphere";
@@ -155,7 +148,7 @@ void run_calibrate(const CalibrateArgs& a) {
   o.jobs = a.jobs;
   o.out_dir = a.out;
   o.command_line = command_line(a);
-  o.cancel = &g_stop;
+  o.cancel = &interrupt_state().stop;
   o.validate();
 
   // Started by mpirun / srun: farm the runs over the ranks (MPI is set up here
@@ -165,8 +158,7 @@ void run_calibrate(const CalibrateArgs& a) {
   g_rank = group->rank();
   g_ranks = group->size();
 
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  install_interrupt_handler(kStopMessage);
   CalibrateSummary s;
   try {
     s = calibrate(o, a.quiet ? std::function<void(const CampaignProgress&)>{} : print_progress);
@@ -181,8 +173,7 @@ void run_calibrate(const CalibrateArgs& a) {
     std::fflush(stderr);
     group->abort(code);
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  remove_interrupt_handler();
   if (!a.quiet && g_status_shown) std::fprintf(stderr, "\n");
   if (s.rank > 0) {
     // Rank 0 prints the campaign; the others say what they did.

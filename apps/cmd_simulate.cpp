@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/packing.hpp"
 #include "polyelastic/dem/protocol.hpp"
@@ -26,12 +27,10 @@ namespace polyelastic::app {
 
 namespace {
 // SIGINT/SIGTERM during `simulate isotropic`: the protocol stops at its next
-// check and writes the snapshot of that state (a second signal kills).
-std::atomic<bool> g_stop_isotropic{false};
-extern "C" void on_isotropic_signal(int sig) {
-  g_stop_isotropic.store(true);
-  std::signal(sig, SIG_DFL);
-}
+// check and writes the snapshot of that state (interrupt.hpp: a second signal
+// 2 s or more later kills).
+constexpr char kIsotropicStopMessage[] =
+    "\npolyelastic simulate isotropic: stopping at the next check and writing that state\n";
 }  // namespace
 
 
@@ -201,14 +200,11 @@ void add_isotropic(CLI::App& sim) {
       };
     interop::VtkSeriesOptions vs;
     vs.every = std::max(1, *vtk);
-    g_stop_isotropic.store(false);
-    o->stop = [] { return g_stop_isotropic.load(); };
-    std::signal(SIGINT, on_isotropic_signal);
-    std::signal(SIGTERM, on_isotropic_signal);
+    install_interrupt_handler(kIsotropicStopMessage);
+    o->stop = [] { return interrupt_state().stop.load(); };
     const dem::IsotropicSummary s =
         *vtk > 0 ? interop::run_isotropic_with_vtk(*o, vs, progress) : dem::run_isotropic(*o, progress);
-    std::signal(SIGINT, SIG_DFL);
-    std::signal(SIGTERM, SIG_DFL);
+    remove_interrupt_handler();
     if (!*quiet) std::fprintf(stderr, "\n");
     const auto& m = s.micro;
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
