@@ -586,18 +586,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
 
   // Model-error covariance (fit.hpp, "Model error").
   std::string model_error_note;
+  const auto record_growth = [&sum](const AcScale& sc, ModelErrorCovariance& me) {
+    me.ac_beta = sc.beta;
+    sum.model_error_ac_beta_se = sc.se;
+    sum.model_error_ac_lr = sc.lr;
+    sum.model_error_ac_p = sc.p;
+  };
   if (o.model_error == ModelErrorMethod::TrainingResiduals) {
     ModelErrorCovariance me;
     me.method = "training-residuals";
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
-    if (o.model_error_ac) {
-      const AcScale sc = fit_ac_scale(e, data.a, data.use);
-      me.ac_beta = sc.beta;
-      sum.model_error_ac_beta_se = sc.se;
-      sum.model_error_ac_lr = sc.lr;
-      sum.model_error_ac_p = sc.p;
-    }
+    if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
     me.matrix = residual_model_error(data, e, me.ac_beta, res.leverage);
     sum.model_error = me;
   } else if (o.model_error == ModelErrorMethod::NewPacking) {
@@ -605,13 +605,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     me.method = "new-packing";
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
-    if (o.model_error_ac) {
-      const AcScale sc = fit_ac_scale(e, data.a, data.use);
-      me.ac_beta = sc.beta;
-      sum.model_error_ac_beta_se = sc.se;
-      sum.model_error_ac_lr = sc.lr;
-      sum.model_error_ac_p = sc.p;
-    }
+    if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
     if (!new_packing_model_error(data, e, me.ac_beta, me.matrix, model_error_note))
       throw InputError(trajectories.front().path, 0,
                        "the new-packing model error needs trajectories of at least 2 known packings "
@@ -711,14 +705,8 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     ModelErrorCovariance me;
     me.method = what;
     me.n_rows = n_pred;
-    if (o.model_error_ac) {
-      // From the raw errors: the parameter part is small beside them and has the same a_c trend.
-      const AcScale sc = fit_ac_scale(errs, acs, data.use);
-      me.ac_beta = sc.beta;
-      sum.model_error_ac_beta_se = sc.se;
-      sum.model_error_ac_lr = sc.lr;
-      sum.model_error_ac_p = sc.p;
-    }
+    // From the raw errors: the parameter part is small beside them and has the same a_c trend.
+    if (o.model_error_ac) record_growth(fit_ac_scale(errs, acs, data.use), me);
     Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
     for (std::size_t i = 0; i < errs.size(); ++i) {
       const double wi = me.scale(acs[i]);
