@@ -376,6 +376,24 @@ NewPackingValidation validate_new_packings(const std::vector<Trajectory>& traini
   }
   if (out.folds.empty()) out.note = "no trajectory of the packings to validate";
   out.pre_peak = inversion_stats(all, true);
+  const auto& st = out.pre_peak;
+  if (st.n_inverted > 0) {
+    // 3 binomial sd below nominal. The rows of one packing are correlated, so
+    // the real sampling spread is larger than the binomial one, and the warning
+    // can come by chance more often than the 0.1 % of independent rows: it asks
+    // for a look (per-packing lines, more packings), it does not prove a defect.
+    const double c = options.confidence, n = static_cast<double>(st.n_inverted);
+    const double bound = c - 3 * std::sqrt(c * (1 - c) / n);
+    if (st.zc_coverage < bound || st.ac_coverage < bound) {
+      char b[400];
+      std::snprintf(b, sizeof b,
+                    "a packing the fit has not seen is covered at Z_c %.1f %%, a_c %.1f %%, more than 3 binomial sd "
+                    "below %.0f %% (%.1f %%): the intervals are too narrow for a new sample of this size; more "
+                    "packings (--seeds) narrow the gap (docs/calibrate.md, \"A packing the fit has not seen\")",
+                    100 * st.zc_coverage, 100 * st.ac_coverage, 100 * c, 100 * bound);
+      out.warning = b;
+    }
+  }
   return out;
 }
 
@@ -396,6 +414,7 @@ std::string new_packing_table(const NewPackingValidation& v) {
        "95% intervals "
     << line(v.pre_peak) << "\n";
   for (const auto& f : v.folds) o << "  " << f.packing << " (" << f.n_files << " runs): " << line(f.pre_peak) << "\n";
+  if (!v.warning.empty()) o << "note: " << v.warning << "\n";
   return o.str();
 }
 

@@ -402,6 +402,8 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   // ordering, by a margin far beyond the row-level binomial spread (~1 %).
   EXPECT_GT(h.pre_peak.zc_coverage, 0.9);
   EXPECT_LT(nr.pre_peak.zc_coverage, h.pre_peak.zc_coverage - 0.1);
+  EXPECT_NE(nr.warning.find("more packings"), std::string::npos) << nr.warning;
+  EXPECT_NE(new_packing_table(nr).find("note: a packing the fit has not seen"), std::string::npos);
   // The random-effects R has the spread between packings in every direction,
   // but each fold estimates its variances from 3 packings (2 dof), so it helps
   // without reaching 95 % (measured: Z_c 0.40 -> 0.50, a_c 0.07 -> 0.75).

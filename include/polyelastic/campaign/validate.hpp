@@ -151,6 +151,10 @@ struct NewPackingValidation {
   std::vector<NewPackingFold> folds;
   InversionStats pre_peak;     ///< all folds' pre-peak rows together
   std::string note;            ///< why nothing was validated, when folds is empty
+  /// A warning when the pooled coverage of Z_c or a_c is more than 3 binomial
+  /// sd below the nominal level: the intervals are too narrow for a new sample
+  /// of this size, and more packings narrow the gap (docs/calibrate.md).
+  std::string warning;
 };
 /// Needs two or more packings in `training`, each with trajectories in
 /// `targets`; otherwise returns no folds and a note. Throws what
