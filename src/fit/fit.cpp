@@ -618,7 +618,9 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     const char* what = by_friction ? "leave-one-friction-out" : "leave-one-packing-out";
     std::vector<std::string> fold_of(trajectories.size());
     std::vector<double> mus(trajectories.size(), 0.0);
-    std::vector<std::string> folds;  // in first-seen order
+    std::vector<std::string> folds;  // frictions in increasing order; packings in first-seen order
+    if (by_friction)
+      for (std::size_t q = 0; q < frictions.size(); ++q) folds.push_back(std::to_string(q));
     for (std::size_t f = 0; f < trajectories.size(); ++f) {
       const Trajectory& t = trajectories[f];
       if (by_friction) {
@@ -626,14 +628,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
         if (!mu)
           throw InputError(t.path, 0, "leave-one-friction-out needs the friction of every trajectory ('mu' metadata)");
         mus[f] = *mu;
-        fold_of[f] = std::to_string(*mu);
+        std::size_t q = 0;  // its place among the frictions of the fit (which hold every mu, so it is found)
+        for (double m : frictions) {
+          if (std::abs(*mu - m) <= 1e-12 * std::max(1.0, m)) fold_of[f] = std::to_string(q);
+          ++q;
+        }
       } else {
         fold_of[f] = packing_key(t);
         if (fold_of[f].empty())
           throw InputError(t.path, 0, "leave-one-packing-out needs the packing of every trajectory "
                                       "('source' or 'seed' metadata)");
       }
-      if (std::find(folds.begin(), folds.end(), fold_of[f]) == folds.end()) folds.push_back(fold_of[f]);
+      if (!by_friction && std::find(folds.begin(), folds.end(), fold_of[f]) == folds.end()) folds.push_back(fold_of[f]);
     }
     if (by_friction && frictions.size() < 3)
       throw InputError(trajectories.front().path, 0,
@@ -667,8 +673,10 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       try {
         cf = fit_calibration(train, fo);
       } catch (const Error& e) {
-        throw NumericalError(std::string(what) + ": the fit without " + (by_friction ? "friction " : "packing ") +
-                             fold + " failed (" + e.what() + ")");
+        char mu_text[32];
+        std::snprintf(mu_text, sizeof mu_text, "mu = %g", mu_out);
+        throw NumericalError(std::string(what) + ": the fit without " +
+                             (by_friction ? std::string(mu_text) : "packing " + fold) + " failed (" + e.what() + ")");
       }
       std::array<double, 6> mean{};
       int n_fold = 0;
