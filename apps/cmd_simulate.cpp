@@ -30,7 +30,8 @@ namespace {
 // check and writes the snapshot of that state (interrupt.hpp: a second signal
 // 2 s or more later kills).
 constexpr char kIsotropicStopMessage[] =
-    "\npolyelastic simulate isotropic: stopping at the next check and writing that state\n";
+    "\npolyelastic simulate isotropic: stopping at the next check and writing that state (signal again, 2 s or "
+    "more later, to kill now)\n";
 }  // namespace
 
 

@@ -29,7 +29,7 @@ inline constexpr const char* kPeakToleranceHelp =
 inline constexpr const char* kUniformModelErrorHelp =
     "One model-error covariance for every state. Default: its variance grows with the anisotropy as "
     "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
-    "test (docs/calibrate.md, 'Model error')";
+    "test (docs/calibrate.md, 'Growth with the anisotropy')";
 
 /// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
 inline const char* pre_peak_rule(double peak_tolerance) {

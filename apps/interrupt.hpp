@@ -5,8 +5,8 @@
 // Signals closer together count as one. A Ctrl-C reaches every process of the
 // terminal's group, so under `timeout`, `mpirun` or `srun` polyelastic gets it
 // from the terminal and again from the wrapper, which forwards it; before, the
-// second copy killed the run without writing anything (found on a 78-minute
-// compaction under `timeout`).
+// second copy killed the run without writing anything (found on a dodecahedra
+// compaction under `timeout`, about 70 minutes lost).
 #include <time.h>
 #include <unistd.h>
 
