@@ -360,6 +360,14 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
   return out;
 }
 
+// Each row's misfit divided by the square root of its growth factor 1 + beta a_c^2
+// (fit.hpp, "Model error"): the rows the covariance estimates below sum over.
+std::vector<Vec6> divided_by_growth(const std::vector<Vec6>& e, const std::vector<double>& a, double beta) {
+  std::vector<Vec6> out(e.size());
+  for (std::size_t i = 0; i < e.size(); ++i) out[i] = e[i] / std::sqrt(1.0 + beta * a[i] * a[i]);
+  return out;
+}
+
 // Error of a state of a new packing (fit.hpp, "Model error", NewPacking):
 // e_i = b_k + w_i, b_k the offset of packing k (covariance B), w_i the
 // state's own misfit (W). With m_k the mean residual of packing k (n_k rows),
@@ -367,10 +375,9 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
 //   diag B = K/(K - 1) [mean_k m_k m_k^T - mean_k W / n_k]   (the pooled fit removes the grand mean),
 // and B takes W's correlations: its own off-diagonal, from K - 1 offsets, has
 // rank K - 1 and would leave a new packing's offset in any other direction
-// unseen. R = W + (1 + 1/K) B, each row divided by its a_c growth factor first.
+// unseen. R = W + (1 + 1/K) B, from the rows divided by their a_c growth (divided_by_growth).
 // Returns false (R untouched) with fewer than 2 packings.
-bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, double beta, Mat6& R,
-                             std::string& note) {
+bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, Mat6& R, std::string& note) {
   std::map<std::string, std::vector<std::size_t>> rows;
   for (std::size_t i = 0; i < data.rows(); ++i) rows[data.packing[i]].push_back(i);
   const std::size_t K = rows.size();
@@ -381,12 +388,9 @@ bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, do
   Mat6 W = Mat6::Zero();
   for (const auto& [key, idx] : rows) {
     Vec6 mk = Vec6::Zero();
-    for (std::size_t i : idx) mk += e[i] / std::sqrt(1.0 + beta * data.a[i] * data.a[i]);
+    for (std::size_t i : idx) mk += e[i];
     mk /= static_cast<double>(idx.size());
-    for (std::size_t i : idx) {
-      const Vec6 d = e[i] / std::sqrt(1.0 + beta * data.a[i] * data.a[i]) - mk;
-      W.noalias() += d * d.transpose();
-    }
+    for (std::size_t i : idx) W.noalias() += (e[i] - mk) * (e[i] - mk).transpose();
     m.push_back(mk);
     n.push_back(static_cast<double>(idx.size()));
   }
@@ -417,13 +421,12 @@ bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, do
   return true;
 }
 
-// In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / w / sqrt((N - H_j)(N - H_k)),
-// w = 1 + beta a_c^2 the growth with the anisotropy (1 when beta = 0).
-Mat6 residual_model_error(const FitData& data, const std::vector<Vec6>& e, double beta,
-                          const std::array<double, 6>& lev) {
+// In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / sqrt((N - H_j)(N - H_k)),
+// from the rows divided by their a_c growth (divided_by_growth).
+Mat6 residual_model_error(const FitData& data, const std::vector<Vec6>& e, const std::array<double, 6>& lev) {
   Mat6 S = Mat6::Zero();
   const std::size_t N = data.rows();
-  for (std::size_t i = 0; i < N; ++i) S.noalias() += e[i] * e[i].transpose() / (1.0 + beta * data.a[i] * data.a[i]);
+  for (std::size_t i = 0; i < N; ++i) S.noalias() += e[i] * e[i].transpose();
   Mat6 R = Mat6::Zero();
   for (int j = 0; j < 6; ++j)
     for (int k = 0; k < 6; ++k) {
@@ -598,7 +601,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
     if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
-    me.matrix = residual_model_error(data, e, me.ac_beta, res.leverage);
+    me.matrix = residual_model_error(data, divided_by_growth(e, data.a, me.ac_beta), res.leverage);
     sum.model_error = me;
   } else if (o.model_error == ModelErrorMethod::NewPacking) {
     ModelErrorCovariance me;
@@ -606,7 +609,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
     if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
-    if (!new_packing_model_error(data, e, me.ac_beta, me.matrix, model_error_note))
+    if (!new_packing_model_error(data, divided_by_growth(e, data.a, me.ac_beta), me.matrix, model_error_note))
       throw InputError(trajectories.front().path, 0,
                        "the new-packing model error needs trajectories of at least 2 known packings "
                        "('source' or 'seed' metadata)");
@@ -716,10 +719,10 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     // From the raw errors: the parameter part is small beside them and has the same a_c trend.
     if (o.model_error_ac) record_growth(fit_ac_scale(errs, acs, data.use), me);
     Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
+    const std::vector<Vec6> scaled = divided_by_growth(errs, acs, me.ac_beta);
     for (std::size_t i = 0; i < errs.size(); ++i) {
-      const double wi = me.scale(acs[i]);
-      S.noalias() += errs[i] * errs[i].transpose() / wi;
-      Sp.noalias() += parts[i] / wi;
+      S.noalias() += scaled[i] * scaled[i].transpose();
+      Sp.noalias() += parts[i] / me.scale(acs[i]);
     }
     const Mat6 raw = S / n_pred, corrected = (S - Sp) / n_pred;
     if (positive_semidefinite(corrected)) {
