@@ -4,6 +4,7 @@
 // last checkpoints (a second signal kills at once); the same command resumes.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -95,6 +96,14 @@ void print_progress(const CampaignProgress& p) {
   g_status_shown = true;
   std::ostringstream s;
   s << "[" << p.runs_done << "/" << p.runs_total << " runs done]";
+  for (const auto& k : p.packings) {
+    // Phases of dem::StateRow: compression (fast, slow), then the hold(s).
+    static const char* phase[] = {"", "compress", "compress", "hold", "hold"};
+    char b[120];
+    std::snprintf(b, sizeof b, "  packing %llu %s phi %.4f p/E* %.2e Z %.2f", static_cast<unsigned long long>(k.seed),
+                  phase[std::clamp(k.phase, 0, 4)], k.phi, k.p_over_estar, k.z);
+    s << b;
+  }
   for (const auto& a : p.active) {
     char b[120];
     std::snprintf(b, sizeof b, "  %s eps_q %.4f/%.3g (%d/%d)", a.label.c_str(), a.eps_q, a.max_strain,

@@ -281,6 +281,17 @@ class Monitor {
     std::lock_guard<std::mutex> lock(mu_);
     emit(e, msg);
   }
+  // Packing k's state row (throttled like the strain of a run); end_packing
+  // removes it from the status line.
+  void packing_state(std::size_t k, std::uint64_t seed, const dem::StateRow& r) {
+    std::lock_guard<std::mutex> lock(mu_);
+    packings_[k] = {seed, r.phase, r.steps, r.phi, r.p_over_estar, r.z, r.ke_ratio};
+    if (seconds_since(t0_) - last_status_ > 2.0) emit(CampaignProgress::Event::kStatus, "");
+  }
+  void end_packing(std::size_t k) {
+    std::lock_guard<std::mutex> lock(mu_);
+    packings_.erase(k);
+  }
   void start_run(int i, const std::string& label, double max_strain, int instances) {
     std::lock_guard<std::mutex> lock(mu_);
     active_[i] = {label, 0.0, max_strain, 0, instances};
@@ -343,6 +354,7 @@ class Monitor {
     p.runs_done = done_;
     p.runs_total = total_;
     for (const auto& [k, a] : active_) p.active.push_back(a);
+    for (const auto& [k, a] : packings_) p.packings.push_back(a);
     p.elapsed_seconds = seconds_since(t0_);
     double sum = 0;
     for (double f : fraction_) sum += f;
@@ -361,6 +373,7 @@ class Monitor {
   std::vector<double> fraction_, start_;
   double base_ = 0, last_status_ = -1e9, t_first_ = -1;
   std::map<int, CampaignProgress::Active> active_;
+  std::map<std::size_t, CampaignProgress::Packing> packings_;
   std::mutex mu_;
 };
 
@@ -652,9 +665,17 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
                     std::to_string(opt.scene.pressure));
       dem::IsotropicOptions po = packing_options(opt, seeds[k], fs::path(snap).parent_path().string());
       fs::create_directories(po.out_dir);
-      const dem::IsotropicSummary s = dem::run_isotropic(po, [&](const dem::StateRow&) {
-        if (cancelled()) throw Cancelled{};
-      });
+      dem::IsotropicSummary s;
+      try {
+        s = dem::run_isotropic(po, [&](const dem::StateRow& row) {
+          if (cancelled()) throw Cancelled{};
+          mon.packing_state(k, seeds[k], row);
+        });
+      } catch (...) {
+        mon.end_packing(k);
+        throw;
+      }
+      mon.end_packing(k);
       packing_seconds[k] = seconds_since(tk);
       if (s.status != dem::RunStatus::Converged)
         throw NumericalError("packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +

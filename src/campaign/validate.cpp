@@ -405,9 +405,12 @@ std::string new_packing_table(const NewPackingValidation& v) {
   }
   char b[320];
   auto line = [&](const InversionStats& s) {
-    std::snprintf(b, sizeof b, "Z_c %5.1f%% (%zu/%zu), a_c %5.1f%% (%zu/%zu), mean Z_c error %+.4f, chi2/dof %.2f",
+    // The signed mean is each packing's offset; pooled over packings the
+    // offsets cancel (+0.21 and -0.22 give -0.01), so the RMS goes with it.
+    std::snprintf(b, sizeof b,
+                  "Z_c %5.1f%% (%zu/%zu), a_c %5.1f%% (%zu/%zu), Z_c error mean %+.4f rms %.4f, chi2/dof %.2f",
                   100 * s.zc_coverage, s.zc_covered, s.n_inverted, 100 * s.ac_coverage, s.ac_covered, s.n_inverted,
-                  s.zc.mean, s.mean_chi2_over_dof);
+                  s.zc.mean, s.zc.rms, s.mean_chi2_over_dof);
     return std::string(b);
   };
   o << "new packings (each packing's runs validated with a fit to the other packings): pre-peak coverage of the "

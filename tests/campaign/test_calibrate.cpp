@@ -8,6 +8,8 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -139,8 +141,31 @@ TEST(CalibratePresets, PaperPresetIsThePapersScene) {
 TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   // Reference: one uninterrupted campaign.
   const std::string da = temp_dir("a");
-  const CalibrateSummary a = calibrate(tiny(da));
+  // The status line shows the packings while they are compacted (the first
+  // status event is not throttled), and a finished packing leaves it.
+  std::map<std::uint64_t, CampaignProgress::Packing> seen;
+  bool finished_packing_shown = false;
+  std::set<std::uint64_t> finished;
+  const auto watch = [&](const CampaignProgress& p) {
+    if (p.event == CampaignProgress::Event::kPacking && p.message.find(": converged") != std::string::npos)
+      finished.insert(std::stoull(p.message.substr(p.message.find("seed ") + 5)));
+    for (const auto& k : p.packings) {
+      seen[k.seed] = k;
+      if (finished.count(k.seed)) finished_packing_shown = true;
+    }
+  };
+  const CalibrateSummary a = calibrate(tiny(da), watch);
   ASSERT_EQ(a.status, CampaignStatus::kCompleted) << a.message;
+  ASSERT_FALSE(seen.empty());
+  for (const auto& [seed, k] : seen) {
+    EXPECT_TRUE(seed == 1 || seed == 2) << seed;
+    EXPECT_GT(k.steps, 0);
+    EXPECT_GT(k.phi, 0.2);
+    EXPECT_GE(k.phase, 1);
+    EXPECT_LE(k.phase, 4);
+  }
+  EXPECT_EQ(finished.size(), 2u);
+  EXPECT_FALSE(finished_packing_shown);
   ASSERT_EQ(a.runs.size(), 6u);
   for (const auto& r : a.runs) {
     EXPECT_EQ(r.status, "done") << r.label;

@@ -143,6 +143,16 @@ struct CampaignProgress {
     int next_instance = 0, instances = 0;
   };
   std::vector<Active> active;    ///< runs in progress
+  /// A packing being compacted: its last state row (dem::StateRow). A
+  /// polyhedral packing can take longer than all its runs (N = 150
+  /// dodecahedra: 2-25 min), so the status line shows where it is.
+  struct Packing {
+    std::uint64_t seed = 0;
+    int phase = 0;               ///< dem::StateRow::phase: 1, 2 compression, 3 hold (at the preload if any), 4 hold after it
+    std::int64_t steps = 0;
+    double phi = 0, p_over_estar = 0, z = 0, ke_ratio = 0;
+  };
+  std::vector<Packing> packings;  ///< packings in progress
   double elapsed_seconds = 0;
   double eta_seconds = -1;       ///< < 0: not known yet
 };
