@@ -41,6 +41,11 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+// Packings are checkpointed every this many tau (at ~1-3 ms per check of
+// 50 tau for N = 150 dodecahedra, a few seconds of wall time between them; the
+// checkpoint itself costs one snapshot write and a neighbour-list build).
+constexpr double kPackingCheckpointTau = 500;
+
 // Thrown from the engine's callbacks when the campaign is cancelled: the
 // protocols unwind, leaving on disk what a kill would leave.
 struct Cancelled {};
@@ -665,18 +670,28 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
                     std::to_string(opt.scene.pressure));
       dem::IsotropicOptions po = packing_options(opt, seeds[k], fs::path(snap).parent_path().string());
       fs::create_directories(po.out_dir);
+      // A polyhedral packing can take longer than all its runs: it is
+      // checkpointed exactly (run_isotropic) and an interrupted one goes on
+      // from its last checkpoint, to the packing an uninterrupted call makes.
+      po.checkpoint_interval = kPackingCheckpointTau;
+      po.checkpoint_path = po.out_dir + "/checkpoint.txt";
+      po.stop = [&] { return cancelled(); };
+      if (fs::exists(po.checkpoint_path)) {
+        po.resume = dem::read_snapshot(po.checkpoint_path);
+        mon.event(CampaignProgress::Event::kPacking,
+                  "packing seed " + std::to_string(seeds[k]) + ": resumed from its checkpoint at step " +
+                      std::to_string(po.resume->scene.steps));
+      }
       dem::IsotropicSummary s;
       try {
-        s = dem::run_isotropic(po, [&](const dem::StateRow& row) {
-          if (cancelled()) throw Cancelled{};
-          mon.packing_state(k, seeds[k], row);
-        });
+        s = dem::run_isotropic(po, [&](const dem::StateRow& row) { mon.packing_state(k, seeds[k], row); });
       } catch (...) {
         mon.end_packing(k);
         throw;
       }
       mon.end_packing(k);
       packing_seconds[k] = seconds_since(tk);
+      if (s.status != dem::RunStatus::Converged && cancelled()) throw Cancelled{};
       if (s.status != dem::RunStatus::Converged)
         throw NumericalError("packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +
                              dem::to_string(s.status) + ": " + s.message +

@@ -42,6 +42,13 @@ void FireRelaxer::reset() {
   engine_.set_time_step(dt0_);
 }
 
+void FireRelaxer::restore(const State& s) {
+  n_pos_ = s.n_pos;
+  stats_.alpha = s.alpha;
+  stats_.dt = s.dt;
+  engine_.set_time_step(s.dt);
+}
+
 void FireRelaxer::after_step(Engine& e) {
   ++stats_.steps;
   const Engine::DofSums d = e.dof_sums();

@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <sstream>
 
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
@@ -199,6 +202,26 @@ void IsotropicOptions::validate() const {
   if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
     throw ConfigError("FIRE volume control: rescale tolerance must be positive and the volume step in (0, 0.05]");
   const bool poly = !(shape.empty() || shape == "sphere");
+  if (!(checkpoint_interval >= 0) || !std::isfinite(checkpoint_interval))
+    throw ConfigError("checkpoint interval must be >= 0 tau (0 = no checkpoints)");
+  if (checkpoint_interval > 0 && checkpoint_path.empty())
+    throw ConfigError("checkpoints need a checkpoint path");
+  if (resume) {
+    if (initial) throw ConfigError("a run resumes from a checkpoint or starts from an initial scene, not both");
+    const auto& md = resume->metadata;
+    auto is = [&](const char* key, const std::string& want) {
+      const auto it = md.find(key);
+      return it != md.end() && it->second == want;
+    };
+    if (!is("protocol", kIsotropicCheckpoint))
+      throw ConfigError("not a checkpoint of an isotropic compaction (protocol: " +
+                        (md.count("protocol") ? md.at("protocol") : std::string("none")) + ")");
+    // The protocol's state is only meaningful for the run that wrote it.
+    if (!is("seed", std::to_string(seed)) || !is("p_over_estar_target", format_exact(pressure)) ||
+        !is("p_over_estar_preload", format_exact(preload_pressure)) || !is("shape", poly ? shape : "sphere") ||
+        static_cast<int>(resume->scene.particles.radius.size()) != n_particles)
+      throw ConfigError("the checkpoint is of another run (seed, N, shape or pressures differ)");
+  }
   if (initial) {
     if (initial->polyhedral() != poly || (poly && initial->shape != shape))
       throw ConfigError("the initial scene holds '" + initial->shape + "' particles, not '" + shape + "'");
@@ -296,16 +319,36 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;
   const bool poly = !(opt.shape.empty() || opt.shape == "sphere");
-  Scene start = opt.initial ? *opt.initial
+  const std::map<std::string, std::string> rs = opt.resume ? opt.resume->metadata : std::map<std::string, std::string>{};
+  // Every key must be there. The values are the protocol's doubles exactly
+  // (%.17g), nan and inf included: nan is a quantity not known yet (the
+  // secant of the volume steps before the first one), inf the E_k/E_el of a
+  // packing without elastic energy.
+  auto rnum = [&](const char* key) {
+    const auto it = rs.find(key);
+    if (it == rs.end()) throw InputError(opt.checkpoint_path, 0, std::string("checkpoint without '") + key + "'");
+    char* end = nullptr;
+    const double v = std::strtod(it->second.c_str(), &end);
+    if (it->second.empty() || *end != '\0')
+      throw InputError(opt.checkpoint_path, 0, std::string("checkpoint value of '") + key + "' is not a number: '" +
+                                                   it->second + "'");
+    return v;
+  };
+  auto rint = [&](const char* key) { return static_cast<std::int64_t>(std::llround(rnum(key))); };
+  Scene start = opt.resume  ? opt.resume->scene
+                : opt.initial ? *opt.initial
                 : poly       ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
                                                     opt.engine.density)
                              : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density);
   if (poly) start.contact_normal = opt.contact_normal;
-  Engine eng(std::move(start), opt.engine);
+  // Rebuilt at every checkpoint (see checkpoint below).
+  std::optional<Engine> eng;
+  eng.emplace(std::move(start), opt.engine);
   // Steps of this run: a resumed scene carries its earlier ones, and the
-  // check and state cadences count from where it starts.
-  const std::int64_t s0 = eng.steps();
-  const double tau = eng.time_unit(), dt = eng.dt();
+  // check and state cadences count from where it starts (a checkpoint's run:
+  // from where that run started).
+  const std::int64_t s0 = opt.resume ? rint("iso_s0") : eng->steps();
+  const double tau = eng->time_unit(), dt = eng->dt();
   sum.dt = dt / tau;
   auto steps_of = [&](double t_tau) {
     return std::max<std::int64_t>(1, static_cast<std::int64_t>(std::llround(t_tau * tau / dt)));
@@ -320,7 +363,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
 
   std::string csv = csv_header();
-  Scene last_good = eng.scene();
+  Scene last_good = eng->scene();
   int phase = opt.initial ? 3 : 1, stable = 0, last_contacts = -1;
   StateRow row;
   bool done = false;
@@ -382,19 +425,105 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
   int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
-  while (!done && eng.steps() - s0 < opt.max_steps) {
-    if (phase >= 3 && hold_start < 0) {
-      hold_start = eng.steps();
-      if (opt.relax == IsotropicOptions::Relax::Fire) fire = std::make_unique<FireRelaxer>(eng, opt.fire);
+  std::string csv_resumed;
+  if (opt.resume) {
+    phase = static_cast<int>(rint("iso_phase"));
+    stable = static_cast<int>(rint("iso_stable"));
+    last_contacts = static_cast<int>(rint("iso_last_contacts"));
+    hold_start = rint("iso_hold_start");
+    last_u = rnum("iso_last_u");
+    last_p = rnum("iso_last_p");
+    last_ke_max = rnum("iso_last_ke_max");
+    ke_only = static_cast<int>(rint("iso_ke_only"));
+    sum.fire_restarts = rint("iso_fire_restarts");
+    sum.polish_step = rint("iso_polish_step");
+    sum.preload_steps = rint("iso_preload_steps");
+    sum.preload_zc = rnum("iso_preload_zc");
+    sum.preload_phi = rnum("iso_preload_phi");
+    if (phase == 4) {
+      target = opt.pressure;
+      servo = StressServo::isotropic(target, opt.servo);
     }
-    if (phase == 1) eng.set_velocity_gradient(-opt.fast_rate / tau * I);
-    else if (phase == 2) eng.set_velocity_gradient(-opt.slow_rate / tau * I);
-    else if (fire) eng.set_velocity_gradient(Eigen::Matrix3d::Zero());
-    else eng.set_velocity_gradient(servo.velocity_gradient(eng.stress() / eng.estar()) / tau);
-    eng.run(chunk);
-    if (eng.failed()) {
+    if (rint("iso_polish")) eng->set_drag(opt.polish_drag);
+    if (rint("iso_fire")) {
+      fire = std::make_unique<FireRelaxer>(*eng, opt.fire);
+      fire->restore({rnum("iso_fire_dt"), rnum("iso_fire_alpha"), static_cast<int>(rint("iso_fire_n_pos"))});
+    }
+    // The state CSV of the run so far; a copy longer than the checkpoint's
+    // (killed between the two writes) is cut back to it.
+    std::ifstream in(opt.checkpoint_path + ".csv", std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    csv = text.str();
+    const auto bytes = static_cast<std::size_t>(rint("iso_csv_bytes"));
+    if (!in || csv.size() < bytes)
+      throw InputError(opt.checkpoint_path + ".csv", 0,
+                       "the state CSV of the checkpoint is missing or shorter than the checkpoint says");
+    csv.resize(bytes);
+  }
+  const std::int64_t per_checkpoint =
+      opt.checkpoint_interval > 0 ? std::max(per_check, steps_of(opt.checkpoint_interval) / per_check * per_check) : 0;
+  bool polish = opt.resume && rint("iso_polish");
+  // Checkpoint at a check: the running state is written, and the engine (and
+  // FIRE on it) rebuilt from that very text, as a resumed run rebuilds it.
+  auto checkpoint = [&]() {
+    Snapshot c;
+    c.scene = eng->scene();
+    const auto num = format_exact;
+    const FireRelaxer::State fs = fire ? fire->state() : FireRelaxer::State{};
+    c.metadata = {{"protocol", kIsotropicCheckpoint},
+                  {"shape", poly ? opt.shape : "sphere"},
+                  {"seed", std::to_string(opt.seed)},
+                  {"p_over_estar_target", num(opt.pressure)},
+                  {"p_over_estar_preload", num(opt.preload_pressure)},
+                  {"iso_s0", std::to_string(s0)},
+                  {"iso_phase", std::to_string(phase)},
+                  {"iso_stable", std::to_string(stable)},
+                  {"iso_last_contacts", std::to_string(last_contacts)},
+                  {"iso_hold_start", std::to_string(hold_start)},
+                  {"iso_last_u", num(last_u)},
+                  {"iso_last_p", num(last_p)},
+                  {"iso_last_ke_max", num(last_ke_max)},
+                  {"iso_ke_only", std::to_string(ke_only)},
+                  {"iso_fire_restarts", std::to_string(sum.fire_restarts + (fire ? fire->stats().restarts : 0))},
+                  {"iso_polish_step", std::to_string(sum.polish_step)},
+                  {"iso_polish", polish ? "1" : "0"},
+                  {"iso_preload_steps", std::to_string(sum.preload_steps)},
+                  {"iso_preload_zc", num(sum.preload_zc)},
+                  {"iso_preload_phi", num(sum.preload_phi)},
+                  {"iso_fire", fire ? "1" : "0"},
+                  {"iso_fire_dt", num(fs.dt)},
+                  {"iso_fire_alpha", num(fs.alpha)},
+                  {"iso_fire_n_pos", std::to_string(fs.n_pos)},
+                  {"iso_csv_bytes", std::to_string(csv.size())}};
+    const std::string text = format_snapshot(c);
+    write_file_atomic(opt.checkpoint_path + ".csv", csv);
+    write_file_atomic(opt.checkpoint_path, text);
+    const Snapshot back = parse_snapshot(text, opt.checkpoint_path);
+    const bool had_fire = static_cast<bool>(fire);
+    if (fire) sum.fire_restarts += fire->stats().restarts;
+    fire.reset();  // detached before its engine goes
+    eng.emplace(back.scene, opt.engine);
+    if (polish) eng->set_drag(opt.polish_drag);
+    if (had_fire) {
+      fire = std::make_unique<FireRelaxer>(*eng, opt.fire);
+      fire->restore(fs);
+    }
+    last_good = eng->scene();
+  };
+  while (!done && eng->steps() - s0 < opt.max_steps) {
+    if (phase >= 3 && hold_start < 0) {
+      hold_start = eng->steps();
+      if (opt.relax == IsotropicOptions::Relax::Fire) fire = std::make_unique<FireRelaxer>(*eng, opt.fire);
+    }
+    if (phase == 1) eng->set_velocity_gradient(-opt.fast_rate / tau * I);
+    else if (phase == 2) eng->set_velocity_gradient(-opt.slow_rate / tau * I);
+    else if (fire) eng->set_velocity_gradient(Eigen::Matrix3d::Zero());
+    else eng->set_velocity_gradient(servo.velocity_gradient(eng->stress() / eng->estar()) / tau);
+    eng->run(chunk);
+    if (eng->failed()) {
       sum.status = RunStatus::Failed;
-      sum.message = eng.failure() + "; the snapshot holds the last good state (step " +
+      sum.message = eng->failure() + "; the snapshot holds the last good state (step " +
                     std::to_string(last_good.steps) + ")";
       break;
     }
@@ -402,27 +531,27 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       // E_k/E_el judged by its largest value since the last check, not the
       // value at the check: a FIRE restart zeroes the velocities, and a check
       // right after one would read an unrelaxed packing as static.
-      const double el = eng.elastic_energy();
-      ke_max = std::max(ke_max, el > 0 ? eng.kinetic_energy() / el : INFINITY);
+      const double el = eng->elastic_energy();
+      ke_max = std::max(ke_max, el > 0 ? eng->kinetic_energy() / el : INFINITY);
     }
-    if (phase == 1 && eng.solid_fraction() >= opt.phi_fast) phase = 2;
-    if (phase == 2 && eng.pressure() / eng.estar() >= target) phase = 3;
-    const std::int64_t s = eng.steps();
+    if (phase == 1 && eng->solid_fraction() >= opt.phi_fast) phase = 2;
+    if (phase == 2 && eng->pressure() / eng->estar() >= target) phase = 3;
+    const std::int64_t s = eng->steps();
     if ((s - s0) % per_state == 0) {
-      row = state_of(eng, phase);
+      row = state_of(*eng, phase);
       csv += csv_row(row);
       if (progress) progress(row);
-      if (opt.on_state) opt.on_state(eng, row);
+      if (opt.on_state) opt.on_state(*eng, row);
     }
     if ((s - s0) % per_check == 0) {
-      last_good = eng.scene();
+      last_good = eng->scene();
       if (opt.stop && opt.stop()) {
         interrupted = true;
         break;
       }
       if (phase >= 3) {
-        if ((s - s0) % per_state != 0) row = state_of(eng, phase);
-        const int nc = eng.n_contacts();
+        if ((s - s0) % per_state != 0) row = state_of(*eng, phase);
+        const int nc = eng->n_contacts();
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
         const bool on_target = std::abs(row.p_over_estar / target - 1) < opt.pressure_tol;
@@ -435,7 +564,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
           if (ke_only >= opt.fire_polish_checks) {
             sum.fire_restarts += fire->stats().restarts;
             fire.reset();  // restores the engine's step
-            eng.set_drag(opt.polish_drag);
+            eng->set_drag(opt.polish_drag);
+            polish = true;
             sum.polish_step = s;
             stable = 0;
             last_contacts = -1;
@@ -443,7 +573,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         }
         if (done && preload && phase == 3) {
           // Static at the preload: record it, then decompress to the target.
-          const Microstructure m = analyze(eng.contact_network());
+          const Microstructure m = analyze(eng->contact_network());
           sum.preload_steps = s;
           sum.preload_zc = m.zc_nonrattler;
           sum.preload_phi = m.phi;
@@ -456,8 +586,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
           ke_only = 0;
           if (opt.relax == IsotropicOptions::Relax::Fire && !fire) {
             // The preload ended in the drag polish: the decompression is FIRE's again.
-            eng.set_drag(opt.engine.drag);
-            fire = std::make_unique<FireRelaxer>(eng, opt.fire);
+            eng->set_drag(opt.engine.drag);
+            polish = false;
+            fire = std::make_unique<FireRelaxer>(*eng, opt.fire);
           }
           continue;
         }
@@ -467,10 +598,10 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         // No volume step on the last check: the state kept must be a relaxed one.
         if (fire && !on_target && s - s0 + per_check <= opt.max_steps &&
             (row.unbalanced_force < opt.fire_rescale_unbalanced || row.p_over_estar < 0.5 * target)) {
-          volume_step(eng, row.p_over_estar);
-          if (eng.failed()) {
+          volume_step(*eng, row.p_over_estar);
+          if (eng->failed()) {
             sum.status = RunStatus::Failed;
-            sum.message = eng.failure() + " (volume step); the snapshot holds the last good state";
+            sum.message = eng->failure() + " (volume step); the snapshot holds the last good state";
             break;
           }
           fire->reset();
@@ -478,13 +609,14 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
           last_contacts = -1;
         }
       }
+      if (per_checkpoint > 0 && !done && (s - s0) % per_checkpoint == 0) checkpoint();
     }
   }
   if (fire) {
     sum.fire_restarts += fire->stats().restarts;
     fire.reset();
   }
-  sum.hold_steps = hold_start < 0 ? 0 : eng.steps() - hold_start;
+  sum.hold_steps = hold_start < 0 ? 0 : eng->steps() - hold_start;
   if (sum.status != RunStatus::Failed) {
     sum.status = done ? RunStatus::Converged : RunStatus::NotConverged;
     if (done) {
@@ -506,11 +638,11 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
       sum.message = b;
     }
     if (interrupted)
-      sum.message = "interrupted at step " + std::to_string(eng.steps()) +
+      sum.message = "interrupted at step " + std::to_string(eng->steps()) +
                     " (stop request); the snapshot holds that state, not a static one";
   }
   const bool failed = sum.status == RunStatus::Failed;
-  Scene final_scene = failed ? last_good : eng.scene();
+  Scene final_scene = failed ? last_good : eng->scene();
   // Microstructure of the state kept (for a failure: the last good one).
   if (failed) {
     Engine back(final_scene, opt.engine);
@@ -518,9 +650,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     sum.p_over_estar = back.pressure() / back.estar();
     row = state_of(back, phase);
   } else {
-    sum.micro = analyze(eng.contact_network());
-    sum.p_over_estar = eng.pressure() / eng.estar();
-    row = state_of(eng, phase);
+    sum.micro = analyze(eng->contact_network());
+    sum.p_over_estar = eng->pressure() / eng->estar();
+    row = state_of(*eng, phase);
   }
   sum.phi = sum.micro.phi;
   // The value the static criterion judged (largest over the last check
@@ -529,7 +661,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   sum.unbalanced = row.unbalanced;
   sum.steps = final_scene.steps;
   sum.time = final_scene.time / tau;
-  sum.neighbor_builds = eng.neighbor_builds();
+  sum.neighbor_builds = eng->neighbor_builds();
   if (!opt.out_dir.empty()) {
     Snapshot snap;
     snap.scene = std::move(final_scene);

@@ -5,6 +5,7 @@
 // physics of the runs is tested in tests/dem, the fit in tests/fit.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,8 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <chrono>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -239,6 +242,49 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   EXPECT_THROW(calibrate(other), ConfigError);
   fs::remove_all(da);
   fs::remove_all(db);
+}
+
+TEST(Calibrate, PackingInterruptedGoesOnFromItsCheckpoint) {
+  // A packing is checkpointed (every 500 tau, run_isotropic's exact
+  // checkpoints): a campaign stopped while compacting goes on from there
+  // and ends with the calibration of one never stopped.
+  const std::string dref = temp_dir("pack_ref");
+  ASSERT_EQ(calibrate(tiny(dref)).status, CampaignStatus::kCompleted);
+  const std::string d = temp_dir("pack_stop");
+  std::atomic<bool> stop{false};
+  CalibrateOptions o = tiny(d);
+  o.jobs = 1;  // seed 1's packing first, alone
+  o.cancel = &stop;
+  // Stopped once seed 1's packing has written a checkpoint (a watcher on
+  // the file: the packing runs ~2000 tau more after its first one).
+  const std::string ck = d + "/work/packing-seed1/checkpoint.txt";
+  std::thread watcher([&] {
+    for (int i = 0; i < 20000 && !fs::exists(ck); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    stop = true;
+  });
+  const CalibrateSummary first = calibrate(o);
+  watcher.join();
+  ASSERT_EQ(first.status, CampaignStatus::kInterrupted) << first.message;
+  ASSERT_TRUE(fs::exists(ck));
+  EXPECT_FALSE(fs::exists(d + "/trajectory-mu0.2-seed1.csv"));
+  stop = false;
+  std::vector<std::string> lines;
+  const CalibrateSummary again = calibrate(o, [&](const CampaignProgress& p) {
+    if (p.event == CampaignProgress::Event::kPacking) lines.push_back(p.message);
+  });
+  ASSERT_EQ(again.status, CampaignStatus::kCompleted) << again.message;
+  EXPECT_EQ(std::count_if(lines.begin(), lines.end(),
+                          [](const std::string& l) {
+                            return l.find("packing seed 1: resumed from its checkpoint at step") != std::string::npos;
+                          }),
+            1);
+  EXPECT_EQ(slurp(d + "/work/packing-seed1/snapshot.txt"), slurp(dref + "/work/packing-seed1/snapshot.txt"));
+  for (const auto& r : again.runs)
+    EXPECT_EQ(rows_of(d + "/trajectory-" + r.label + ".csv"), rows_of(dref + "/trajectory-" + r.label + ".csv"))
+        << r.label;
+  EXPECT_EQ(comparable_calibration(d), comparable_calibration(dref));
+  fs::remove_all(dref);
+  fs::remove_all(d);
 }
 
 TEST(Calibrate, MoreSeedsOnAFinishedCampaignRunOnlyTheNewOnes) {

@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "polyelastic/common/error.hpp"
@@ -210,6 +213,106 @@ TEST(Isotropic, FromAnInterruptedSnapshotTheHoldResumesAndEndsStatic) {
   wrong = again;
   wrong.shape = "cube";
   EXPECT_THROW(wrong.validate(), ConfigError);
+}
+
+// Exact checkpoints (calibrate's packings): a run stopped twice and resumed
+// from its last checkpoint each time ends in the packing of the run never
+// stopped, bit for bit: snapshot, state CSV and summary. With a preload, so
+// that the checkpoints fall in the compression, in FIRE's hold at the
+// preload and in the decompressed hold.
+// ref_out: the summary of the run never stopped.
+void check_stopped_twice_and_resumed(IsotropicOptions opt, const std::string& name, std::vector<int> limits,
+                                     IsotropicSummary* ref_out = nullptr) {
+  namespace fs = std::filesystem;
+  const std::string dir = ::testing::TempDir() + "/iso-checkpoint-" + name;
+  fs::remove_all(dir);
+  auto in = [&](const std::string& sub) {
+    IsotropicOptions o = opt;
+    o.out_dir = dir + "/" + sub;
+    o.checkpoint_path = o.out_dir + "/checkpoint.txt";
+    fs::create_directories(o.out_dir);
+    return o;
+  };
+  auto slurp = [](const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::ostringstream s;
+    s << f.rdbuf();
+    return s.str();
+  };
+  const IsotropicOptions ref_opt = in("ref");
+  const IsotropicSummary ref = run_isotropic(ref_opt);
+  if (ref_out) *ref_out = ref;
+  ASSERT_NE(ref.status, RunStatus::Failed) << ref.message;
+
+  IsotropicOptions o = in("stopped");
+  int checks = 0;
+  std::vector<std::int64_t> resumed_at;
+  std::vector<int> resumed_phase;
+  IsotropicSummary s;
+  limits.push_back(1 << 30);
+  for (int limit : limits) {
+    checks = 0;
+    o.stop = [&, limit] { return ++checks > limit; };
+    s = run_isotropic(o);
+    if (s.message.find("interrupted") == std::string::npos) break;
+    ASSERT_NE(s.message.find("interrupted"), std::string::npos) << s.message;
+    o.resume = read_snapshot(o.checkpoint_path);
+    resumed_at.push_back(o.resume->scene.steps);
+    resumed_phase.push_back(std::stoi(o.resume->metadata.at("iso_phase")));
+  }
+  ASSERT_EQ(s.status, ref.status) << s.message;
+  EXPECT_EQ(s.message, ref.message);
+  ASSERT_EQ(resumed_at.size(), 2u);
+  EXPECT_LT(resumed_at[0], resumed_at[1]);
+  EXPECT_GT(resumed_at[0], 0);
+  std::printf("%s: resumed at steps %lld (phase %d) and %lld (phase %d); ended %s at step %lld (preload static at %lld)\n",
+              name.c_str(), static_cast<long long>(resumed_at[0]), resumed_phase[0],
+              static_cast<long long>(resumed_at[1]), resumed_phase[1], to_string(ref.status),
+              static_cast<long long>(ref.steps), static_cast<long long>(ref.preload_steps));
+  EXPECT_EQ(slurp(s.snapshot_path), slurp(ref.snapshot_path));
+  EXPECT_EQ(slurp(s.state_path), slurp(ref.state_path));
+  EXPECT_EQ(s.steps, ref.steps);
+  EXPECT_EQ(s.hold_steps, ref.hold_steps);
+  EXPECT_EQ(s.fire_restarts, ref.fire_restarts);
+  EXPECT_EQ(s.preload_steps, ref.preload_steps);
+  EXPECT_EQ(s.preload_zc, ref.preload_zc);
+  EXPECT_EQ(s.micro.zc_nonrattler, ref.micro.zc_nonrattler);
+  EXPECT_EQ(s.polish_step, ref.polish_step);
+
+  // A checkpoint belongs to its run.
+  IsotropicOptions other = o;
+  other.seed = 2;
+  EXPECT_THROW(other.validate(), ConfigError);
+  other = o;
+  other.initial = o.resume->scene;
+  EXPECT_THROW(other.validate(), ConfigError);
+}
+
+TEST(Isotropic, CheckpointedRunStoppedTwiceAndResumedEqualsUninterrupted) {
+  IsotropicOptions opt;
+  opt.n_particles = 100;
+  opt.preload_pressure = 1e-3;
+  opt.checkpoint_interval = 100;
+  // Static at step 32 500, the preload at 21 500: stopped once in each hold.
+  IsotropicSummary ref;
+  check_stopped_twice_and_resumed(opt, "spheres", {13, 40}, &ref);
+  EXPECT_EQ(ref.status, RunStatus::Converged);
+  EXPECT_GT(ref.preload_steps, 6000);
+  EXPECT_LT(ref.preload_steps, 26000);
+}
+
+TEST(Isotropic, CheckpointedPolyhedralRunStoppedTwiceAndResumedEqualsUninterrupted) {
+  IsotropicOptions opt;
+  opt.shape = "dodecahedron";
+  opt.n_particles = 40;
+  opt.phi_gas = 0.2;  // as calibrate's packings of polyhedra
+  opt.engine.dt_fraction = 0.9 * polyhedron_dt_limit_tau(opt.shape, opt.rounding, opt.engine);
+  opt.preload_pressure = 1e-3;
+  opt.checkpoint_interval = 100;
+  // Static at the preload at step 80 000, at the target at 126 000 (1 min
+  // of CI for the two runs): the runs end at 50 000 steps, in FIRE's hold.
+  opt.max_steps = 50000;
+  check_stopped_twice_and_resumed(opt, "dodecahedra", {13, 40});
 }
 
 TEST(Servo, IsotropicAndTriaxialSigns) {

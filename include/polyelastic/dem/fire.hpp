@@ -64,6 +64,16 @@ class FireRelaxer {
   /// after the caller changed the cell abruptly.
   void reset();
   const FireStats& stats() const { return stats_; }
+  /// What the next steps depend on: the step, the mixing and the count of
+  /// P > 0 steps. A protocol that checkpoints (run_isotropic) saves it and
+  /// restores it on a relaxer attached to the engine rebuilt from the
+  /// checkpoint, so that the relaxation goes on as if never stopped.
+  struct State {
+    double dt = 0, alpha = 0;
+    int n_pos = 0;
+  };
+  State state() const { return {stats_.dt, stats_.alpha, n_pos_}; }
+  void restore(const State& s);
   double dt_max() const { return dt_max_; }
 
  private:

@@ -54,6 +54,7 @@
 #include "polyelastic/dem/engine.hpp"
 #include "polyelastic/dem/fire.hpp"
 #include "polyelastic/dem/servo.hpp"
+#include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/micro/microstructure.hpp"
 
 namespace polyelastic::dem {
@@ -75,6 +76,9 @@ Scene random_polyhedra_gas(int n, double phi, const std::string& shape, double r
                            std::uint64_t seed, double density = 1.0);
 
 struct StateRow;
+
+/// The `protocol` of run_isotropic's checkpoints (IsotropicOptions::checkpoint_path).
+inline constexpr const char* kIsotropicCheckpoint = "isotropic checkpoint";
 
 struct IsotropicOptions {
   /// "sphere", or a polyhedron (name in data/shapes or vertex file) with
@@ -142,6 +146,22 @@ struct IsotropicOptions {
   /// checks). Used to resume an interrupted run and to relax a packing
   /// further with tighter criteria.
   std::optional<Scene> initial;
+  /// Exact checkpoints (calibrate's packings). Every checkpoint_interval tau
+  /// of the run, at a check, the running state (the scene and the protocol's
+  /// own: phase, counters, FIRE's step and mixing) is written atomically to
+  /// checkpoint_path, the state CSV so far to checkpoint_path + ".csv", and
+  /// the running engine is rebuilt from that very text. A run resumed from
+  /// the file (`resume`) then steps through the same states bit for bit as
+  /// one never stopped (the triaxial checkpoints do the same; without the
+  /// rebuild a resumed engine sums its forces in another order and the
+  /// chaotic dynamics amplify the round-off). 0 = no checkpoints.
+  double checkpoint_interval = 0;
+  std::string checkpoint_path;
+  /// Go on from a checkpoint written by a run of these same options (seed,
+  /// N, shape, pressures: validate() checks), from where it was written.
+  /// Excludes `initial`. The run's cadences, step limit and summary count
+  /// from the original start.
+  std::optional<Snapshot> resume;
   /// Steps of this run (a resumed scene's earlier steps do not count).
   std::int64_t max_steps = 10000000;
   std::string out_dir;           ///< snapshot.txt and state.csv go here ("" = write nothing)
