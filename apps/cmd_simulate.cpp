@@ -30,8 +30,8 @@ namespace {
 // check and writes the snapshot of that state (interrupt.hpp: a second signal
 // 2 s or more later kills).
 constexpr char kIsotropicStopMessage[] =
-    "\npolyelastic simulate isotropic: stopping at the next check and writing that state (signal again, 2 s or "
-    "more later, to kill now)\n";
+    "\npolyelastic simulate isotropic: stopping at the next check and writing that state; the same command with "
+    "--resume goes on from the last checkpoint (signal again, 2 s or more later, to kill now)\n";
 }  // namespace
 
 
@@ -142,6 +142,16 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop and neighbour build (sphere scenes below 4000 particles run on one: 2 threads were slower there, bench/RESULTS.md; set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
+  o->checkpoint_interval = 500;
+  cmd->add_option("--checkpoint-every", o->checkpoint_interval,
+                  "Write DIR/checkpoint.txt every this many tau of the run (0 = never): an interrupted or killed "
+                  "run goes on from it with --resume and ends exactly as the run never stopped; removed when "
+                  "the run ends")
+      ->capture_default_str();
+  auto resume = std::make_shared<bool>(false);
+  cmd->add_flag("--resume", *resume,
+                "Go on from DIR/checkpoint.txt, left by an interrupted run of this same command (same options): "
+                "the result equals that of the run never stopped. Not with --from or --vtk");
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,
                   "VTK XML files (ParaView): every EVERY state rows (one per --state-interval tau) the running "
@@ -152,6 +162,17 @@ void add_isotropic(CLI::App& sim) {
   cmd->add_flag("--quiet", *quiet, "No progress line on stderr");
   cmd->callback([=]() {
     if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
+    const std::string checkpoint = *out + "/checkpoint.txt";
+    if (*resume) {
+      if (!from->empty() || *vtk > 0) throw ConfigError("--resume cannot be combined with --from or --vtk");
+      if (!std::filesystem::exists(checkpoint))
+        throw InputError(checkpoint, 0, "no checkpoint to resume from (the run ended, or never wrote one)");
+      o->resume = dem::read_snapshot(checkpoint);
+    } else if (std::filesystem::exists(checkpoint)) {
+      throw ConfigError(checkpoint + " is the checkpoint of an interrupted run: rerun the same command with "
+                        "--resume to go on from it, or delete it (or use another --out) to start afresh");
+    }
+    o->checkpoint_path = checkpoint;
     if (!from->empty()) {
       for (const CLI::Option* opt : {shape_opt, rounding_opt, particles_opt, seed_opt, poly_opt, phi_gas_opt})
         if (opt->count() > 0)
@@ -207,8 +228,19 @@ void add_isotropic(CLI::App& sim) {
         *vtk > 0 ? interop::run_isotropic_with_vtk(*o, vs, progress) : dem::run_isotropic(*o, progress);
     remove_interrupt_handler();
     if (!*quiet) std::fprintf(stderr, "\n");
+    const bool stopped = interrupt_state().stop.load() && s.message.find("interrupted") != std::string::npos;
+    if (!stopped) {
+      // Ended (static, max steps or failed): nothing to resume.
+      std::filesystem::remove(checkpoint);
+      std::filesystem::remove(checkpoint + ".csv");
+    }
     const auto& m = s.micro;
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
+    if (o->resume)
+      std::printf("resumed       from %s at step %lld\n", checkpoint.c_str(),
+                  static_cast<long long>(o->resume->scene.steps));
+    if (stopped && std::filesystem::exists(checkpoint))
+      std::printf("checkpoint    %s: the same command with --resume goes on from it\n", checkpoint.c_str());
     std::printf("phi           %.5f\n", s.phi);
     std::printf("p/E*          %.5e\n", s.p_over_estar);
     std::printf("Z             %.4f (all particles)   Z_nonrattler %.4f   Z_c %.4f\n", m.z,

@@ -4,3 +4,7 @@ polyelastic_test(interop SOURCES test_lammps_roundtrip.cpp test_cli.cpp
   DEPS polyelastic::interop nlohmann_json::nlohmann_json)
 target_compile_definitions(test_interop PRIVATE POLYELASTIC_EXE="$<TARGET_FILE:polyelastic>")
 add_dependencies(test_interop polyelastic)
+# simulate isotropic stopped by a real SIGINT and resumed with --resume.
+add_test(NAME interop.isotropic_resume
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/isotropic_resume.sh $<TARGET_FILE:polyelastic>)
+set_tests_properties(interop.isotropic_resume PROPERTIES TIMEOUT 120)

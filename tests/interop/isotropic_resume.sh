@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# isotropic_resume.sh POLYELASTIC: `simulate isotropic` stopped by SIGINT once
+# it has written a checkpoint, then the same command with --resume: the
+# snapshot and the state CSV must equal those of the run never stopped. Also:
+# the same command without --resume refuses to overwrite the checkpoint, and
+# --resume without one is an error.
+set -euo pipefail
+exe=$1
+base=$(mktemp -d "${TMPDIR:-/tmp}/isotropic_resume.XXXXXX")
+trap 'rm -rf "$base"' EXIT
+# 400 spheres with a preload: ~60 000 steps, the first checkpoint at 5000.
+args=(simulate isotropic --particles 400 --preload 1e-3 --seed 3 --quiet)
+
+"$exe" "${args[@]}" --out "$base/a" > "$base/a.log"
+[ ! -e "$base/a/checkpoint.txt" ] || { echo "a run that ended left its checkpoint"; exit 1; }
+
+"$exe" "${args[@]}" --out "$base/b" > "$base/b1.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 3000); do [ -e "$base/b/checkpoint.txt" ] && break; sleep 0.01; done
+kill -INT "$pid"
+wait "$pid" || true
+if ! grep -q "interrupted" "$base/b1.log"; then
+  echo "the run was not interrupted (it ended before the signal?):"; cat "$base/b1.log"; exit 1
+fi
+grep -q "the same command with --resume goes on from it" "$base/b1.log"
+
+rc=0
+"$exe" "${args[@]}" --out "$base/b" > "$base/b2.log" 2>&1 || rc=$?
+[ "$rc" -ne 0 ] || { echo "rerun without --resume overwrote the checkpoint"; exit 1; }
+grep -q "is the checkpoint of an interrupted run" "$base/b2.log"
+
+"$exe" "${args[@]}" --out "$base/b" --resume > "$base/b3.log"
+grep -q "^resumed       from" "$base/b3.log"
+cmp "$base/a/snapshot.txt" "$base/b/snapshot.txt"
+cmp "$base/a/state.csv" "$base/b/state.csv"
+[ ! -e "$base/b/checkpoint.txt" ] || { echo "the resumed run left its checkpoint"; exit 1; }
+
+rc=0
+"$exe" "${args[@]}" --out "$base/b" --resume > "$base/b4.log" 2>&1 || rc=$?
+[ "$rc" -ne 0 ] && grep -q "no checkpoint to resume from" "$base/b4.log"
+echo "$(grep -o "interrupted at step [0-9]*" "$base/b1.log"), resumed with --resume: identical to the run never stopped"
