@@ -316,9 +316,11 @@ void add_isotropic(CLI::App& sim) {
       j["n_triple"] = m.n_triple;
       j["n_points"] = m.n_points;
       j["snapshot"] = s.snapshot_path;
+      if (stopped && std::filesystem::exists(checkpoint)) j["checkpoint"] = checkpoint;
       std::printf("%s\n", j.dump().c_str());
     }
     if (s.status == dem::RunStatus::Failed) throw NumericalError(s.message);
+    if (stopped) throw CLI::RuntimeError(130);  // as calibrate: interrupted, resumable
   });
 }
 

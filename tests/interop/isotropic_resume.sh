@@ -18,7 +18,9 @@ args=(simulate isotropic --particles 400 --preload 1e-3 --seed 3 --quiet)
 pid=$!
 for _ in $(seq 1 3000); do [ -e "$base/b/checkpoint.txt" ] && break; sleep 0.01; done
 kill -INT "$pid"
-wait "$pid" || true
+rc=0
+wait "$pid" || rc=$?
+[ "$rc" -eq 130 ] || { echo "an interrupted run ended with status $rc, not 130:"; cat "$base/b1.log"; exit 1; }
 if ! grep -q "interrupted" "$base/b1.log"; then
   echo "the run was not interrupted (it ended before the signal?):"; cat "$base/b1.log"; exit 1
 fi
