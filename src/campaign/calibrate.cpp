@@ -41,9 +41,9 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// Packings are checkpointed every this many tau (at ~1-3 ms per check of
-// 50 tau for N = 150 dodecahedra, a few seconds of wall time between them; the
-// checkpoint itself costs one snapshot write and a neighbour-list build).
+// Packings are checkpointed every this many tau, as `simulate isotropic` by
+// default: 5000 steps of the base step apart, against which one snapshot
+// write and one neighbour-list build per checkpoint are negligible.
 constexpr double kPackingCheckpointTau = 500;
 
 // Thrown from the engine's callbacks when the campaign is cancelled: the
