@@ -692,6 +692,9 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
       mon.end_packing(k);
       packing_seconds[k] = seconds_since(tk);
       if (s.status != dem::RunStatus::Converged && cancelled()) throw Cancelled{};
+      // Ended: the snapshot is the packing, nothing is left to resume.
+      fs::remove(po.checkpoint_path);
+      fs::remove(po.checkpoint_path + ".csv");
       if (s.status != dem::RunStatus::Converged)
         throw NumericalError("packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +
                              dem::to_string(s.status) + ": " + s.message +
