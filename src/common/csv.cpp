@@ -43,12 +43,14 @@ double parse_number(const std::string& text, const std::string& file, std::size_
                     const std::string& what) {
   const std::string t = trim(text);
   if (t.empty()) throw InputError(file, line, what + ": empty value");
-  errno = 0;
   char* end = nullptr;
   const double v = std::strtod(t.c_str(), &end);
   if (end == t.c_str() || *end != '\0')
     throw InputError(file, line, what + ": '" + t + "' is not a number");
-  if (!std::isfinite(v) || errno == ERANGE)
+  // ERANGE alone is no error: strtod sets it on underflow too, and returns
+  // the subnormal (or zero) that format_exact wrote, e.g. a velocity of
+  // -2.47e-323 left by a relaxation; overflow gives +-inf, caught here.
+  if (!std::isfinite(v))
     throw InputError(file, line, what + ": '" + t + "' is not a finite number");
   return v;
 }

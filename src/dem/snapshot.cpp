@@ -273,9 +273,8 @@ double metadata_number(const std::map<std::string, std::string>& metadata, const
   if (it == metadata.end()) return fallback;
   const std::string& t = it->second;
   char* end = nullptr;
-  errno = 0;
   const double v = std::strtod(t.c_str(), &end);
-  if (t.empty() || end == t.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+  if (t.empty() || end == t.c_str() || *end != '\0' || !std::isfinite(v))  // underflow is fine (parse_number)
     throw InputError(path, 0, "metadata '" + key + "' is not a finite number: '" + t + "'");
   return v;
 }

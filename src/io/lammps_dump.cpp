@@ -39,9 +39,8 @@ class Reader {
   [[noreturn]] void fail(const std::string& msg) const { throw InputError(name_, line_, msg); }
   double number(const std::string& tok, const char* what) const {
     char* end = nullptr;
-    errno = 0;
     const double v = std::strtod(tok.c_str(), &end);
-    if (end == tok.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+    if (end == tok.c_str() || *end != '\0' || !std::isfinite(v))  // underflow is fine (parse_number)
       fail(std::string("invalid ") + what + " '" + tok + "'");
     return v;
   }

@@ -34,3 +34,10 @@ TEST(Csv, ErrorsNameFileAndLine) {
   EXPECT_THROW(parse_csv("a,b\n1\n", "w.csv"), InputError);
   EXPECT_THROW(read_csv("/nonexistent/file.csv"), InputError);
 }
+
+// Underflow is no error: a subnormal value reads back exactly; overflow is.
+TEST(Csv, SubnormalNumbersAreFiniteNumbers) {
+  EXPECT_EQ(parse_number("-2.4703282292062327e-323", "s.csv", 3, "velocity"), -2.4703282292062327e-323);
+  EXPECT_EQ(parse_number("1e-400", "s.csv", 3, "x"), 0.0);
+  EXPECT_THROW(parse_number("1e400", "s.csv", 3, "x"), InputError);
+}

@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
+#include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "test_helpers.hpp"
@@ -135,6 +137,25 @@ TEST(Snapshot, MalformedFilesNameTheLine) {
   EXPECT_THROW(parse_snapshot(broken("particles 30", "particles 31"), "n.txt"), InputError);
   EXPECT_THROW(parse_snapshot(good.substr(0, good.size() / 2), "cut.txt"), InputError);
   EXPECT_THROW(read_snapshot("/nonexistent/snapshot.txt"), InputError);
+}
+
+// A relaxed packing can hold subnormal velocities (measured: -2.4703282292062327e-323
+// in the snapshot of an N = 150 dodecahedra packing, whose four runs then
+// failed to read it). strtod flags their underflow with ERANGE; they are
+// finite numbers and must read back exactly, in the scene and the metadata.
+TEST(Snapshot, SubnormalNumbersReadBackExactly) {
+  Scene sc = dem::testing::agitated_gas(20, 0.2, 0.3, 4, 0.0);
+  const double tiny = -2.4703282292062327e-323;
+  ASSERT_TRUE(std::fpclassify(tiny) == FP_SUBNORMAL);
+  sc.particles.v[9] = tiny;  // particle 3, x
+  sc.particles.v[11] = 5e-324;
+  Snapshot snap;
+  snap.scene = sc;
+  snap.metadata["servo_integral_x"] = format_exact(tiny);
+  const Snapshot back = parse_snapshot(format_snapshot(snap), "subnormal.txt");
+  EXPECT_EQ(back.scene.particles.v, sc.particles.v);
+  EXPECT_EQ(back.scene.particles.v[9], tiny);
+  EXPECT_EQ(metadata_number(back.metadata, "servo_integral_x", 0), tiny);
 }
 
 TEST(Snapshot, MetadataNumbersReadBackOrFailWithTheKeyAndFile) {
