@@ -170,6 +170,10 @@ void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixX
 
 }  // namespace
 
+// Auto: largest system for which a stalled CG gives way to LDL^T (frictional
+// N = 1000, 6000 unknowns: 1.7 s, bench/RESULTS.md; the fill-in grows ~N^2.8).
+constexpr int kAutoLdltFallbackUnknowns = 20000;
+
 LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOptions& opt) {
   opt.validate();
   check_network(net);
@@ -381,11 +385,7 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   // Solve H X = Xi for the six unit strains.
   const auto t_solve = Clock::now();
   Eigen::MatrixXd X(n, 6);
-  const double xi_norm = Xi.norm();
-  if (n == 0 || xi_norm == 0) {
-    X.setZero();
-    sum.iterations = 0;
-  } else if (solver == LinearSolver::SimplicialLDLT) {
+  auto solve_ldlt = [&]() {
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt(H);
     const Eigen::VectorXd D = ldlt.info() == Eigen::Success ? Eigen::VectorXd(ldlt.vectorD())
                                                              : Eigen::VectorXd();
@@ -406,11 +406,32 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     }
     X = ldlt.solve(Xi);
     sum.iterations = 1;
+  };
+  const double xi_norm = Xi.norm();
+  if (n == 0 || xi_norm == 0) {
+    X.setZero();
+    sum.iterations = 0;
+  } else if (solver == LinearSolver::SimplicialLDLT) {
+    solve_ldlt();
   } else if (solver == LinearSolver::ConjugateGradient) {
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::DiagonalPreconditioner<double>>
         cg;
-    solve_cg(cg, H, Xi, X, opt, sum);
+    try {
+      solve_cg(cg, H, Xi, X, opt, sum);
+    } catch (const NumericalError& e) {
+      // Jacobi-preconditioned CG stalls on ill-conditioned networks (measured:
+      // a frictionless-compacted N = 150 dodecahedra packing with every contact
+      // sticking, 891 unknowns, smallest LDL^T pivot 3.7e-9 of the largest: CG
+      // at 8910 iterations, error 3.5e-5). Chosen by auto, it gives way to
+      // LDL^T where the factorisation is affordable (and LDL^T certifies the
+      // rigidity); chosen by the user, or too large, the error says what to try.
+      if (opt.solver != LinearSolver::Auto || n > kAutoLdltFallbackUnknowns)
+        throw NumericalError(std::string(e.what()) + "; try --solver cg-ic" +
+                             (n <= 4 * kAutoLdltFallbackUnknowns ? " or ldlt" : ""));
+      sum.solver = "ldlt (cg did not converge)";
+      solve_ldlt();
+    }
   } else {
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower,
                              Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>>

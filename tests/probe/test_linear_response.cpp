@@ -379,6 +379,32 @@ TEST(LinearResponse, CgAgreesWithLdlt) {
               max_rel_diff(cg.voigt, ldlt.voigt));
 }
 
+// A CG that does not converge (here: held to 3 iterations) gives way to LDL^T
+// when auto chose it, with the same moduli; chosen by the user, it fails and
+// names the solvers to try.
+TEST(LinearResponse, StalledCgChosenByAutoGivesWayToLdlt) {
+  const auto net = disordered(40, 3);  // with tangential springs: auto picks cg
+  LinearResponseOptions opt;
+  opt.rattler_min_contacts = 0;
+  opt.solver = LinearSolver::SimplicialLDLT;
+  const auto ldlt = linear_response(net, opt);
+  opt.solver = LinearSolver::Auto;
+  const auto autod = linear_response(net, opt);
+  ASSERT_EQ(autod.summary.solver, "cg");
+  opt.cg_max_iterations = 3;
+  const auto fallback = linear_response(net, opt);
+  EXPECT_EQ(fallback.summary.solver, "ldlt (cg did not converge)");
+  EXPECT_EQ(fallback.voigt, ldlt.voigt);
+  opt.solver = LinearSolver::ConjugateGradient;
+  try {
+    linear_response(net, opt);
+    ADD_FAILURE() << "a stalled CG chosen by the user did not fail";
+  } catch (const NumericalError& e) {
+    EXPECT_NE(std::string(e.what()).find("did not converge"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("try --solver cg-ic or ldlt"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LinearResponse, RigidRotationOfThePackingRotatesTheModuli) {
   const auto net = disordered(30, 11);
   const Eigen::Matrix3d R =
