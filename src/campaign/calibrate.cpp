@@ -78,14 +78,19 @@ Preset campaign_preset(const std::string& name) {
     p.seeds = 3;
   } else if (name == "quick-poly") {
     // Polyhedra cost ~40 contact points per pair and a smaller time step
-    // (polyhedron_dt_limit_tau): the quick scene with N = 150 and one seed
-    // (cost measured for dodecahedra: README, "calibrate").
+    // (polyhedron_dt_limit_tau): the quick scene with N = 150. Eight packings,
+    // not one: each small packing has its own offset from Eq. 29, and the
+    // intervals of a new sample are right only when the fit has seen enough
+    // of them (docs/calibrate.md, "A packing the fit has not seen": a packing
+    // left out is covered at 78 % / 81 % with three packings, 91 % / 92 %
+    // with eight; one packing cannot measure the spread at all). Cost for
+    // dodecahedra: 63 min on 2 cores here (README, "calibrate").
     s.particles = 150;
     s.pressure = 1e-4;
     s.inertial_number = 3e-3;
     s.instances = 24;
     s.max_strain = 0.12;
-    p.seeds = 1;
+    p.seeds = 8;
   } else if (name == "standard") {
     // The paper's loading (I < 1e-3, eps_q to 0.3, 16 instances) on packings
     // of 1000 at p/E* = 1e-4 (the DEM acceptance runs), two seeds.
