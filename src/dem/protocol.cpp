@@ -425,7 +425,6 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
   int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
-  std::string csv_resumed;
   if (opt.resume) {
     phase = static_cast<int>(rint("iso_phase"));
     stable = static_cast<int>(rint("iso_stable"));
