@@ -241,6 +241,10 @@ void run_calibrate(const CalibrateArgs& a) {
     std::printf("\n");
     std::fputs(new_packing_table(*s.new_packing_validation).c_str(), stdout);
   }
+  if (s.friction_validation) {
+    std::printf("\n");
+    std::fputs(left_out_table(*s.friction_validation).c_str(), stdout);
+  }
   std::printf("\nwrote %s\n", s.calibration_path.c_str());
 }
 

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -957,6 +958,23 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
       NewPackingValidation nv;
       nv.note = std::string("a refit without one packing failed: ") + e.what();
       sum.new_packing_validation = nv;
+    }
+  }
+  {
+    std::vector<Trajectory> runs = train;
+    runs.insert(runs.end(), held.begin(), held.end());
+    std::set<double> mus;
+    for (const auto& t : runs)
+      if (const auto mu = t.meta_number("mu")) mus.insert(*mu);
+    if (mus.size() >= 3) {
+      try {
+        sum.friction_validation = validate_left_out(runs, runs, fo, vo, LeftOut::Friction);
+      } catch (const Error& e) {
+        LeftOutValidation lv;
+        lv.left_out = LeftOut::Friction;
+        lv.note = std::string("a refit without one friction failed: ") + e.what();
+        sum.friction_validation = lv;
+      }
     }
   }
   sum.fit_seconds = seconds_since(tf);

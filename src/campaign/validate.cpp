@@ -337,23 +337,43 @@ InversionStats pre_peak_stats(const ValidateSummary& s, const std::function<bool
   return inversion_stats(s.rows, true, keep);
 }
 
-NewPackingValidation validate_new_packings(const std::vector<Trajectory>& training,
-                                           const std::vector<Trajectory>& targets, const FitOptions& fit,
-                                           const ValidateOptions& options) {
-  NewPackingValidation out;
+namespace {
+
+// The group of a trajectory: its packing, or its friction ("" = unknown).
+std::string group_of(const Trajectory& t, LeftOut what) {
+  if (what == LeftOut::Packing) return packing_key(t);
+  const auto mu = t.meta_number("mu");
+  if (!mu) return "";
+  char b[40];
+  std::snprintf(b, sizeof b, "mu=%g", *mu);
+  return b;
+}
+
+}  // namespace
+
+LeftOutValidation validate_left_out(const std::vector<Trajectory>& training, const std::vector<Trajectory>& targets,
+                                    const FitOptions& fit, const ValidateOptions& options, LeftOut what) {
+  LeftOutValidation out;
+  out.left_out = what;
+  const bool packings = what == LeftOut::Packing;
   std::vector<std::string> keys;
   for (const auto& t : training) {
-    const std::string k = packing_key(t);
+    const std::string k = group_of(t, what);
     if (k.empty()) {
-      out.note = "packings unknown (" + t.path + " has neither 'source' nor 'seed' metadata)";
+      out.note = packings ? "packings unknown (" + t.path + " has neither 'source' nor 'seed' metadata)"
+                          : "frictions unknown (" + t.path + " has no 'mu' metadata)";
       return out;
     }
     if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
   }
   if (keys.size() < 2) {
-    out.note = "one packing: no packing to leave out";
+    out.note = packings ? "one packing: no packing to leave out" : "one friction: no friction to leave out";
     return out;
   }
+  // Frictions in increasing order (the folds of lofo are too).
+  if (!packings)
+    std::sort(keys.begin(), keys.end(),
+              [](const std::string& a, const std::string& b) { return std::stod(a.substr(3)) < std::stod(b.substr(3)); });
   FitOptions fo = fit;
   fo.packing_jackknife = false;  // one refit per fold is all that is needed
   fo.command_line.clear();
@@ -361,51 +381,67 @@ NewPackingValidation validate_new_packings(const std::vector<Trajectory>& traini
   for (const std::string& key : keys) {
     std::vector<Trajectory> train, test;
     for (const auto& t : training)
-      if (packing_key(t) != key) train.push_back(t);
+      if (group_of(t, what) != key) train.push_back(t);
     for (const auto& t : targets)
-      if (packing_key(t) == key) test.push_back(t);
+      if (group_of(t, what) == key) test.push_back(t);
     if (test.empty()) continue;
     const Calibration cal = fit_calibration(train, fo);
     const ValidateSummary v = validate(cal, test, options);
-    NewPackingFold f;
-    f.packing = key;
+    LeftOutFold f;
+    f.group = key;
     f.n_files = test.size();
     f.pre_peak = v.pre_peak;
     out.folds.push_back(f);
     all.insert(all.end(), v.rows.begin(), v.rows.end());
   }
-  if (out.folds.empty()) out.note = "no trajectory of the packings to validate";
+  if (out.folds.empty()) out.note = packings ? "no trajectory of the packings to validate"
+                                             : "no trajectory of the frictions to validate";
   out.pre_peak = inversion_stats(all, true);
   const auto& st = out.pre_peak;
   if (st.n_inverted > 0) {
-    // 3 binomial sd below nominal. The rows of one packing are correlated, so
+    // 3 binomial sd below nominal. The rows of one group are correlated, so
     // the real sampling spread is larger than the binomial one, and the warning
     // can come by chance more often than the 0.1 % of independent rows: it asks
-    // for a look (per-packing lines, more packings), it does not prove a defect.
+    // for a look (per-group lines, more packings or frictions), it does not
+    // prove a defect.
     const double c = options.confidence, n = static_cast<double>(st.n_inverted);
     const double bound = c - 3 * std::sqrt(c * (1 - c) / n);
     if (st.zc_coverage < bound || st.ac_coverage < bound) {
-      char b[400];
-      std::snprintf(b, sizeof b,
-                    "a packing the fit has not seen is covered at Z_c %.1f %%, a_c %.1f %%, more than 3 binomial sd "
-                    "below %.0f %% (%.1f %%): the intervals are too narrow for a new sample of this size; more "
-                    "packings (--seeds) narrow the gap (docs/calibrate.md, \"A packing the fit has not seen\")",
-                    100 * st.zc_coverage, 100 * st.ac_coverage, 100 * c, 100 * bound);
+      char b[480];
+      if (packings)
+        std::snprintf(b, sizeof b,
+                      "a packing the fit has not seen is covered at Z_c %.1f %%, a_c %.1f %%, more than 3 binomial sd "
+                      "below %.0f %% (%.1f %%): the intervals are too narrow for a new sample of this size; more "
+                      "packings (--seeds) narrow the gap (docs/calibrate.md, \"A packing the fit has not seen\")",
+                      100 * st.zc_coverage, 100 * st.ac_coverage, 100 * c, 100 * bound);
+      else
+        std::snprintf(b, sizeof b,
+                      "a friction the fit has not seen is covered at Z_c %.1f %%, a_c %.1f %%, more than 3 binomial sd "
+                      "below %.0f %% (%.1f %%): the per-friction lines show which; a sample whose friction lies "
+                      "outside the calibrated ones is covered less (docs/calibrate.md, \"Eight packings at N = 150\")",
+                      100 * st.zc_coverage, 100 * st.ac_coverage, 100 * c, 100 * bound);
       out.warning = b;
     }
   }
   return out;
 }
 
-std::string new_packing_table(const NewPackingValidation& v) {
+NewPackingValidation validate_new_packings(const std::vector<Trajectory>& training,
+                                           const std::vector<Trajectory>& targets, const FitOptions& fit,
+                                           const ValidateOptions& options) {
+  return validate_left_out(training, targets, fit, options, LeftOut::Packing);
+}
+
+std::string left_out_table(const LeftOutValidation& v) {
   std::ostringstream o;
+  const bool packings = v.left_out == LeftOut::Packing;
   if (v.folds.empty()) {
-    o << "new packings: not validated (" << v.note << ")\n";
+    o << (packings ? "new packings" : "frictions left out") << ": not validated (" << v.note << ")\n";
     return o.str();
   }
   char b[320];
   auto line = [&](const InversionStats& s) {
-    // The signed mean is each packing's offset; pooled over packings the
+    // The signed mean is each group's offset; pooled over groups the
     // offsets cancel (+0.21 and -0.22 give -0.01), so the RMS goes with it.
     std::snprintf(b, sizeof b,
                   "Z_c %5.1f%% (%zu/%zu), a_c %5.1f%% (%zu/%zu), Z_c error mean %+.4f rms %.4f, chi2/dof %.2f",
@@ -413,10 +449,10 @@ std::string new_packing_table(const NewPackingValidation& v) {
                   s.zc.mean, s.zc.rms, s.mean_chi2_over_dof);
     return std::string(b);
   };
-  o << "new packings (each packing's runs validated with a fit to the other packings): pre-peak coverage of the "
-       "95% intervals "
-    << line(v.pre_peak) << "\n";
-  for (const auto& f : v.folds) o << "  " << f.packing << " (" << f.n_files << " runs): " << line(f.pre_peak) << "\n";
+  o << (packings ? "new packings (each packing's runs validated with a fit to the other packings)"
+                 : "frictions left out (each friction's runs validated with a fit to the other frictions)")
+    << ": pre-peak coverage of the 95% intervals " << line(v.pre_peak) << "\n";
+  for (const auto& f : v.folds) o << "  " << f.group << " (" << f.n_files << " runs): " << line(f.pre_peak) << "\n";
   if (!v.warning.empty()) o << "note: " << v.warning << "\n";
   return o.str();
 }

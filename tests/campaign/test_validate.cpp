@@ -4,10 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -395,7 +397,7 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   std::fputs(new_packing_table(nr).c_str(), stdout);
   ASSERT_EQ(nr.folds.size(), 4u);
   for (const auto& f : nr.folds) EXPECT_EQ(f.n_files, 4u);  // its training and held-out runs
-  EXPECT_EQ(nr.folds.front().packing, "seed:1");
+  EXPECT_EQ(nr.folds.front().group, "seed:1");
   EXPECT_EQ(nr.pre_peak.n_inverted, h.pre_peak.n_inverted * 4);
   // The coverages of one packing's rows move together (one offset), so the
   // figures are those of 4 packings more than of 480 rows: the test is the
@@ -414,4 +416,28 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   const NewPackingValidation n1 = validate_new_packings(one, one, res, vo);
   EXPECT_TRUE(n1.folds.empty());
   EXPECT_NE(n1.note.find("one packing"), std::string::npos) << n1.note;
+
+  // The same runs by friction (calibrate's "frictions left out"): one fold
+  // per friction, in increasing mu, each with the runs of every packing. The
+  // fold of the held-out mu = 0.2 refits to the other frictions, i.e. to
+  // `training`: it is the hold-out validation above, row for row.
+  const LeftOutValidation fr = validate_left_out(all, all, res, vo, LeftOut::Friction);
+  std::set<std::string> mus;
+  for (const auto& t : all) mus.insert(t.metadata.at("mu"));
+  ASSERT_EQ(fr.folds.size(), mus.size());
+  ASSERT_GE(fr.folds.size(), 3u);
+  for (std::size_t f = 0; f < fr.folds.size(); ++f) {
+    EXPECT_EQ(fr.folds[f].n_files, 4u);
+    if (f > 0) EXPECT_LT(std::stod(fr.folds[f - 1].group.substr(3)), std::stod(fr.folds[f].group.substr(3)));
+  }
+  const auto f02 = std::find_if(fr.folds.begin(), fr.folds.end(), [](const LeftOutFold& f) { return f.group == "mu=0.2"; });
+  ASSERT_NE(f02, fr.folds.end());
+  EXPECT_EQ(f02->pre_peak.n_inverted, h.pre_peak.n_inverted);
+  EXPECT_EQ(f02->pre_peak.zc_covered, h.pre_peak.zc_covered);
+  EXPECT_EQ(f02->pre_peak.ac_covered, h.pre_peak.ac_covered);
+  EXPECT_DOUBLE_EQ(f02->pre_peak.zc.rms, h.pre_peak.zc.rms);
+  EXPECT_NE(left_out_table(fr).find("frictions left out"), std::string::npos);
+  const LeftOutValidation f1 = validate_left_out(held, held, res, vo, LeftOut::Friction);
+  EXPECT_TRUE(f1.folds.empty());
+  EXPECT_NE(f1.note.find("one friction"), std::string::npos) << f1.note;
 }

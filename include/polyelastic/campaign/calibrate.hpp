@@ -185,6 +185,12 @@ struct CalibrateSummary {
   /// training runs of the others (validate_new_packings), the situation of a
   /// user's sample, which no fit has seen.
   std::optional<NewPackingValidation> new_packing_validation;
+  /// Three or more frictions (held-out ones included): each friction's runs
+  /// validated with a fit to the runs of the others (validate_left_out by
+  /// friction). The hold-out is one of these folds; together they give the
+  /// coverage for a sample of unknown friction, which one hold-out in the
+  /// middle of the range overstates.
+  std::optional<LeftOutValidation> friction_validation;
 };
 
 /// Runs (or resumes) the campaign. Throws ConfigError (options, or DIR holds

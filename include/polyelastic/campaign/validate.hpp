@@ -142,28 +142,49 @@ ValidateSummary validate(const Calibration& calibration, const std::vector<Traje
 /// are validated with the refit. The held-out friction of `calibrate` shares
 /// its packings with the fit; a user's sample does not (docs/calibrate.md, "A
 /// packing the fit has not seen").
-struct NewPackingFold {
-  std::string packing;         ///< packing_key of the packing left out
+/// What a fold leaves out: one packing (packing_key) or one friction (the
+/// trajectories' `mu` metadata).
+enum class LeftOut { Packing, Friction };
+
+struct LeftOutFold {
+  std::string group;           ///< packing_key of the packing, or "mu=0.2"
   std::size_t n_files = 0;     ///< its trajectories validated
   InversionStats pre_peak;     ///< their pre-peak inversion
 };
-struct NewPackingValidation {
-  std::vector<NewPackingFold> folds;
+struct LeftOutValidation {
+  LeftOut left_out = LeftOut::Packing;
+  std::vector<LeftOutFold> folds;
   InversionStats pre_peak;     ///< all folds' pre-peak rows together
   std::string note;            ///< why nothing was validated, when folds is empty
   /// A warning when the pooled coverage of Z_c or a_c is more than 3 binomial
-  /// sd below the nominal level: the intervals are too narrow for a new sample
-  /// of this size, and more packings narrow the gap (docs/calibrate.md).
+  /// sd below the nominal level: the intervals are too narrow for a new
+  /// sample of this size (packings) or of a friction outside the fitted ones
+  /// (frictions; docs/calibrate.md).
   std::string warning;
 };
-/// Needs two or more packings in `training`, each with trajectories in
-/// `targets`; otherwise returns no folds and a note. Throws what
-/// fit_calibration and validate throw.
+using NewPackingValidation = LeftOutValidation;
+
+/// Each group of `training` (its packings, or its frictions) left out in
+/// turn: the calibration refitted with `fit` to the training trajectories of
+/// the other groups, and that group's trajectories in `targets` validated
+/// with the refit. Packings: the held-out friction of `calibrate` shares its
+/// packings with the fit; a user's sample does not (docs/calibrate.md, "A
+/// packing the fit has not seen"). Frictions: Eq. 29 has no mu, so its model
+/// error is pooled over the frictions; a friction inside the fitted range is
+/// covered more than nominal and one outside it less, and the folds together
+/// give the coverage for a sample of unknown friction. Needs two or more
+/// groups in `training`, each with trajectories in `targets`; otherwise
+/// returns no folds and a note. Throws what fit_calibration and validate throw.
+LeftOutValidation validate_left_out(const std::vector<Trajectory>& training, const std::vector<Trajectory>& targets,
+                                    const FitOptions& fit, const ValidateOptions& options, LeftOut what);
+/// validate_left_out by packing.
 NewPackingValidation validate_new_packings(const std::vector<Trajectory>& training,
                                            const std::vector<Trajectory>& targets, const FitOptions& fit,
                                            const ValidateOptions& options);
-/// "new packings (each validated with a fit to the others): pre-peak coverage ..." and one line per fold.
-std::string new_packing_table(const NewPackingValidation& v);
+/// "new packings (each ... validated with a fit to the others): pre-peak coverage ..." (or "frictions
+/// left out ...") and one line per fold.
+std::string left_out_table(const LeftOutValidation& v);
+inline std::string new_packing_table(const NewPackingValidation& v) { return left_out_table(v); }
 
 /// The pre-peak inversion statistics of s over the files keep(file index)
 /// accepts, e.g. those from packings of at least some size (file_particles).
