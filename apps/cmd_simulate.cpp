@@ -150,8 +150,8 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   auto resume = std::make_shared<bool>(false);
   cmd->add_flag("--resume", *resume,
-                "Go on from DIR/checkpoint.txt, left by an interrupted run of this same command (same options): "
-                "the result equals that of the run never stopped. Not with --from or --vtk");
+                "Go on from DIR/checkpoint.txt, left by an interrupted run of this same command (same options, "
+                "--from included): the result equals that of the run never stopped. Not with --vtk");
   auto vtk = std::make_shared<int>(0);
   cmd->add_option("--vtk", *vtk,
                   "VTK XML files (ParaView): every EVERY state rows (one per --state-interval tau) the running "
@@ -164,7 +164,7 @@ void add_isotropic(CLI::App& sim) {
     if (*vtk < 0) throw ConfigError("--vtk: EVERY must be >= 0");
     const std::string checkpoint = *out + "/checkpoint.txt";
     if (*resume) {
-      if (!from->empty() || *vtk > 0) throw ConfigError("--resume cannot be combined with --from or --vtk");
+      if (*vtk > 0) throw ConfigError("--resume cannot be combined with --vtk");
       if (!std::filesystem::exists(checkpoint))
         throw InputError(checkpoint, 0, "no checkpoint to resume from (the run ended, or never wrote one)");
       o->resume = dem::read_snapshot(checkpoint);
@@ -194,7 +194,9 @@ void add_isotropic(CLI::App& sim) {
       if (restitution_opt->count() == 0) o->engine.restitution = meta("restitution", o->engine.restitution);
       // The run's step (below, polyhedra: capped at 0.9 of the stability limit, which it already is).
       if (dt_opt->count() == 0) o->engine.dt_fraction = meta("dt_tau", o->engine.dt_fraction);
-      o->initial = std::move(snap.scene);
+      // Resumed, the run goes on from the checkpoint: --from has given the
+      // options (shape, N, seed, material) that the checkpoint must match.
+      if (!*resume) o->initial = std::move(snap.scene);
     }
     o->shape = *shape;
     o->relax = dem::parse_relax(*relax);

@@ -463,6 +463,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   const std::int64_t per_checkpoint =
       opt.checkpoint_interval > 0 ? std::max(per_check, steps_of(opt.checkpoint_interval) / per_check * per_check) : 0;
   bool polish = opt.resume && rint("iso_polish");
+  // Started from a given scene (`initial`), the run or the one it resumes.
+  const bool from_initial = opt.initial || (opt.resume && rint("iso_initial"));
   // Checkpoint at a check: the running state is written, and the engine (and
   // FIRE on it) rebuilt from that very text, as a resumed run rebuilds it.
   auto checkpoint = [&]() {
@@ -476,6 +478,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                   {"p_over_estar_target", num(opt.pressure)},
                   {"p_over_estar_preload", num(opt.preload_pressure)},
                   {"iso_s0", std::to_string(s0)},
+                  {"iso_initial", from_initial ? "1" : "0"},
                   {"iso_phase", std::to_string(phase)},
                   {"iso_stable", std::to_string(stable)},
                   {"iso_last_contacts", std::to_string(last_contacts)},
@@ -683,7 +686,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                      {"dt_tau", num(sum.dt)},
                      {"time_unit_tau", num(tau)}};
     if (preload) snap.metadata["p_over_estar_preload"] = num(opt.preload_pressure);
-    if (opt.initial) snap.metadata["resumed_from_step"] = std::to_string(s0);
+    if (from_initial) snap.metadata["resumed_from_step"] = std::to_string(s0);
     sum.snapshot_path = opt.out_dir + "/snapshot.txt";
     sum.state_path = opt.out_dir + "/state.csv";
     write_snapshot(sum.snapshot_path, snap);

@@ -40,4 +40,19 @@ cmp "$base/a/state.csv" "$base/b/state.csv"
 rc=0
 "$exe" "${args[@]}" --out "$base/b" --resume > "$base/b4.log" 2>&1 || rc=$?
 [ "$rc" -ne 0 ] && grep -q "no checkpoint to resume from" "$base/b4.log"
-echo "$(grep -o "interrupted at step [0-9]*" "$base/b1.log"), resumed with --resume: identical to the run never stopped"
+first=$(grep -o "interrupted at step [0-9]*" "$base/b1.log")
+
+# A run started --from a snapshot resumes the same way (--from gives the options).
+from=(simulate isotropic --from "$base/a/snapshot.txt" --pressure 1e-5 --quiet)
+"$exe" "${from[@]}" --out "$base/c" > "$base/c.log"
+"$exe" "${from[@]}" --out "$base/d" > "$base/d1.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 3000); do [ -e "$base/d/checkpoint.txt" ] && break; sleep 0.01; done
+kill -INT "$pid"
+rc=0
+wait "$pid" || rc=$?
+[ "$rc" -eq 130 ] || { echo "an interrupted --from run ended with status $rc, not 130:"; cat "$base/d1.log"; exit 1; }
+"$exe" "${from[@]}" --out "$base/d" --resume > "$base/d2.log"
+cmp "$base/c/snapshot.txt" "$base/d/snapshot.txt"
+cmp "$base/c/state.csv" "$base/d/state.csv"
+echo "$first, resumed with --resume: identical to the run never stopped; a --from run: $(grep -o "interrupted at step [0-9]*" "$base/d1.log"), identical too"
