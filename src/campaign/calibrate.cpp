@@ -948,11 +948,12 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   ValidateOptions vo;
   vo.peak_tolerance = fo.peak_tolerance;  // the fit's own pre-peak rule
   if (!held.empty()) sum.holdout_validation = validate(cal, held, vo);
+  // Every run, training and held out: what the left-out checks validate.
+  std::vector<Trajectory> runs = train;
+  runs.insert(runs.end(), held.begin(), held.end());
   if (sum.fit.n_packings >= 2) {
-    std::vector<Trajectory> targets = train;
-    targets.insert(targets.end(), held.begin(), held.end());
     try {
-      sum.new_packing_validation = validate_new_packings(train, targets, fo, vo);
+      sum.new_packing_validation = validate_new_packings(train, runs, fo, vo);
     } catch (const Error& e) {
       // The calibration is written and valid; only this check could not be made.
       NewPackingValidation nv;
@@ -961,8 +962,6 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
     }
   }
   {
-    std::vector<Trajectory> runs = train;
-    runs.insert(runs.end(), held.begin(), held.end());
     std::set<double> mus;
     for (const auto& t : runs)
       if (const auto mu = t.meta_number("mu")) mus.insert(*mu);

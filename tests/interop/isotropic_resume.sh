@@ -14,16 +14,24 @@ args=(simulate isotropic --particles 400 --preload 1e-3 --seed 3 --quiet)
 "$exe" "${args[@]}" --out "$base/a" > "$base/a.log"
 [ ! -e "$base/a/checkpoint.txt" ] || { echo "a run that ended left its checkpoint"; exit 1; }
 
-"$exe" "${args[@]}" --out "$base/b" > "$base/b1.log" 2>&1 &
-pid=$!
-for _ in $(seq 1 3000); do [ -e "$base/b/checkpoint.txt" ] && break; sleep 0.01; done
-kill -INT "$pid"
-rc=0
-wait "$pid" || rc=$?
-[ "$rc" -eq 130 ] || { echo "an interrupted run ended with status $rc, not 130:"; cat "$base/b1.log"; exit 1; }
-if ! grep -q "interrupted" "$base/b1.log"; then
-  echo "the run was not interrupted (it ended before the signal?):"; cat "$base/b1.log"; exit 1
-fi
+# stop_after_checkpoint DIR LOG ARGS...: runs `polyelastic ARGS --out DIR`,
+# sends SIGINT once DIR/checkpoint.txt exists, and requires the graceful stop
+# (status 130, "interrupted" in LOG).
+stop_after_checkpoint() {
+  local dir=$1 log=$2
+  shift 2
+  "$exe" "$@" --out "$dir" > "$log" 2>&1 &
+  local pid=$! rc=0
+  for _ in $(seq 1 3000); do [ -e "$dir/checkpoint.txt" ] && break; sleep 0.01; done
+  kill -INT "$pid"
+  wait "$pid" || rc=$?
+  [ "$rc" -eq 130 ] || { echo "an interrupted run ended with status $rc, not 130:"; cat "$log"; exit 1; }
+  if ! grep -q "interrupted" "$log"; then
+    echo "the run was not interrupted (it ended before the signal?):"; cat "$log"; exit 1
+  fi
+}
+
+stop_after_checkpoint "$base/b" "$base/b1.log" "${args[@]}"
 grep -q "the same command with --resume goes on from it" "$base/b1.log"
 
 rc=0
@@ -45,13 +53,7 @@ first=$(grep -o "interrupted at step [0-9]*" "$base/b1.log")
 # A run started --from a snapshot resumes the same way (--from gives the options).
 from=(simulate isotropic --from "$base/a/snapshot.txt" --pressure 1e-5 --quiet)
 "$exe" "${from[@]}" --out "$base/c" > "$base/c.log"
-"$exe" "${from[@]}" --out "$base/d" > "$base/d1.log" 2>&1 &
-pid=$!
-for _ in $(seq 1 3000); do [ -e "$base/d/checkpoint.txt" ] && break; sleep 0.01; done
-kill -INT "$pid"
-rc=0
-wait "$pid" || rc=$?
-[ "$rc" -eq 130 ] || { echo "an interrupted --from run ended with status $rc, not 130:"; cat "$base/d1.log"; exit 1; }
+stop_after_checkpoint "$base/d" "$base/d1.log" "${from[@]}"
 "$exe" "${from[@]}" --out "$base/d" --resume > "$base/d2.log"
 cmp "$base/c/snapshot.txt" "$base/d/snapshot.txt"
 cmp "$base/c/state.csv" "$base/d/state.csv"
