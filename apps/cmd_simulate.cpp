@@ -32,6 +32,11 @@ namespace {
 constexpr char kIsotropicStopMessage[] =
     "\npolyelastic simulate isotropic: stopping at the next check and writing that state; the same command with "
     "--resume goes on from the last checkpoint (signal again, 2 s or more later, to kill now)\n";
+// SIGINT/SIGTERM during `simulate triaxial`: the run stops within 10 steps of
+// loading or one relaxation check, leaving its last instance checkpoint.
+constexpr char kTriaxialStopMessage[] =
+    "\npolyelastic simulate triaxial: stopping; the same command resumes from the last instance's checkpoint "
+    "(signal again, 2 s or more later, to kill now)\n";
 }  // namespace
 
 
@@ -334,7 +339,8 @@ void add_triaxial(CLI::App& sim) {
       "eps_dot_z, sigma_xx = sigma_yy = p held by a PI servo; at each probe instance a copy is\n"
       "relaxed to static (eps_z fixed, lateral p held) and its microstructure and linear-response\n"
       "moduli are appended to DIR/trajectory.csv (docs/formats.md, Trajectory CSV). The running\n"
-      "state is saved to DIR/snapshot.txt after each instance: the same command again resumes.\n"
+      "state is saved to DIR/snapshot.txt before each instance: the same command again resumes\n"
+      "(Ctrl-C/SIGTERM stops within 10 steps or one relaxation check, exit status 130).\n"
       "Units: d = mean diameter, k_n, rho = 1; E* = k_n/d; tau = sqrt(m/k_n), m = rho pi d^3/6.");
   auto o = std::make_shared<dem::TriaxialOptions>();
   auto out = std::make_shared<std::string>();
@@ -403,7 +409,11 @@ void add_triaxial(CLI::App& sim) {
       };
     interop::VtkSeriesOptions vs;
     vs.every = std::max(1, *vtk);
+    install_interrupt_handler(kTriaxialStopMessage);
+    o->stop = [] { return interrupt_state().stop.load(); };
     const dem::TriaxialSummary s = *vtk > 0 ? interop::run_triaxial_with_vtk(*o, vs) : dem::run_triaxial(*o);
+    remove_interrupt_handler();
+    const bool stopped = interrupt_state().stop.load() && s.message.rfind("interrupted", 0) == 0;
     if (!*quiet) std::fprintf(stderr, "\n");
     std::printf("status        %s (%s)\n", dem::to_string(s.status), s.message.c_str());
     if (*vtk > 0) std::printf("vtk           %s/vtk/particles.pvd, contacts.pvd\n", out->c_str());
@@ -427,6 +437,7 @@ void add_triaxial(CLI::App& sim) {
       std::printf("%s\n", j.dump().c_str());
     }
     if (s.status == dem::RunStatus::Failed) throw NumericalError(s.message);
+    if (stopped) throw CLI::RuntimeError(130);  // as calibrate: interrupted, resumable
   });
 }
 

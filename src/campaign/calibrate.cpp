@@ -740,6 +740,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
             if (cancelled()) throw Cancelled{};
             mon.strain(id, eps_q, next);
           };
+          to.stop = cancelled;  // also inside an instance's relaxation, which can be long
           to.progress = [&, id](const TrajectoryRow* row, const std::string& line) {
             // The row is on disk when this is called: count it before stopping.
             if (row) {
@@ -754,6 +755,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
           dem::TriaxialSummary ts;
           try {
             ts = dem::run_triaxial(to);
+            if (ts.status != dem::RunStatus::Converged && cancelled()) throw Cancelled{};
           } catch (const Cancelled&) {
             r.status = "interrupted";
             r.wall_seconds = seconds_since(tr);
@@ -962,10 +964,10 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
     }
   }
   {
-    std::set<double> mus;
+    std::set<double> run_frictions;
     for (const auto& t : runs)
-      if (const auto mu = t.meta_number("mu")) mus.insert(*mu);
-    if (mus.size() >= 3) {
+      if (const auto mu = t.meta_number("mu")) run_frictions.insert(*mu);
+    if (run_frictions.size() >= 3) {
       try {
         sum.friction_validation = validate_left_out(runs, runs, fo, vo, LeftOut::Friction);
       } catch (const Error& e) {

@@ -157,6 +157,7 @@ bool relax_to_static(Engine& eng, double p_lateral, const RelaxOptions& opt,
     s += chunk;
     if (eng.failed()) throw NumericalError("relaxation failed: " + eng.failure());
     if (s % per_check != 0) continue;
+    if (so.stop && so.stop()) break;
     const int nc = eng.n_contacts();
     stable = nc == last_nc ? stable + 1 : 0;
     last_nc = nc;
@@ -338,12 +339,16 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     servo.set_integral(1, metadata_number(back.metadata, "servo_integral_y", 0));
   };
 
+  // Measures instance k and appends its row; false (nothing written) when
+  // opt.stop asked to stop during the relaxation.
+  const auto stop_asked = [&] { return opt.stop && opt.stop(); };
   auto measure = [&](int k) {
     EngineOptions ro = eo;
     ro.drag = opt.relax.drag;
     Engine copy(eng->scene(), ro);
     double trelax = 0;
     const bool ok = relax_to_static(copy, p_lat, opt.relax, opt, &trelax);
+    if (!ok && stop_asked()) return false;
     const ContactNetwork net = copy.contact_network();
     const Microstructure m = analyze(net);
     std::string method = "static";
@@ -426,6 +431,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
                   solver.c_str(), iterations, row.inertial_number, trelax,
                   ok ? "" : " (NOT static: max time)");
     if (opt.progress) opt.progress(&row, line);
+    return true;
   };
 
   const std::int64_t chunk = 10;
@@ -435,23 +441,38 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     return e[2] - 0.5 * (e[0] + e[1]);
   }();
   int measured = 0;
+  bool interrupted = false;
+  // Instance whose state the checkpoint on disk holds (snapshots older than
+  // at_instance hold the state after the last measured one).
+  int last_checkpoint = !resumed ? -1 : at_instance >= 0 ? at_instance : next - 1;
   // Resumed from the checkpoint of an instance whose row is missing (killed
   // while measuring): measure it from the checkpointed state.
   if (resumed && at_instance >= 0 && next == at_instance && next < opt.instances &&
       opt.stop_after != 0) {
-    measure(next);
-    ++next;
-    ++measured;
+    if (measure(next)) {
+      ++next;
+      ++measured;
+    } else {
+      interrupted = true;
+    }
   }
-  while (next < opt.instances && (opt.stop_after < 0 || measured < opt.stop_after)) {
+  while (!interrupted && next < opt.instances && (opt.stop_after < 0 || measured < opt.stop_after)) {
     const Eigen::Vector3d e = cell_strain(eng->cell(), h0);
     const double eq = e[2] - 0.5 * (e[0] + e[1]);
     if (eq >= targets[next] - 1e-15) {
       checkpoint(next);
-      measure(next);
+      last_checkpoint = next;
+      if (!measure(next)) {
+        interrupted = true;
+        break;
+      }
       ++next;
       ++measured;
       continue;
+    }
+    if (stop_asked()) {
+      interrupted = true;
+      break;
     }
     if (!load_triaxial(*eng, servo, rate, chunk)) {
       sum.status = RunStatus::Failed;
@@ -476,7 +497,24 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   }
   sum.instances_done = next;
   sum.steps = eng->steps();
-  if (sum.status != RunStatus::Failed) {
+  if (interrupted) {
+    sum.status = RunStatus::NotConverged;
+    const Eigen::Vector3d e = cell_strain(eng->cell(), h0);
+    char msg[300];
+    if (!write)
+      std::snprintf(msg, sizeof msg, "interrupted at eps_q %.5g with %d of %d instances measured",
+                    e[2] - 0.5 * (e[0] + e[1]), next, opt.instances);
+    else if (last_checkpoint >= 0)
+      std::snprintf(msg, sizeof msg,
+                    "interrupted at eps_q %.5g with %d of %d instances measured; the same command resumes "
+                    "from the checkpoint of instance %d (eps_q %.5g)",
+                    e[2] - 0.5 * (e[0] + e[1]), next, opt.instances, last_checkpoint + 1,
+                    targets[last_checkpoint]);
+    else
+      std::snprintf(msg, sizeof msg, "interrupted at eps_q %.5g before the first checkpoint",
+                    e[2] - 0.5 * (e[0] + e[1]));
+    sum.message = msg;
+  } else if (sum.status != RunStatus::Failed) {
     sum.status = next >= opt.instances ? RunStatus::Converged : RunStatus::NotConverged;
     sum.message = next >= opt.instances ? "all instances measured" : "stopped early";
   }

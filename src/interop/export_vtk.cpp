@@ -211,6 +211,7 @@ dem::TriaxialSummary run_triaxial_with_vtk(dem::TriaxialOptions opt, const VtkSe
     if (s.status == dem::RunStatus::Failed) break;
     if (!s.rows.empty()) frame(snap_path.string(), s.instances_done);
     if (s.status == dem::RunStatus::Converged || s.rows.empty() || s.instances_done >= opt.instances) break;
+    if (opt.stop && opt.stop()) break;  // interrupted: the summary says so
   }
   write_collections(folder);
   return total;

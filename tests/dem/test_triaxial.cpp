@@ -350,3 +350,83 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   for (const auto& r : ta.rows) EXPECT_LE(r.inertial_number, 1e-2);
   std::filesystem::remove_all(base);
 }
+
+// TriaxialOptions::stop (the app's signal flag): asked while loading and at
+// every check of an instance's relaxation. A stop at either place leaves only
+// the last checkpoint and the rows measured; the resumed runs reach the rows
+// of the run never stopped, bit for bit. The calls are counted on an
+// uninterrupted run first (the run is deterministic), so that the stops fall
+// at known places: the first loading step after instance 1's row, and the last
+// relaxation check of instance 3.
+TEST(Triaxial, StopAskedWhileLoadingOrRelaxingResumesToTheSameRows) {
+  const std::string base = ::testing::TempDir() + "/triaxial_stop_" + std::to_string(::getpid());
+  std::filesystem::remove_all(base);
+  TriaxialOptions o;
+  o.from = small_packing();
+  o.mu = 0.3;
+  o.instances = 3;
+  o.max_strain = 0.003;
+  o.inertial_number = 1e-2;
+  o.relax.max_time = 500;
+  long calls = 0;
+  std::vector<long> calls_at_row;  // calls of stop() when each row was on disk
+  o.stop = [&] {
+    ++calls;
+    return false;
+  };
+  o.progress = [&](const TrajectoryRow* row, const std::string&) {
+    if (row) calls_at_row.push_back(calls);
+  };
+  o.out_dir = base + "/a";
+  std::filesystem::create_directories(o.out_dir);
+  ASSERT_EQ(run_triaxial(o).status, RunStatus::Converged);
+  ASSERT_EQ(calls_at_row.size(), 3u);
+  // Instance 1 (eps_q = 0) is measured before any loading; instance 3's
+  // relaxation ends with a check (static after >= 3 stable checks).
+  ASSERT_GT(calls_at_row[0], 3);
+  ASSERT_GT(calls_at_row[2] - calls_at_row[1], 3);
+  const Trajectory ta = read_trajectory(o.out_dir + "/trajectory.csv");
+
+  o.out_dir = base + "/b";
+  std::filesystem::create_directories(o.out_dir);
+  const auto stop_at = [&](long n) {
+    calls = 0;
+    o.stop = [&calls, n] { return ++calls >= n; };  // sticky, as a signal flag
+  };
+  stop_at(calls_at_row[0] + 1);  // the first loading step after row 1
+  const TriaxialSummary s1 = run_triaxial(o);
+  EXPECT_EQ(s1.status, RunStatus::NotConverged);
+  EXPECT_EQ(s1.instances_done, 1);
+  EXPECT_EQ(s1.message.rfind("interrupted at eps_q", 0), 0u) << s1.message;
+  EXPECT_NE(s1.message.find("1 of 3 instances measured"), std::string::npos) << s1.message;
+  EXPECT_NE(s1.message.find("checkpoint of instance 1 "), std::string::npos) << s1.message;
+  EXPECT_EQ(read_trajectory(o.out_dir + "/trajectory.csv").rows.size(), 1u);
+
+  // Resumed from instance 1's checkpoint with its row present, the run loads
+  // at once: its call j is call calls_at_row[0] + j of the uninterrupted run.
+  o.from.clear();
+  stop_at(calls_at_row[2] - calls_at_row[0]);  // instance 3's last relaxation check
+  const TriaxialSummary s2 = run_triaxial(o);
+  EXPECT_EQ(s2.status, RunStatus::NotConverged);
+  EXPECT_EQ(s2.resumed_from, 1);
+  EXPECT_EQ(s2.instances_done, 2);
+  EXPECT_NE(s2.message.find("2 of 3 instances measured"), std::string::npos) << s2.message;
+  EXPECT_NE(s2.message.find("checkpoint of instance 3 "), std::string::npos) << s2.message;
+  EXPECT_EQ(read_trajectory(o.out_dir + "/trajectory.csv").rows.size(), 2u);
+
+  o.stop = nullptr;
+  const TriaxialSummary s3 = run_triaxial(o);
+  EXPECT_EQ(s3.status, RunStatus::Converged) << s3.message;
+  EXPECT_EQ(s3.resumed_from, 2);
+  const Trajectory tb = read_trajectory(o.out_dir + "/trajectory.csv");
+  ASSERT_EQ(tb.rows.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q) << k;
+    EXPECT_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p) << k;
+    EXPECT_EQ(ta.rows[k].zc, tb.rows[k].zc) << k;
+    EXPECT_EQ(ta.rows[k].ac, tb.rows[k].ac) << k;
+    EXPECT_EQ(ta.rows[k].C11, tb.rows[k].C11) << k;
+    EXPECT_EQ(ta.rows[k].C44, tb.rows[k].C44) << k;
+  }
+  std::filesystem::remove_all(base);
+}

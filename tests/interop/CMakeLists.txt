@@ -8,3 +8,7 @@ add_dependencies(test_interop polyelastic)
 add_test(NAME interop.isotropic_resume
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/isotropic_resume.sh $<TARGET_FILE:polyelastic>)
 set_tests_properties(interop.isotropic_resume PROPERTIES TIMEOUT 120)
+# simulate triaxial stopped by a real SIGINT while loading, then resumed.
+add_test(NAME interop.triaxial_interrupt
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/triaxial_interrupt.sh $<TARGET_FILE:polyelastic>)
+set_tests_properties(interop.triaxial_interrupt PROPERTIES TIMEOUT 120)

@@ -113,6 +113,17 @@ struct TriaxialOptions {
   double progress_interval = 2.0;  ///< seconds of wall time between loading status lines
   /// Stop (resumably) once this call has measured this many instances; -1: run to the end.
   int stop_after = -1;
+  /// Asked every 10 steps of the loading and at every check of an instance's
+  /// relaxation (e.g. a flag set by a signal handler). When it returns true
+  /// the run stops where it is, with status NotConverged and a message that
+  /// starts with "interrupted": nothing is written beyond the last checkpoint
+  /// and the rows measured, exactly what a kill would leave, so the same
+  /// options resume it and reach the rows of the run never stopped. The
+  /// loading since the last checkpoint is done again (no checkpoint is written
+  /// at the stop: a rebuild there would make the resumed run differ from an
+  /// uninterrupted one by round-off). Not asked inside a linear-response
+  /// solve or a dynamic strain probe.
+  std::function<bool()> stop;
 
   void validate() const;         ///< throws ConfigError
 };
@@ -148,7 +159,8 @@ struct InstanceMeasurement {
 bool load_triaxial(Engine& eng, LateralServo& servo, double axial_rate, std::int64_t steps);
 
 /// Relaxes `eng` in place at fixed eps_z with the lateral stress held at
-/// p_lateral (or, if p_lateral <= 0, at fixed cell). Returns true if static.
+/// p_lateral (or, if p_lateral <= 0, at fixed cell). Returns true if static;
+/// false also when servo_opt.stop asked to stop (the caller tells the two apart).
 bool relax_to_static(Engine& eng, double p_lateral, const RelaxOptions& opt,
                      const TriaxialOptions& servo_opt, double* time_tau = nullptr);
 
