@@ -264,8 +264,8 @@ void add_calibrate(CLI::App& app) {
       "run from its last checkpoint and ends with the same calibration; finished runs are not redone.\n"
       "Units: d = mean diameter, E* = k_n/d, tau = sqrt(m/k_n). Presets (README, 'calibrate', has the\n"
       "cost here): quick = N 500, 3 seeds, p/E* 1e-4, I < 3e-3, 24 instances to eps_q 0.12;\n"
-      "quick-poly = the same with N 150 and 8 seeds (for polyhedral shapes: eight packings show the\n"
-      "spread between packings that a new sample has);\n"
+      "quick-poly = the same with N 150, 8 seeds and instances relaxed for at most 1000 tau (for\n"
+      "polyhedral shapes: eight packings show the spread between packings that a new sample has);\n"
       "standard = N 1000, 2 seeds, p/E* 1e-4, I < 1e-3, 16 instances to 0.3; paper = N 8000, 1 seed,\n"
       "p/E* 4e-6, I < 1e-3, 16 instances to 0.3; all alpha_t = 0.8.");
   auto a = std::make_shared<CalibrateArgs>();
@@ -296,7 +296,8 @@ void add_calibrate(CLI::App& app) {
   cmd->add_option("--polydispersity", a->polydispersity,
                   "Radius spread w of the packings, radii uniform in [(1-w)/2, (1+w)/2] d (default 0)");
   cmd->add_option("--relax-max-time", a->relax_max_time,
-                  "Longest relaxation of an instance to static, in tau (default 5000)");
+                  "Longest relaxation of an instance to static, in tau; then measured anyway, and stderr "
+                  "says so (default: 5000, quick-poly 1000)");
   cmd->add_option("--moduli", a->moduli,
                   "Moduli at each instance: linear (static linear response, all contacts sticking) or "
                   "probe (dynamic strain probes of 1e-7, paper Sect. 4)")

@@ -36,6 +36,9 @@ int main(int argc, char** argv) {
   } catch (const polyelastic::ConfigError& e) {
     std::cerr << "polyelastic: invalid option: " << e.what() << "\n";
     return 2;
+  } catch (const polyelastic::FolderBusyError& e) {
+    std::cerr << "polyelastic: folder in use: " << e.what() << "\n";
+    return 4;  // busy: the same command can be run once the other process ends
   } catch (const polyelastic::NumericalError& e) {
     std::cerr << "polyelastic: numerical failure: " << e.what() << "\n";
     return 3;

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -21,6 +22,7 @@
 
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/triaxial.hpp"
@@ -86,11 +88,16 @@ Preset campaign_preset(const std::string& name) {
     // left out is covered at 78 % / 81 % with three packings, 91 % / 92 %
     // with eight; one packing cannot measure the spread at all). Cost for
     // dodecahedra: 63 min on 2 cores here (README, "calibrate").
+    // Instances relax for at most 1000 tau, not 5000: every dodecahedra
+    // campaign measured (docs/error-vs-runtime-dodecahedra.md) ran so; 36 of
+    // the 768 instances of the N = 150 x 8 campaign, most on the plateau of
+    // q/p, were measured at that limit, not static (stderr says which).
     s.particles = 150;
     s.pressure = 1e-4;
     s.inertial_number = 3e-3;
     s.instances = 24;
     s.max_strain = 0.12;
+    s.relax_max_time = 1000;
     p.seeds = 8;
   } else if (name == "standard") {
     // The paper's loading (I < 1e-3, eps_q to 0.3, 16 instances) on packings
@@ -526,6 +533,22 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   sum.ranks = ranks;
   const std::string dir = opt.out_dir;
   fs::create_directories(dir + "/work");
+  // One campaign per folder at a time: rank 0 holds the folder's lock for the
+  // whole call and every rank stops if it cannot (two calls on one folder
+  // interleave rows and checkpoints; folder_lock.hpp).
+  std::optional<FolderLock> lock;
+  std::exception_ptr lock_error;
+  if (rank == 0) {
+    try {
+      lock.emplace(folder_lock_path(dir), "calibrate");
+    } catch (const Error&) {
+      lock_error = std::current_exception();
+    }
+  }
+  if (group.barrier_any(lock_error != nullptr)) {
+    if (lock_error) std::rethrow_exception(lock_error);
+    throw FolderBusyError(dir + ": rank 0 could not lock the campaign folder (it says why)");
+  }
   // Packings given: every rank reads them (read only) for their size, which
   // becomes the scene's N; the rank that owns a seed imports its file.
   std::vector<std::string> sources;

@@ -1,2 +1,2 @@
 polyelastic_module(common
-  SOURCES error.cpp csv.cpp)
+  SOURCES error.cpp csv.cpp folder_lock.cpp)

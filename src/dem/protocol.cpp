@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -14,6 +15,7 @@
 
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/micro/contact_network.hpp"
 
@@ -316,6 +318,11 @@ StateRow state_of(const Engine& e, int phase) {
 
 IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& progress) {
   opt.validate();
+  std::optional<FolderLock> lock;  // one process per output folder
+  if (!opt.out_dir.empty()) {
+    std::filesystem::create_directories(opt.out_dir);
+    lock.emplace(folder_lock_path(opt.out_dir), "simulate isotropic");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;
   const bool poly = !(opt.shape.empty() || opt.shape == "sphere");

@@ -9,6 +9,7 @@
 
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/strain_probe.hpp"
 #include "polyelastic/elasticity/voigt.hpp"
@@ -188,6 +189,11 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   const std::string snap_path = write ? opt.out_dir + "/snapshot.txt" : "";
   sum.trajectory_path = traj_path;
   sum.snapshot_path = snap_path;
+  std::optional<FolderLock> lock;  // one process per output folder
+  if (write) {
+    std::filesystem::create_directories(opt.out_dir);
+    lock.emplace(folder_lock_path(opt.out_dir), "simulate triaxial");
+  }
 
   // Start or resume.
   Snapshot snap;

@@ -22,6 +22,7 @@
 #include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/campaign/report.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/model/trajectory.hpp"
 #include "support/run_exe.hpp"
@@ -396,6 +397,28 @@ TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
   for (const auto& r : again.runs) EXPECT_EQ(r.status, "reused") << r.label;
   EXPECT_GE(again.cumulative_seconds, spent);
   fs::remove_all(d);
+}
+
+// A second call on a folder that another process works on stops before it
+// writes anything (folder_lock.hpp); here the "other process" is a lock held
+// by the test itself, which flock treats the same way.
+TEST(Calibrate, FolderInUseByAnotherCallIsRefused) {
+  const std::string dir = temp_dir("locked");
+  fs::create_directories(dir);
+  {
+    FolderLock other(folder_lock_path(dir), "calibrate");
+    try {
+      calibrate(tiny(dir));
+      FAIL() << "calibrate worked on a locked folder";
+    } catch (const FolderBusyError& e) {
+      EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (calibrate, pid"),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir + "/campaign.json"));
+    EXPECT_TRUE(fs::is_empty(dir + "/work"));
+  }
+  fs::remove_all(dir);
 }
 
 TEST(CalibrateCli, UnsupportedShapeAndHelp) {

@@ -428,7 +428,9 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   ASSERT_GE(fr.folds.size(), 3u);
   for (std::size_t f = 0; f < fr.folds.size(); ++f) {
     EXPECT_EQ(fr.folds[f].n_files, 4u);
-    if (f > 0) EXPECT_LT(std::stod(fr.folds[f - 1].group.substr(3)), std::stod(fr.folds[f].group.substr(3)));
+    if (f > 0) {
+      EXPECT_LT(std::stod(fr.folds[f - 1].group.substr(3)), std::stod(fr.folds[f].group.substr(3)));
+    }
   }
   const auto f02 = std::find_if(fr.folds.begin(), fr.folds.end(), [](const LeftOutFold& f) { return f.group == "mu=0.2"; });
   ASSERT_NE(f02, fr.folds.end());

@@ -1,1 +1,1 @@
-polyelastic_test(common SOURCES test_csv.cpp DEPS polyelastic::common)
+polyelastic_test(common SOURCES test_csv.cpp test_folder_lock.cpp DEPS polyelastic::common)

@@ -7,7 +7,10 @@
 #include <sstream>
 #include <vector>
 
+#include <unistd.h>
+
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 
@@ -119,6 +122,27 @@ TEST(Isotropic, NotConvergedRunNamesTheMissingCriteria) {
   EXPECT_NE(s.message.find("unbalanced"), std::string::npos) << s.message;
   EXPECT_NE(s.message.find("not jammed"), std::string::npos) << s.message;
   std::printf("[ message ] %s\n", s.message.c_str());
+}
+
+// Its output folder is locked while it runs: a second process on the same
+// --out is refused before it reads or writes anything (folder_lock.hpp).
+TEST(Isotropic, OutputFolderHeldByAnotherProcessIsRefused) {
+  const std::string dir = ::testing::TempDir() + "/isotropic_locked_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  FolderLock other(folder_lock_path(dir), "other run");
+  IsotropicOptions o;
+  o.n_particles = 50;
+  o.out_dir = dir;
+  try {
+    run_isotropic(o);
+    FAIL() << "ran on a locked folder";
+  } catch (const FolderBusyError& e) {
+    EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (other run, pid"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Isotropic, RejectsBadRequests) {

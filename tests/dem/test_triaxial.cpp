@@ -10,6 +10,7 @@
 
 #include "support/fcc.hpp"
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/strain_probe.hpp"
@@ -134,6 +135,27 @@ TEST(Triaxial, InstanceSpacingResolvesSmallStrainsAndEndsAtMax) {
   EXPECT_NEAR(t.back(), 0.3, 1e-15);
   for (std::size_t k = 1; k < t.size(); ++k) EXPECT_GT(t[k], t[k - 1]);
   EXPECT_LT(t[4], 0.01);  // four instances below 1 % strain
+}
+
+// Its output folder is locked while it runs: a second process on the same
+// --out is refused before it reads or writes anything (folder_lock.hpp).
+TEST(Triaxial, OutputFolderHeldByAnotherProcessIsRefused) {
+  const std::string dir = ::testing::TempDir() + "/triaxial_locked_" + std::to_string(::getpid());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  FolderLock other(folder_lock_path(dir), "other run");
+  TriaxialOptions o;
+  o.from = "no-such-packing.txt";  // the lock comes first
+  o.out_dir = dir;
+  try {
+    run_triaxial(o);
+    FAIL() << "ran on a locked folder";
+  } catch (const FolderBusyError& e) {
+    EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (other run, pid"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Triaxial, RejectsBadRequests) {

@@ -33,6 +33,13 @@ class ConfigError : public Error {
   using Error::Error;
 };
 
+/// An output folder another process is working on (common/folder_lock.hpp):
+/// nothing is wrong with the request; it can be made again once that ends.
+class FolderBusyError : public Error {
+ public:
+  using Error::Error;
+};
+
 /// A numerical failure that must not be hidden: singular system, NaN, blow-up.
 class NumericalError : public Error {
  public:
