@@ -22,9 +22,9 @@
 #include "polyelastic/campaign/calibrate.hpp"
 #include "polyelastic/campaign/report.hpp"
 #include "polyelastic/common/error.hpp"
-#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/model/trajectory.hpp"
+#include "support/folder_busy.hpp"
 #include "support/run_exe.hpp"
 
 using namespace polyelastic;
@@ -403,22 +403,15 @@ TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
 // writes anything (folder_lock.hpp); here the "other process" is a lock held
 // by the test itself, which flock treats the same way.
 TEST(Calibrate, FolderInUseByAnotherCallIsRefused) {
-  const std::string dir = temp_dir("locked");
-  fs::create_directories(dir);
-  {
-    FolderLock other(folder_lock_path(dir), "calibrate");
+  test::expect_folder_busy("calibrate", [](const std::string& dir) {
     try {
       calibrate(tiny(dir));
-      FAIL() << "calibrate worked on a locked folder";
-    } catch (const FolderBusyError& e) {
-      EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (calibrate, pid"),
-                std::string::npos)
-          << e.what();
+    } catch (const FolderBusyError&) {
+      EXPECT_FALSE(fs::exists(dir + "/campaign.json"));  // nothing written
+      EXPECT_TRUE(fs::is_empty(dir + "/work"));
+      throw;
     }
-    EXPECT_FALSE(fs::exists(dir + "/campaign.json"));
-    EXPECT_TRUE(fs::is_empty(dir + "/work"));
-  }
-  fs::remove_all(dir);
+  });
 }
 
 TEST(CalibrateCli, UnsupportedShapeAndHelp) {

@@ -10,8 +10,8 @@
 #include <unistd.h>
 
 #include "polyelastic/common/error.hpp"
-#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/protocol.hpp"
+#include "support/folder_busy.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 
 using namespace polyelastic;
@@ -127,22 +127,12 @@ TEST(Isotropic, NotConvergedRunNamesTheMissingCriteria) {
 // Its output folder is locked while it runs: a second process on the same
 // --out is refused before it reads or writes anything (folder_lock.hpp).
 TEST(Isotropic, OutputFolderHeldByAnotherProcessIsRefused) {
-  const std::string dir = ::testing::TempDir() + "/isotropic_locked_" + std::to_string(::getpid());
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  FolderLock other(folder_lock_path(dir), "other run");
-  IsotropicOptions o;
-  o.n_particles = 50;
-  o.out_dir = dir;
-  try {
+  test::expect_folder_busy("isotropic", [](const std::string& dir) {
+    IsotropicOptions o;
+    o.n_particles = 50;
+    o.out_dir = dir;
     run_isotropic(o);
-    FAIL() << "ran on a locked folder";
-  } catch (const FolderBusyError& e) {
-    EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (other run, pid"),
-              std::string::npos)
-        << e.what();
-  }
-  std::filesystem::remove_all(dir);
+  });
 }
 
 TEST(Isotropic, RejectsBadRequests) {

@@ -10,8 +10,8 @@
 
 #include "support/fcc.hpp"
 #include "polyelastic/common/error.hpp"
-#include "polyelastic/common/folder_lock.hpp"
 #include "polyelastic/dem/protocol.hpp"
+#include "support/folder_busy.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/dem/strain_probe.hpp"
 #include "polyelastic/dem/triaxial.hpp"
@@ -140,22 +140,12 @@ TEST(Triaxial, InstanceSpacingResolvesSmallStrainsAndEndsAtMax) {
 // Its output folder is locked while it runs: a second process on the same
 // --out is refused before it reads or writes anything (folder_lock.hpp).
 TEST(Triaxial, OutputFolderHeldByAnotherProcessIsRefused) {
-  const std::string dir = ::testing::TempDir() + "/triaxial_locked_" + std::to_string(::getpid());
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  FolderLock other(folder_lock_path(dir), "other run");
-  TriaxialOptions o;
-  o.from = "no-such-packing.txt";  // the lock comes first
-  o.out_dir = dir;
-  try {
+  test::expect_folder_busy("triaxial", [](const std::string& dir) {
+    TriaxialOptions o;
+    o.from = "no-such-packing.txt";  // the lock comes first
+    o.out_dir = dir;
     run_triaxial(o);
-    FAIL() << "ran on a locked folder";
-  } catch (const FolderBusyError& e) {
-    EXPECT_NE(std::string(e.what()).find("another polyelastic process is working on this folder (other run, pid"),
-              std::string::npos)
-        << e.what();
-  }
-  std::filesystem::remove_all(dir);
+  });
 }
 
 TEST(Triaxial, RejectsBadRequests) {
@@ -196,6 +186,33 @@ const std::string& small_packing() {
     return s.snapshot_path;
   }();
   return path;
+}
+
+// A three-instance run of the small packing, fast enough for the resume tests
+// (the physics runs use I = 1e-3).
+TriaxialOptions tiny_run() {
+  TriaxialOptions o;
+  o.from = small_packing();
+  o.mu = 0.3;
+  o.instances = 3;
+  o.max_strain = 0.003;
+  o.inertial_number = 1e-2;
+  o.relax.max_time = 500;
+  return o;
+}
+
+// Rows of two runs that must have stepped through the same states.
+void expect_same_rows(const Trajectory& a, const Trajectory& b) {
+  ASSERT_EQ(a.rows.size(), b.rows.size());
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    EXPECT_EQ(a.rows[k].eps_q, b.rows[k].eps_q) << k;
+    EXPECT_EQ(a.rows[k].q_over_p, b.rows[k].q_over_p) << k;
+    EXPECT_EQ(a.rows[k].phi, b.rows[k].phi) << k;
+    EXPECT_EQ(a.rows[k].zc, b.rows[k].zc) << k;
+    EXPECT_EQ(a.rows[k].ac, b.rows[k].ac) << k;
+    EXPECT_EQ(a.rows[k].C11, b.rows[k].C11) << k;
+    EXPECT_EQ(a.rows[k].C44, b.rows[k].C44) << k;
+  }
 }
 
 double max_rel_diff(const TIModuli& a, const TIModuli& b) {
@@ -305,13 +322,7 @@ TEST(StrainProbe, PaperSchemeAgreesWithLinearResponseOnAJammedFrictionalPacking)
 TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   const std::string base = ::testing::TempDir() + "/triaxial_run_" + std::to_string(::getpid());
   std::filesystem::remove_all(base);
-  TriaxialOptions o;
-  o.from = small_packing();
-  o.mu = 0.3;
-  o.instances = 3;
-  o.max_strain = 0.003;
-  o.inertial_number = 1e-2;  // a fast test; the physics runs use 1e-3
-  o.relax.max_time = 500;
+  TriaxialOptions o = tiny_run();
   o.out_dir = base + "/a";
   std::filesystem::create_directories(o.out_dir);
   const TriaxialSummary full = run_triaxial(o);
@@ -334,14 +345,7 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   // resumed run steps through the same states: every row is the same, bit for
   // bit (before the checkpoint rebuild the resumed row differed by ~1e-4 in
   // q/p: the neighbour list was rebuilt at another step).
-  for (std::size_t k = 0; k < 3; ++k) {
-    EXPECT_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q) << k;
-    EXPECT_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p) << k;
-    EXPECT_EQ(ta.rows[k].phi, tb.rows[k].phi) << k;
-    EXPECT_EQ(ta.rows[k].ac, tb.rows[k].ac) << k;
-    EXPECT_EQ(ta.rows[k].C11, tb.rows[k].C11) << k;
-    EXPECT_EQ(ta.rows[k].C44, tb.rows[k].C44) << k;
-  }
+  expect_same_rows(ta, tb);
   // Killed while measuring the last instance: the checkpoint of that instance
   // is on disk, its row is not. The resumed run measures it again from the
   // checkpoint and gets the same row.
@@ -383,13 +387,7 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
 TEST(Triaxial, StopAskedWhileLoadingOrRelaxingResumesToTheSameRows) {
   const std::string base = ::testing::TempDir() + "/triaxial_stop_" + std::to_string(::getpid());
   std::filesystem::remove_all(base);
-  TriaxialOptions o;
-  o.from = small_packing();
-  o.mu = 0.3;
-  o.instances = 3;
-  o.max_strain = 0.003;
-  o.inertial_number = 1e-2;
-  o.relax.max_time = 500;
+  TriaxialOptions o = tiny_run();
   long calls = 0;
   std::vector<long> calls_at_row;  // calls of stop() when each row was on disk
   o.stop = [&] {
@@ -442,13 +440,6 @@ TEST(Triaxial, StopAskedWhileLoadingOrRelaxingResumesToTheSameRows) {
   EXPECT_EQ(s3.resumed_from, 2);
   const Trajectory tb = read_trajectory(o.out_dir + "/trajectory.csv");
   ASSERT_EQ(tb.rows.size(), 3u);
-  for (std::size_t k = 0; k < 3; ++k) {
-    EXPECT_EQ(ta.rows[k].eps_q, tb.rows[k].eps_q) << k;
-    EXPECT_EQ(ta.rows[k].q_over_p, tb.rows[k].q_over_p) << k;
-    EXPECT_EQ(ta.rows[k].zc, tb.rows[k].zc) << k;
-    EXPECT_EQ(ta.rows[k].ac, tb.rows[k].ac) << k;
-    EXPECT_EQ(ta.rows[k].C11, tb.rows[k].C11) << k;
-    EXPECT_EQ(ta.rows[k].C44, tb.rows[k].C44) << k;
-  }
+  expect_same_rows(ta, tb);
   std::filesystem::remove_all(base);
 }
