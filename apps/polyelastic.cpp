@@ -12,6 +12,10 @@ int main(int argc, char** argv) {
       "C_ij = E* (n + m Phi Z_c)(r_ij + s_ij a_c) (Eq. 29 of \"Macro-elasticity of granular materials composed of\n"
       "polyhedral particles\"; docs/model.md). Jobs: calibrate a shape, invert measured moduli, validate a calibration.\n"
       "Run 'polyelastic <command> --help' for the options of one command."};
+  app.footer(
+      "Exit status: 0 done; 1 other error; 2 bad input file or option (file:line and what is wrong);\n"
+      "3 numerical failure (e.g. a floppy network); 4 the output folder is in use by another polyelastic\n"
+      "process (DIR/polyelastic.lock names it); 130 interrupted by Ctrl-C/SIGTERM, the same command resumes.");
   app.require_subcommand(1);
   app.set_version_flag("--version", "polyelastic 0.1.0");
   polyelastic::app::add_emt(app);
