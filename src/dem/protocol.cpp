@@ -321,7 +321,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   std::optional<FolderLock> lock;  // one process per output folder
   if (!opt.out_dir.empty()) {
     std::filesystem::create_directories(opt.out_dir);
-    lock.emplace(folder_lock_path(opt.out_dir), "simulate isotropic");
+    lock.emplace(folder_lock_path(opt.out_dir), "isotropic compaction");
   }
   const auto t0 = std::chrono::steady_clock::now();
   IsotropicSummary sum;

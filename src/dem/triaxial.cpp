@@ -192,7 +192,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   std::optional<FolderLock> lock;  // one process per output folder
   if (write) {
     std::filesystem::create_directories(opt.out_dir);
-    lock.emplace(folder_lock_path(opt.out_dir), "simulate triaxial");
+    lock.emplace(folder_lock_path(opt.out_dir), "triaxial run");
   }
 
   // Start or resume.
@@ -507,19 +507,16 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     sum.status = RunStatus::NotConverged;
     const Eigen::Vector3d e = cell_strain(eng->cell(), h0);
     char msg[300];
-    if (!write)
-      std::snprintf(msg, sizeof msg, "interrupted at eps_q %.5g with %d of %d instances measured",
-                    e[2] - 0.5 * (e[0] + e[1]), next, opt.instances);
-    else if (last_checkpoint >= 0)
-      std::snprintf(msg, sizeof msg,
-                    "interrupted at eps_q %.5g with %d of %d instances measured; the same command resumes "
-                    "from the checkpoint of instance %d (eps_q %.5g)",
-                    e[2] - 0.5 * (e[0] + e[1]), next, opt.instances, last_checkpoint + 1,
-                    targets[last_checkpoint]);
-    else
-      std::snprintf(msg, sizeof msg, "interrupted at eps_q %.5g before the first checkpoint",
-                    e[2] - 0.5 * (e[0] + e[1]));
+    std::snprintf(msg, sizeof msg, "interrupted at eps_q %.5g with %d of %d instances measured",
+                  e[2] - 0.5 * (e[0] + e[1]), next, opt.instances);
     sum.message = msg;
+    // Instance 1's checkpoint is written before any loading, so a run with an
+    // output folder always has one to resume from.
+    if (write && last_checkpoint >= 0) {
+      std::snprintf(msg, sizeof msg, "; the same command resumes from the checkpoint of instance %d (eps_q %.5g)",
+                    last_checkpoint + 1, targets[last_checkpoint]);
+      sum.message += msg;
+    }
   } else if (sum.status != RunStatus::Failed) {
     sum.status = next >= opt.instances ? RunStatus::Converged : RunStatus::NotConverged;
     sum.message = next >= opt.instances ? "all instances measured" : "stopped early";
