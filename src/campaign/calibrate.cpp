@@ -760,17 +760,17 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
           const int id = static_cast<int>(i);
           mon.start_run(id, r.label, opt.scene.max_strain, opt.scene.instances);
           to.loading_status = [&, id](double eps_q, int next) {
-            if (cancelled()) throw Cancelled{};
             mon.strain(id, eps_q, next);
           };
-          to.stop = cancelled;  // also inside an instance's relaxation, which can be long
+          // The run stops itself, in the loading or in an instance's relaxation,
+          // leaving what a kill would; the call below turns that into Cancelled.
+          to.stop = cancelled;
           to.progress = [&, id](const TrajectoryRow* row, const std::string& line) {
-            // The row is on disk when this is called: count it before stopping.
+            // The row is on disk when this is called.
             if (row) {
               ++r.rows;
               mon.row(id, r.label + "  " + line, row->eps_q, r.rows);
             }
-            if (cancelled()) throw Cancelled{};
           };
           // Rows already present (a resumed run): counted before it continues.
           const std::string wt = work + "/trajectory.csv";
