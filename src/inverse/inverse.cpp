@@ -173,6 +173,7 @@ const char* flag_name(InverseFlag f) {
     case kFlagNoDof: return "no_dof";
     case kFlagNotConverged: return "not_converged";
     case kFlagMonteCarloFailures: return "monte_carlo_failures";
+    case kFlagDiagonalWeights: return "diagonal_weights";
   }
   return "unknown";
 }
@@ -546,8 +547,58 @@ struct FitOutcome {
   Eigen::Matrix2d H = Eigen::Matrix2d::Zero();  // whitened J^T J at the estimate
   int iterations = 0;
   bool converged = false;
+  bool diagonal_weights = false;  // the estimate is the diagonal-weight one (sandwich_information)
   bool ok = false;
 };
+
+using CovSqrt = Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>;
+
+// W for the full data covariance V(x, a) (covariance_factor, base_covariance).
+bool whiten_at(const Problem& P, const ModelParameters& mp, const CovSqrt* cov_sqrt, double x, double a,
+               Whitener& W) {
+  const MatKF F = covariance_factor(P, mp, cov_sqrt, x, a);
+  return P.has_R ? W.set_full(P, F, base_covariance(P, mp, x, a)) : W.set_full(P, F);
+}
+
+// The fallback of the effective-variance iteration (fit below) when it does
+// not settle: the estimate of diagonal weights D0 = diag(sigma0^2), which does
+// not depend on V, with the covariance it has when the data covariance is
+// V(x, a), the sandwich
+//   Cov = A^-1 J0^T D0^-1 V D0^-1 J0 A^-1,  A = J0^T D0^-1 J0,
+// J0 = df/d(x, a) (a_c's column only when a_c is fitted). The iteration can
+// fail near unjamming with a calibration covariance: V's calibration part
+// along f (from n and m, d f / d n = g: a pure change of scale) is then far
+// larger than the data part, so the data no longer pin K, and the step with
+// V frozen goes towards K = 0, where the model is 0 for every a_c, a_c's
+// Jacobian column vanishes and a_c wanders (docs/stability.md). A maximum of
+// the likelihood with V(x, a) (ln det V included) keeps a_c but goes to the
+// K = 0 bound itself, since ln det V grows with K. The diagonal-weight
+// estimate keeps both, and the sandwich still carries the calibration part.
+// Returns the inverse of Cov, i.e. in the place of the whitened J^T J.
+Eigen::Matrix2d sandwich_information(const Problem& P, const ModelParameters& mp, const CovSqrt* cov_sqrt,
+                                     double x, double a) {
+  Whitener D0;
+  D0.set_diagonal(P);
+  VecK e;
+  MatK2 J;
+  evaluate(P, D0, x, a, e, &J);  // D0^-1/2 J0
+  const MatKF F = covariance_factor(P, mp, cov_sqrt, x, a);
+  MatK V = P.has_R ? base_covariance(P, mp, x, a) : MatK(MatK::Zero(P.k, P.k));
+  if (!P.has_R)
+    for (int i = 0; i < P.k; ++i) V(i, i) = P.sigma[i] * P.sigma[i];
+  if (F.cols() > 0) V += F * F.transpose();
+  for (int i = 0; i < P.k; ++i) {
+    V.row(i) /= P.sigma0[i];
+    V.col(i) /= P.sigma0[i];
+  }
+  const int nu = P.fit_ac ? 2 : 1;
+  const Eigen::MatrixXd Jd = J.leftCols(nu);
+  const Eigen::MatrixXd Ainv = (Jd.transpose() * Jd).inverse();
+  const Eigen::MatrixXd cov = Ainv * (Jd.transpose() * V * Jd) * Ainv;
+  Eigen::Matrix2d info = Eigen::Matrix2d::Zero();
+  info.topLeftCorner(nu, nu) = cov.inverse();
+  return 0.5 * (info + info.transpose());
+}
 
 // The whole fit: closed-form start, LM with diagonal weights, then (with a
 // calibration covariance) the effective-variance iteration: V is evaluated at
@@ -563,15 +614,23 @@ FitOutcome fit(const Problem& P, const ModelParameters& mp,
   bool conv = false;
   out.iterations = levenberg_marquardt(P, W, x, a, max_it, tol, conv);
   if (cov_sqrt || P.sigma_lnc > 0 || P.sigma_lnrho > 0 || P.has_R) {
-    auto whiten = [&]() {
-      const MatKF F = covariance_factor(P, mp, cov_sqrt, x, a);
-      return P.has_R ? W.set_full(P, F, base_covariance(P, mp, x, a)) : W.set_full(P, F);
-    };
-    for (int outer = 0; outer < 20; ++outer) {
+    auto whiten = [&]() { return whiten_at(P, mp, cov_sqrt, x, a, W); };
+    const double x_diag = x, a_diag = a;
+    const bool conv_diag = conv;
+    bool settled = false;
+    for (int outer = 0; outer < 20 && !settled; ++outer) {
       if (!whiten()) return out;
       const double x0 = x, a0 = a;
       out.iterations += levenberg_marquardt(P, W, x, a, max_it, tol, conv);
-      if (std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10) break;
+      settled = std::abs(x - x0) / (std::abs(x) + 1.0) < 1e-10 && std::abs(a - a0) < 1e-10;
+    }
+    if (!settled) {
+      // Not a fixed point after 20 rounds: the diagonal-weight estimate with
+      // its sandwich covariance (sandwich_information says why).
+      x = x_diag;
+      a = a_diag;
+      conv = conv_diag;
+      out.diagonal_weights = true;
     }
     if (!whiten()) return out;
   }
@@ -581,7 +640,7 @@ FitOutcome fit(const Problem& P, const ModelParameters& mp,
   out.x = x;
   out.a = a;
   out.chi2 = e.squaredNorm();
-  out.H = J.transpose() * J;
+  out.H = out.diagonal_weights ? sandwich_information(P, mp, cov_sqrt, x, a) : Eigen::Matrix2d(J.transpose() * J);
   out.converged = conv;
   out.ok = std::isfinite(out.chi2) && std::isfinite(x) && std::isfinite(a);
   return out;
@@ -727,6 +786,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
     return res;
   }
   if (!F.converged) res.flags |= kFlagNotConverged;
+  if (F.diagonal_weights) res.flags |= kFlagDiagonalWeights;
 
   // Linearized covariance of (x, a): (J^T V^-1 J)^-1 at the estimate.
   Eigen::Matrix2d C = Eigen::Matrix2d::Constant(kNotGiven);

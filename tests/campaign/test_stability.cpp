@@ -108,7 +108,7 @@ Measurement measure(const ModelParameters& p, double x, double a, double noise, 
 // a_c at and near both ends of Eq. 10's range, Phi Z_c from just above the
 // unjamming value -n/m to dense, noise 0, 0.1 % and 20 %.
 TEST(Stability, ExtremeStatesGiveFiniteResultsOrSpecificFailures) {
-  int n_conv = 0, n_invalid = 0, n_not_converged = 0, n_on_bound_x = 0, n_on_bound_a = 0, n_total = 0;
+  int n_conv = 0, n_invalid = 0, n_not_converged = 0, n_diagonal = 0, n_on_bound_x = 0, n_on_bound_a = 0, n_total = 0;
   for (const auto& nc : calibrations()) {
     const ModelParameters& p = nc.cal.params;
     InverseOptions io;
@@ -160,22 +160,21 @@ TEST(Stability, ExtremeStatesGiveFiniteResultsOrSpecificFailures) {
           n_on_bound_x += r.has(kFlagPhiZcOnBound);
           n_on_bound_a += r.has(kFlagAcOnBound);
           n_not_converged += r.has(kFlagNotConverged);
-          // The limitation below is the effective-variance iteration's: without
-          // a calibration covariance every case must converge.
-          if (!inv.propagates_calibration()) {
-            EXPECT_FALSE(r.has(kFlagNotConverged)) << where;
-          }
+          n_diagonal += r.has(kFlagDiagonalWeights);
+          if (r.has(kFlagDiagonalWeights) || r.has(kFlagNotConverged))
+            std::printf("%s%s: %s -> Phi Z_c - x_u %.3g +- %.2g, a_c %.4g +- %.2g\n",
+                        r.has(kFlagDiagonalWeights) ? "diagonal weights" : "",
+                        r.has(kFlagNotConverged) ? " not converged" : "", where, r.phi_zc.value - xu,
+                        r.phi_zc.sigma, r.ac.value, r.ac.sigma);
+          // Every case converges; where the effective-variance iteration does
+          // not settle (near unjamming with a calibration covariance) the
+          // diagonal-weight estimate is used, and is checked below like any other.
+          EXPECT_FALSE(r.has(kFlagNotConverged)) << where;
+          if (!inv.propagates_calibration()) EXPECT_FALSE(r.has(kFlagDiagonalWeights)) << where;
           if (noise == 0.0) {
             // Exact data: the truth is the least-squares solution (chi2 = 0).
             EXPECT_NEAR(r.phi_zc.value, x, 1e-7 * std::max(1.0, x)) << where;
             EXPECT_NEAR(r.ac.value, a, 1e-7) << where;
-          } else if (noise == 0.001 && r.has(kFlagNotConverged)) {
-            // Known limitation (docs/stability.md): with a calibration covariance
-            // and K within ~1e-6 of 0, the effective-variance iteration can
-            // raise the model's own variance (its r, s part grows with K) and
-            // wander; it stops flagged not_converged. Counted, not hidden.
-            std::printf("not converged: %s -> a_c %.4g +- %.2g, Phi Z_c - x_u %.3g\n", where, r.ac.value,
-                        r.ac.sigma, r.phi_zc.value - xu);
           } else if (noise == 0.001 && !r.has(kFlagAcOnBound) && !r.has(kFlagPhiZcOnBound)) {
             EXPECT_LT(std::abs(r.phi_zc.value - x), 5 * r.phi_zc.sigma + 1e-12) << where;
             EXPECT_LT(std::abs(r.ac.value - a), 5 * r.ac.sigma + 1e-12) << where;
@@ -189,8 +188,8 @@ TEST(Stability, ExtremeStatesGiveFiniteResultsOrSpecificFailures) {
         }
   }
   std::printf("extreme states: %d cases, %d converged (%d with Phi Z_c on the K = 0 bound, %d with a_c on a "
-              "bound, %d not converged), %d with a model modulus <= 0 rejected\n",
-              n_total, n_conv, n_on_bound_x, n_on_bound_a, n_not_converged, n_invalid);
+              "bound, %d not converged, %d from diagonal weights), %d with a model modulus <= 0 rejected\n",
+              n_total, n_conv, n_on_bound_x, n_on_bound_a, n_not_converged, n_diagonal, n_invalid);
   EXPECT_GT(n_conv, 0);
 }
 
@@ -223,6 +222,42 @@ TEST(Stability, NearUnjammingWithCalibrationCovariance) {
     // Phi Z_c is known only as well as the calibration knows -n/m.
     EXPECT_GT(r.phi_zc.sigma, 1e-3);
   }
+}
+
+// Regression: at x_u (1 + 1e-8) with 0.1 % noise the effective-variance
+// iteration did not settle (a_c went from 0 to 0.91 +- 0.006, flagged
+// not_converged): V's calibration part along the model values (from n and m)
+// leaves K free, its frozen-V step reaches K = 0, where a_c no longer enters
+// the model, and a_c wandered. Now the diagonal-weight estimate is kept
+// (flag diagonal_weights) with its sandwich covariance, so a_c is found and
+// Phi Z_c carries the calibration's uncertainty of -n/m: by the delta method
+// var(x) = var(n + m x) / m^2 at the state, the data part being ~1e-6 of it.
+TEST(Stability, NearUnjammingUnsettledIterationKeepsAcAndTheCalibrationError) {
+  const Calibration cal = fitted_with_covariance();
+  const Inverter inv(cal, InverseOptions{});
+  const ModelParameters& p = cal.params;
+  const double xu = p.unjamming_phi_zc();
+  const auto& S = *cal.covariance;
+  synthetic::Rng rng(42);
+  int n_diag = 0;
+  for (double a : {-0.45, 0.0, 0.3}) {
+    const double x = xu * (1 + 1e-8);
+    const Measurement m = measure(p, x, a, 0.001, rng);
+    const InverseResult r = inv.invert(m);
+    const std::string where = "a = " + std::to_string(a);
+    check_result(r, true, where);
+    ASSERT_EQ(r.status, InverseStatus::kConverged) << where << ": " << r.message;
+    EXPECT_FALSE(r.has(kFlagNotConverged)) << where;
+    n_diag += r.has(kFlagDiagonalWeights);
+    EXPECT_LT(std::abs(r.ac.value - a), 5 * r.ac.sigma) << where;
+    EXPECT_LT(r.ac.sigma, 0.01) << where;
+    const double sd_x = std::sqrt(S(kIndexN, kIndexN) + 2 * x * S(kIndexN, kIndexM) + x * x * S(kIndexM, kIndexM)) / p.m;
+    EXPECT_NEAR(r.phi_zc.sigma / sd_x, 1.0, 0.01) << where;
+    EXPECT_LE(r.phi_zc.lower, x) << where;
+    EXPECT_GE(r.phi_zc.upper, x) << where;
+  }
+  // The case of the regression does go through the fallback.
+  EXPECT_GT(n_diag, 0);
 }
 
 // Monte-Carlo intervals at the corners (K -> 0, a_c at both ends): resamples

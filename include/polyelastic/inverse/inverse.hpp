@@ -158,8 +158,10 @@ enum InverseFlag : unsigned {
   kFlagNoDof = 1u << 6,                    ///< "no_dof": as many unknowns as data, chi2 = 0, no p-value
   kFlagNotConverged = 1u << 7,             ///< "not_converged"
   kFlagMonteCarloFailures = 1u << 8,       ///< "monte_carlo_failures": some resamples had no solution
+  kFlagDiagonalWeights = 1u << 9,          ///< "diagonal_weights": the effective-variance iteration did not
+                                           ///< settle; diagonal-weight estimate, sandwich covariance with V
 };
-inline constexpr int kNumInverseFlags = 9;
+inline constexpr int kNumInverseFlags = 10;
 /// Name of a single flag bit.
 const char* flag_name(InverseFlag f);
 
