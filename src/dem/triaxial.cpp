@@ -411,6 +411,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     row.phi = m.phi;
     row.z = m.z_nonrattler;
     row.zc = m.zc_nonrattler;
+    row.zc_all = m.zc;
     row.n_simple = m.n_simple;
     row.n_double = m.n_double;
     row.n_triple = m.n_triple;

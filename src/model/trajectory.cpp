@@ -19,7 +19,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The trajectory format as one table: name, kind and field of every column,
 // in file order (DESIGN.md "File formats"). Reading, writing and checking a
 // row all walk this table, so a column is added in one place.
-enum class Kind { Real, Optional, Count, Text };
+// Late: an optional column added after the format's first files; a file may
+// lack it altogether (read as NaN), and rows appended to such a file keep its
+// header (append_trajectory_row).
+enum class Kind { Real, Optional, Count, Text, Late };
 struct Column {
   const char* name;
   Kind kind;
@@ -29,6 +32,7 @@ struct Column {
 constexpr Column real(const char* n, double TrajectoryRow::*f) { return {n, Kind::Real, f, nullptr}; }
 constexpr Column optional(const char* n, double TrajectoryRow::*f) { return {n, Kind::Optional, f, nullptr}; }
 constexpr Column count(const char* n, long TrajectoryRow::*f) { return {n, Kind::Count, nullptr, f}; }
+constexpr Column late(const char* n, double TrajectoryRow::*f) { return {n, Kind::Late, f, nullptr}; }
 
 using R = TrajectoryRow;
 const Column kColumns[] = {
@@ -47,6 +51,8 @@ const Column kColumns[] = {
     // when asked (DESIGN.md, "a scene carries only what it needs").
     optional("xi", &R::xi),           optional("inertial_number", &R::inertial_number),
     {"method", Kind::Text},
+    // Since 2026-12-14: Eq. 12 over all particles (TrajectoryRow::zc_all).
+    late("zc_all", &R::zc_all),
 };
 
 
@@ -85,7 +91,7 @@ void check_row(const TrajectoryRow& row) {
   for (const Column& c : kColumns) {
     if (c.kind == Kind::Real && !std::isfinite(row.*c.real))
       throw NumericalError(std::string("trajectory row: column '") + c.name + "' is not finite; not written");
-    if (c.kind == Kind::Optional && std::isinf(row.*c.real))
+    if ((c.kind == Kind::Optional || c.kind == Kind::Late) && std::isinf(row.*c.real))
       throw NumericalError(std::string("trajectory row: column '") + c.name + "' is infinite; not written");
   }
   if (row.n_simple < 0 || row.n_double < 0 || row.n_triple < 0 || row.n_particles <= 0 ||
@@ -94,9 +100,11 @@ void check_row(const TrajectoryRow& row) {
   check_text(row.method, "method", false);
 }
 
-std::string header_text() {
+// with_late = false: the header of files written before the Late columns.
+std::string header_text(bool with_late = true) {
   std::string h;
-  for (const auto& c : trajectory_columns()) h += (h.empty() ? "" : ",") + c;
+  for (const Column& c : kColumns)
+    if (with_late || c.kind != Kind::Late) h += (h.empty() ? "" : ",") + std::string(c.name);
   return h + "\n";
 }
 
@@ -116,13 +124,15 @@ std::string metadata_text(std::map<std::string, std::string> metadata) {
   return s;
 }
 
-std::string row_text(const TrajectoryRow& r) {
+std::string row_text(const TrajectoryRow& r, bool with_late = true) {
   std::string s;
   for (const Column& c : kColumns) {
+    if (!with_late && c.kind == Kind::Late) continue;
     if (!s.empty()) s += ',';
     switch (c.kind) {
       case Kind::Real:
-      case Kind::Optional: s += fmt(r.*c.real); break;
+      case Kind::Optional:
+      case Kind::Late: s += fmt(r.*c.real); break;
       case Kind::Count: s += std::to_string(r.*c.count); break;
       case Kind::Text: s += r.method; break;
     }
@@ -161,8 +171,9 @@ std::string Trajectory::where(std::size_t i) const {
 Trajectory parse_trajectory(const std::string& text, const std::string& path) {
   const CsvTable t = parse_csv(text, path);
   const std::size_t hline = t.header_line;
-  for (const auto& c : trajectory_columns())
-    if (!t.has_column(c)) throw InputError(path, hline, "missing column '" + c + "'");
+  for (const Column& c : kColumns)
+    if (c.kind != Kind::Late && !t.has_column(c.name))
+      throw InputError(path, hline, std::string("missing column '") + c.name + "'");
   if (t.rows.empty()) throw InputError(path, hline, "no data rows after the header");
 
   Trajectory tr;
@@ -184,6 +195,11 @@ Trajectory parse_trajectory(const std::string& text, const std::string& path) {
           row.*c.real = v ? *v : kNaN;
           break;
         }
+        case Kind::Late: {
+          const auto v = t.has_column(c.name) ? t.optional_number(r, c.name) : std::nullopt;
+          row.*c.real = v ? *v : kNaN;
+          break;
+        }
         case Kind::Count: row.*c.count = count_cell(t, r, c.name); break;
         case Kind::Text: row.method = t.cell(r, c.name); break;
       }
@@ -191,8 +207,8 @@ Trajectory parse_trajectory(const std::string& text, const std::string& path) {
     if (row.n_particles == 0) throw InputError(path, line, "column 'n_particles': must be > 0");
     if (!(row.phi > 0 && row.phi < 1))
       throw InputError(path, line, "column 'phi': " + t.cell(r, "phi") + " is not in (0, 1)");
-    if (row.zc < 0 || row.z < 0)
-      throw InputError(path, line, "columns 'z', 'zc': must be non-negative");
+    if (row.zc < 0 || row.z < 0 || row.zc_all < 0)
+      throw InputError(path, line, "columns 'z', 'zc', 'zc_all': must be non-negative");
     tr.rows.push_back(std::move(row));
     tr.row_line.push_back(line);
   }
@@ -224,8 +240,7 @@ void append_trajectory_row(const std::string& path,
                            const std::map<std::string, std::string>& metadata,
                            const TrajectoryRow& row) {
   check_row(row);
-  const std::string line = row_text(row);
-  bool fresh = true;
+  bool fresh = true, with_late = true;
   {
     std::ifstream in(path, std::ios::binary);
     if (in) {
@@ -239,7 +254,11 @@ void append_trajectory_row(const std::string& path,
         const auto b = raw.find_first_not_of(" \t");
         if (b == std::string::npos || raw[b] == '#') continue;
         fresh = false;
-        if (raw + "\n" != header_text())
+        // A file begun before the Late columns existed keeps its header: its
+        // rows go on without them, so a campaign resumed by a newer version
+        // stays one readable table.
+        with_late = raw + "\n" == header_text(true);
+        if (!with_late && raw + "\n" != header_text(false))
           throw InputError(path, n, "existing file's header is not the trajectory header; not appending");
         break;
       }
@@ -251,7 +270,7 @@ void append_trajectory_row(const std::string& path,
   const std::string head = fresh ? metadata_text(metadata) + header_text() : std::string();
   std::ofstream out(path, std::ios::binary | std::ios::app);
   if (!out) throw InputError(path, 0, "cannot open trajectory file for appending");
-  out << head << line;
+  out << head << row_text(row, with_late);
   out.flush();
   if (!out) throw InputError(path, 0, "write failed while appending a trajectory row");
 }

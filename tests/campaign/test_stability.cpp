@@ -170,7 +170,9 @@ TEST(Stability, ExtremeStatesGiveFiniteResultsOrSpecificFailures) {
           // not settle (near unjamming with a calibration covariance) the
           // diagonal-weight estimate is used, and is checked below like any other.
           EXPECT_FALSE(r.has(kFlagNotConverged)) << where;
-          if (!inv.propagates_calibration()) EXPECT_FALSE(r.has(kFlagDiagonalWeights)) << where;
+          if (!inv.propagates_calibration()) {
+            EXPECT_FALSE(r.has(kFlagDiagonalWeights)) << where;
+          }
           if (noise == 0.0) {
             // Exact data: the truth is the least-squares solution (chi2 = 0).
             EXPECT_NEAR(r.phi_zc.value, x, 1e-7 * std::max(1.0, x)) << where;

@@ -209,6 +209,7 @@ void expect_same_rows(const Trajectory& a, const Trajectory& b) {
     EXPECT_EQ(a.rows[k].q_over_p, b.rows[k].q_over_p) << k;
     EXPECT_EQ(a.rows[k].phi, b.rows[k].phi) << k;
     EXPECT_EQ(a.rows[k].zc, b.rows[k].zc) << k;
+    EXPECT_EQ(a.rows[k].zc_all, b.rows[k].zc_all) << k;
     EXPECT_EQ(a.rows[k].ac, b.rows[k].ac) << k;
     EXPECT_EQ(a.rows[k].C11, b.rows[k].C11) << k;
     EXPECT_EQ(a.rows[k].C44, b.rows[k].C44) << k;
@@ -346,6 +347,20 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   // bit (before the checkpoint rebuild the resumed row differed by ~1e-4 in
   // q/p: the neighbour list was rebuilt at another step).
   expect_same_rows(ta, tb);
+  // Eq. 12 over all particles (zc_all) and over the non-rattlers (zc): the
+  // rattlers' own contacts count only in the first, so
+  // zc_all N >= zc (N - n_rattlers), with equality without rattlers.
+  for (const auto& r : ta.rows) {
+    ASSERT_TRUE(std::isfinite(r.zc_all));
+    const double all = r.zc_all * r.n_particles, nonr = r.zc * (r.n_particles - r.n_rattlers);
+    EXPECT_GE(all, nonr - 1e-9 * all);
+    if (r.n_rattlers == 0) {
+      EXPECT_NEAR(all, nonr, 1e-9 * all);
+    }
+    // A frictional rattler keeps fewer than 2 contacts, fewer than the zc / 2
+    // per particle of the others, so counting it lowers the mean.
+    EXPECT_LE(r.zc_all, r.zc + 1e-12);
+  }
   // Killed while measuring the last instance: the checkpoint of that instance
   // is on disk, its row is not. The resumed run measures it again from the
   // checkpoint and gets the same row.

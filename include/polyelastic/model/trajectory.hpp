@@ -15,6 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <map>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,7 +32,7 @@ struct TrajectoryRow {
   double p_over_estar = 0;   ///< mean stress p / E*
   double phi = 0;            ///< solid fraction
   double z = 0;              ///< coordination number (pairs in contact, non-rattlers)
-  double zc = 0;             ///< constraint number, Eq. 12
+  double zc = 0;             ///< constraint number, Eq. 12, over the non-rattlers (N_p - n_rattlers)
   long n_simple = 0;         ///< simple contacts N_s
   long n_double = 0;         ///< double contacts N_d
   long n_triple = 0;         ///< triple contacts N_t
@@ -44,6 +45,11 @@ struct TrajectoryRow {
   double xi = 0;             ///< non-affinity, Eq. 30; NaN when not computed (empty cell)
   double inertial_number = 0;  ///< I = eps_dot d sqrt(rho / p); NaN when not known (empty cell)
   std::string method;        ///< how the moduli were measured: "static", "probe", ...
+  /// Eq. 12 as printed, over all N_p particles (rattlers' contacts included):
+  /// the count the paper's Table 1 most likely uses (docs/calibrate.md, "Which
+  /// particles Z_c counts"). NaN when not known: files written before this
+  /// column existed, or producers that do not count it.
+  double zc_all = std::numeric_limits<double>::quiet_NaN();
 
   double phi_zc() const { return phi * zc; }
   /// The six TI moduli C11 C22 C12 C23 C44 C55 in the order of kModulusNames.
@@ -75,8 +81,9 @@ struct Trajectory {
 /// from the header, a non-numeric or non-finite number (NaN, inf), a count
 /// column (n_*) that is not a non-negative integer, n_particles = 0, phi
 /// outside (0, 1), a 'format' tag other than polyelastic.trajectory/1.
-/// Columns xi and inertial_number may be empty (stored as NaN); extra columns
-/// are ignored.
+/// Columns xi and inertial_number may be empty (stored as NaN); zc_all may be
+/// empty or absent (files written before it existed; NaN); extra columns are
+/// ignored.
 Trajectory read_trajectory(const std::string& path);
 /// Same from text in memory (path used for messages only).
 Trajectory parse_trajectory(const std::string& text, const std::string& path);
