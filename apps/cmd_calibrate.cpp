@@ -40,6 +40,7 @@ struct CalibrateArgs {
   std::string moduli = "linear";
   bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
   double peak_tolerance = 0;
+  std::string zc_count = "non-rattlers";
   std::string out;
   std::vector<std::string> from_packings;
 };
@@ -68,6 +69,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (a.skip_failed) s << " --skip-failed";
   if (a.uniform_model_error) s << " --uniform-model-error";
+  if (a.zc_count != "non-rattlers") s << " --zc-count " << a.zc_count;
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -153,6 +155,7 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.all_rows) o.fit.selection = RowSelection::All;
   o.fit.peak_tolerance = a.peak_tolerance;
   o.fit.model_error_ac = !a.uniform_model_error;
+  o.fit.zc_count = zc_count_from_string(a.zc_count);
   o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
   o.out_dir = a.out;
@@ -311,6 +314,9 @@ void add_calibrate(CLI::App& app) {
       ->check(CLI::Range(0.0, 0.4999))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
+  cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
+      ->check(CLI::IsMember({"non-rattlers", "all"}))
+      ->capture_default_str();
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
                   "under mpirun/srun with R > 1 ranks: 1 per rank)")

@@ -33,6 +33,7 @@ struct FitArgs {
   std::string moduli = "C11,C22,C12,C23,C44,C55";
   std::string model_error = "residuals";
   bool uniform_model_error = false;
+  std::string zc_count = "non-rattlers";
 };
 
 std::string command_line(const FitArgs& a) {
@@ -51,6 +52,7 @@ std::string command_line(const FitArgs& a) {
   if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
   if (a.model_error != FitArgs{}.model_error) s << " --model-error " << a.model_error;
   if (a.uniform_model_error) s << " --uniform-model-error";
+  if (a.zc_count != FitArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   return s.str();
 }
 
@@ -88,6 +90,7 @@ void run_fit(const FitArgs& a) {
   }
   o.model_error = model_error_method_from_string(a.model_error);
   o.model_error_ac = !a.uniform_model_error;
+  o.zc_count = zc_count_from_string(a.zc_count);
   o.command_line = command_line(a);
   o.validate();
 
@@ -226,6 +229,9 @@ void add_fit(CLI::App& app) {
       ->check(CLI::IsMember({"none", "residuals", "lofo", "lopo", "new-packing"}))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
+  cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
+      ->check(CLI::IsMember({"non-rattlers", "all"}))
+      ->capture_default_str();
   cmd->add_option("--moduli", a->moduli,
                   "Comma-separated moduli to fit; only C44 may be left out, with --constraints")
       ->capture_default_str();

@@ -46,7 +46,8 @@ void run_validate(const ValidateArgs& a) {
   if (a.json) {
     std::fputs(validate_summary_json(s).c_str(), stdout);
   } else {
-    std::printf("calibration: %s (%s, alpha_t = %g)\n", a.calibration.c_str(), cal.shape.c_str(), cal.alpha_t);
+    std::printf("calibration: %s (%s, alpha_t = %g%s)\n", a.calibration.c_str(), cal.shape.c_str(), cal.alpha_t,
+                cal.zc_count && *cal.zc_count == ZcCount::AllParticles ? "; Z_c over all particles (zc_all)" : "");
     std::fputs(validate_summary_table(s).c_str(), stdout);
     if (!a.out.empty()) std::printf("wrote %s (%zu rows)\n", a.out.c_str(), s.rows.size());
   }

@@ -31,6 +31,13 @@ inline constexpr const char* kUniformModelErrorHelp =
     "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
     "test (docs/calibrate.md, 'Growth with the anisotropy')";
 
+/// --zc-count of fit and calibrate (FitOptions::zc_count).
+inline constexpr const char* kZcCountHelp =
+    "Which particles Phi Z_c counts (Eq. 12): non-rattlers (the trajectories' zc) or all (their zc_all, "
+    "rattlers and their contacts included, as Table 1 most likely counts; written since 2026-12-14). "
+    "Recorded in the calibration; validate and invert results are then in that count "
+    "(docs/calibrate.md, 'Which particles Z_c counts')";
+
 /// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
 inline const char* pre_peak_rule(double peak_tolerance) {
   return peak_tolerance > 0

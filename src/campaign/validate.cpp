@@ -142,9 +142,15 @@ InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
 
 }  // namespace
 
-ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& trajs,
+ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& trajs_in,
                          const ValidateOptions& o) {
   o.validate();
+  // Phi Z_c and the true Z_c of every row in the count of the calibration.
+  const ZcCount count = cal.zc_count.value_or(ZcCount::NonRattlers);
+  std::vector<Trajectory> counted;
+  if (count != ZcCount::NonRattlers)
+    for (const auto& t : trajs_in) counted.push_back(with_zc_count(t, count));
+  const std::vector<Trajectory>& trajs = count != ZcCount::NonRattlers ? counted : trajs_in;
   if (o.alpha_t && std::abs(*o.alpha_t - cal.alpha_t) > 1e-9)
     throw InputError("calibration", 0,
                      "calibration is for alpha_t = " + std::to_string(cal.alpha_t) + ", but alpha_t = " +

@@ -461,6 +461,18 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
                             FitSummary* summary_out) {
   o.validate();
   if (trajectories.empty()) throw InputError("", 0, "no trajectory to fit");
+  if (o.zc_count != ZcCount::NonRattlers) {
+    // The same fit on the rows' other count (and so its jackknife and model
+    // error too), recorded in the calibration.
+    std::vector<Trajectory> counted;
+    counted.reserve(trajectories.size());
+    for (const auto& t : trajectories) counted.push_back(with_zc_count(t, o.zc_count));
+    FitOptions plain = o;
+    plain.zc_count = ZcCount::NonRattlers;
+    Calibration c = fit_calibration(counted, plain, summary_out);
+    c.zc_count = o.zc_count;
+    return c;
+  }
 
   FitSummary sum;
   sum.method = o.method;
@@ -781,6 +793,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   }
 
   Calibration cal;
+  cal.zc_count = ZcCount::NonRattlers;
   cal.model_error = sum.model_error;
   cal.shape = shapes.empty() ? "unknown" : *shapes.begin();
   cal.alpha_t = alpha_t;

@@ -55,6 +55,17 @@ std::string uncertainty_note(const Inverter& inv) {
   return s;
 }
 
+// Which particles the calibration's Phi Z_c, and so the Z_c inverted with it,
+// counts (Calibration::zc_count; docs/calibrate.md, "Which particles Z_c counts").
+std::string zc_count_note(const Calibration& c) {
+  if (c.zc_count)
+    return *c.zc_count == ZcCount::AllParticles ? "over all particles (rattlers included), as the calibration's fit"
+                                                : "over non-rattlers, as the calibration's fit";
+  return c.published ? "not stated by the calibration (published rows; for spheres Table 1 most likely counts all "
+                       "particles, docs/calibrate.md)"
+                     : "not stated by the calibration (fits before 2026-12-14 counted non-rattlers)";
+}
+
 // How many packings the calibration was fitted to, from the provenance `fit`
 // writes (between_packings); "" for calibrations without it (published rows,
 // older files). With one packing the parameters' sigma misses the spread
@@ -152,7 +163,9 @@ std::string results_to_json(const Inverter& inv, const InversionContext& ctx,
   j["schema"] = "polyelastic.inversion/1";
   j["calibration"] = {{"path", ctx.calibration_path},   {"shape", c.shape},
                       {"alpha_t", c.alpha_t},           {"published", c.published},
-                      {"has_covariance", c.covariance.has_value()}};
+                      {"has_covariance", c.covariance.has_value()},
+                      {"zc_count", c.zc_count ? json(to_string(*c.zc_count)) : json(nullptr)},
+                      {"zc_count_note", zc_count_note(c)}};
   int packings = 0;
   if (const std::string pn = packings_note(c, &packings); !pn.empty())
     j["calibration"]["packings"] = {{"count", packings}, {"note", pn}};
@@ -216,6 +229,7 @@ std::string results_to_table(const Inverter& inv, const InversionContext& ctx,
   std::snprintf(line, sizeof line, "calibration  %s (shape %s, alpha_t %g%s)\n", ctx.calibration_path.c_str(),
                 c.shape.c_str(), c.alpha_t, c.published ? ", published values" : "");
   out += line;
+  out += "Z_c count    " + zc_count_note(c) + "\n";
   int packings = 0;
   if (const std::string pn = packings_note(c, &packings); !pn.empty()) out += "packings     " + pn + "\n";
   out += "measurements " + ctx.measurements_source + "\n";

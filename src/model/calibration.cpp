@@ -310,7 +310,7 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   if (!guard.duplicate.empty()) rd.fail(guard.duplicate, "appears twice");
   if (!j.is_object()) rd.fail("(top level)", "expected a JSON object");
   rd.only_keys(j, "", {"schema", "shape", "alpha_t", "estar_definition", "n", "m", "r", "s",
-                       "covariance", "model_error", "fit", "published", "provenance"});
+                       "covariance", "model_error", "fit", "published", "provenance", "zc_count"});
   const std::string schema = rd.string(j, "schema");
   if (schema != kCalibrationSchema)
     rd.fail("schema", "'" + schema + "' is not " + kCalibrationSchema + " (unknown schema)");
@@ -398,6 +398,11 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   if (f.contains("constraints")) c.fit.constraints = rd.boolean(f, "constraints", "fit");
   if (f.contains("loss")) c.fit.loss = rd.string(f, "loss", "fit");
 
+  if (j.contains("zc_count")) {
+    const std::string v = rd.string(j, "zc_count");
+    if (v != "non-rattlers" && v != "all") rd.fail("zc_count", "'" + v + "': expected non-rattlers or all");
+    c.zc_count = zc_count_from_string(v);
+  }
   if (j.contains("published")) c.published = rd.boolean(j, "published");
   const json& prov = rd.member(j, "provenance", "");
   if (!prov.is_object()) rd.fail("provenance", "expected an object");
@@ -476,6 +481,7 @@ std::string calibration_to_json(const Calibration& c) {
   f["constraints"] = c.fit.constraints;
   f["loss"] = c.fit.loss;
   j["fit"] = f;
+  if (c.zc_count) j["zc_count"] = to_string(*c.zc_count);
   j["published"] = c.published;
   json prov;
   try {

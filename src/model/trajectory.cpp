@@ -215,6 +215,27 @@ Trajectory parse_trajectory(const std::string& text, const std::string& path) {
   return tr;
 }
 
+const char* to_string(ZcCount c) { return c == ZcCount::AllParticles ? "all" : "non-rattlers"; }
+
+ZcCount zc_count_from_string(const std::string& s) {
+  if (s == "non-rattlers") return ZcCount::NonRattlers;
+  if (s == "all") return ZcCount::AllParticles;
+  throw ConfigError("Z_c count '" + s + "': expected non-rattlers or all");
+}
+
+Trajectory with_zc_count(Trajectory t, ZcCount c) {
+  if (c == ZcCount::NonRattlers) return t;
+  for (std::size_t i = 0; i < t.rows.size(); ++i) {
+    if (!std::isfinite(t.rows[i].zc_all))
+      throw InputError(t.path, i < t.row_line.size() ? t.row_line[i] : 0,
+                       "column 'zc_all' is empty or absent, but Z_c over all particles was asked (--zc-count all); "
+                       "trajectories written before 2026-12-14 do not count it: run the campaign again, or use "
+                       "--zc-count non-rattlers");
+    t.rows[i].zc = t.rows[i].zc_all;
+  }
+  return t;
+}
+
 Trajectory read_trajectory(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path, 0, "cannot open trajectory file");

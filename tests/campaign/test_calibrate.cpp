@@ -207,20 +207,28 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   const CalibrateSummary b2 = calibrate(ob, count_rows);
   EXPECT_EQ(b2.status, CampaignStatus::kInterrupted);
   // Killed while measuring the next instance of a run: its checkpoint is
-  // there, its row is not (drop the last row of a run in progress).
-  bool dropped = false;
+  // there, its row is not. A run the stop caught in a relaxation is in that
+  // state already (checkpoint of instance `rows`); otherwise the last row of
+  // a run stopped after it (checkpoint of instance rows - 1) is dropped.
+  // Which of the two the stop leaves depends on where the parallel runs are
+  // when it is asked, so both are accepted.
+  bool killed = false;
   for (const auto& r : b2.runs) {
     const std::string wt = db + "/work/" + r.label + "/trajectory.csv";
     const std::string snap = db + "/work/" + r.label + "/snapshot.txt";
-    if (r.status == "done" || !fs::exists(wt) || !fs::exists(snap) || r.rows < 2 || dropped) continue;
-    // Only a run stopped after its row: checkpoint of instance rows - 1.
-    if (dem::read_snapshot(snap).metadata.at("at_instance") != std::to_string(r.rows - 1)) continue;
+    if (r.status == "done" || !fs::exists(wt) || !fs::exists(snap) || killed) continue;
+    const std::string at = dem::read_snapshot(snap).metadata.at("at_instance");
+    if (at == std::to_string(r.rows)) {
+      killed = true;
+      continue;
+    }
+    if (r.rows < 2 || at != std::to_string(r.rows - 1)) continue;
     std::string t = slurp(wt);
     t.erase(t.rfind('\n', t.size() - 2) + 1);
     std::ofstream(wt, std::ios::binary | std::ios::trunc) << t;
-    dropped = true;
+    killed = true;
   }
-  EXPECT_TRUE(dropped);
+  EXPECT_TRUE(killed);
   stop = false;
   const CalibrateSummary b3 = calibrate(ob);
   ASSERT_EQ(b3.status, CampaignStatus::kCompleted) << b3.message;

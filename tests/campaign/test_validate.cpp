@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <string>
@@ -442,4 +443,76 @@ TEST(Validate, NewPackingsSeeTheOffsetThatAHeldOutFrictionDoesNot) {
   const LeftOutValidation f1 = validate_left_out(held, held, res, vo, LeftOut::Friction);
   EXPECT_TRUE(f1.folds.empty());
   EXPECT_NE(f1.note.find("one friction"), std::string::npos) << f1.note;
+}
+
+// --zc-count all: fit and validate read each row's zc_all as its Z_c. A
+// campaign whose data follow Eq. 29 in Z_c over all particles, but whose zc
+// column counts the non-rattlers (10 % higher, as in sheared sphere
+// packings), is fitted exactly as if zc were the right count, the count is
+// recorded in the calibration (and survives its JSON), and validate then
+// judges the rows in that count. Fitted over the non-rattlers instead, the
+// same rows give another n and m (docs/calibrate.md, "Which particles Z_c
+// counts").
+TEST(ValidateZcCount, AllParticlesFitsAndValidatesTheZcAllColumn) {
+  auto truth = synthetic::make_campaign(synthetic::paper_dodecahedra(), synthetic::campaign_paths(30, 10, 0.08),
+                                        synthetic::default_sigma_rel(), 4242);
+  std::vector<Trajectory> counted = truth;
+  for (auto& t : counted)
+    for (auto& r : t.rows) {
+      r.zc_all = r.zc;
+      r.zc = r.zc / 0.9;
+    }
+  const std::vector<Trajectory> train_truth(truth.begin(), truth.begin() + 3);
+  const std::vector<Trajectory> train(counted.begin(), counted.begin() + 3);
+  const Calibration ref = fit_calibration(train_truth, FitOptions{});
+  FitOptions all;
+  all.zc_count = ZcCount::AllParticles;
+  const Calibration cal = fit_calibration(train, all);
+  ASSERT_TRUE(cal.zc_count.has_value());
+  EXPECT_EQ(*cal.zc_count, ZcCount::AllParticles);
+  ASSERT_TRUE(ref.zc_count.has_value());
+  EXPECT_EQ(*ref.zc_count, ZcCount::NonRattlers);
+  EXPECT_EQ(cal.params.n, ref.params.n);
+  EXPECT_EQ(cal.params.m, ref.params.m);
+  EXPECT_EQ(cal.params.s.C44, ref.params.s.C44);
+  const Calibration nonr = fit_calibration(train, FitOptions{});
+  EXPECT_GT(std::abs(nonr.params.m - ref.params.m), 0.05 * ref.params.m);  // m scales with 0.9
+  const Calibration back = parse_calibration(calibration_to_json(cal), "cal.json");
+  ASSERT_TRUE(back.zc_count.has_value());
+  EXPECT_EQ(*back.zc_count, ZcCount::AllParticles);
+
+  // The held-out run, in each calibration's own count: the same inversions.
+  const ValidateSummary a = validate(back, {counted[3]}, ValidateOptions{});
+  const ValidateSummary b = validate(ref, {truth[3]}, ValidateOptions{});
+  ASSERT_GT(a.pre_peak.n_inverted, 0u);
+  EXPECT_EQ(a.pre_peak.n_inverted, b.pre_peak.n_inverted);
+  EXPECT_EQ(a.pre_peak.zc_covered, b.pre_peak.zc_covered);
+  EXPECT_NEAR(a.pre_peak.zc.rms, b.pre_peak.zc.rms, 1e-9);
+  EXPECT_EQ(a.rows[0].zc, truth[3].rows[0].zc);  // the true Z_c is zc_all's
+
+  // Without zc_all (a file written before it existed): a clear error naming the row.
+  Trajectory old = counted[0];
+  old.path = "old.csv";
+  old.row_line.assign(old.rows.size(), 0);
+  old.row_line[2] = 17;
+  old.rows[2].zc_all = std::numeric_limits<double>::quiet_NaN();
+  try {
+    fit_calibration({old, counted[1], counted[2]}, all);
+    FAIL() << "fitted without zc_all";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "old.csv");
+    EXPECT_EQ(e.line(), 17u);
+    EXPECT_NE(std::string(e.what()).find("zc_all"), std::string::npos) << e.what();
+  }
+  // A calibration naming an unknown count is refused at its key.
+  std::string text = calibration_to_json(cal);
+  const std::string key = "\"zc_count\": \"all\"";
+  ASSERT_NE(text.find(key), std::string::npos) << text;
+  text.replace(text.find(key), key.size(), "\"zc_count\": \"some\"");
+  try {
+    (void)parse_calibration(text, "bad.json");
+    FAIL() << "read zc_count 'some'";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("zc_count"), std::string::npos) << e.what();
+  }
 }

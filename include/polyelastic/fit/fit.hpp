@@ -156,6 +156,10 @@ struct FitOptions {
   /// linearly; a dodecahedra quick-poly campaign (N = 150, 3 frictions)
   /// needed 51, one more than the old cap of 50, so the cap is generous.
   int max_reweightings = 500;
+  /// Which particles Z_c counts: the rows' zc (non-rattlers) or their zc_all
+  /// (all particles; with_zc_count). Recorded in Calibration::zc_count, and
+  /// validate then reads the trajectories in the same count.
+  ZcCount zc_count = ZcCount::NonRattlers;
   /// Recorded in the calibration's provenance (the command that ran the fit).
   std::string command_line;
 

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "polyelastic/model/model.hpp"
+#include "polyelastic/model/trajectory.hpp"
 
 namespace polyelastic {
 
@@ -67,6 +68,10 @@ struct Calibration {
   /// Correlated model error of Eq. 29; nullopt when unknown (files without the
   /// key, published values, EMT).
   std::optional<ModelErrorCovariance> model_error;
+  /// Which particles the Phi Z_c of the parameters counts (key "zc_count";
+  /// fits write it; nullopt = not stated: published rows, files before
+  /// 2026-12-14, read as non-rattlers by validate).
+  std::optional<ZcCount> zc_count;
   bool published = false;               ///< values copied from a publication
   std::string provenance_json = "{}";   ///< free-form JSON object (source, command, date, ...)
 };

@@ -93,6 +93,20 @@ std::string trajectory_to_csv(const Trajectory& t);
 /// Writes the whole trajectory atomically (write_file_atomic).
 void write_trajectory(const std::string& path, const Trajectory& t);
 
+/// Which particles a fit's Z_c counts (Eq. 12): the non-rattlers (column zc,
+/// the default) or all N_p particles (column zc_all, the count Table 1 most
+/// likely uses; docs/calibrate.md, "Which particles Z_c counts").
+enum class ZcCount { NonRattlers, AllParticles };
+/// "non-rattlers" or "all" (the names of --zc-count and of the calibration key).
+const char* to_string(ZcCount c);
+/// Inverse of to_string; ConfigError naming the accepted values otherwise.
+ZcCount zc_count_from_string(const std::string& s);
+/// t with its zc in the count c: unchanged for NonRattlers; for AllParticles
+/// every row's zc is replaced by its zc_all. InputError naming the file and
+/// the line of the first row without zc_all (files written before
+/// 2026-12-14 have none: their campaigns must be run again to count it).
+Trajectory with_zc_count(Trajectory t, ZcCount c);
+
 /// Appends one row to path and flushes, so that an interrupted campaign loses
 /// at most the row being written. If the file does not exist (or is empty) the
 /// metadata and the header are written first; otherwise its header must be the
