@@ -400,8 +400,11 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
 
   if (j.contains("zc_count")) {
     const std::string v = rd.string(j, "zc_count");
-    if (v != "non-rattlers" && v != "all") rd.fail("zc_count", "'" + v + "': expected non-rattlers or all");
-    c.zc_count = zc_count_from_string(v);
+    try {
+      c.zc_count = zc_count_from_string(v);
+    } catch (const ConfigError& e) {
+      rd.fail("zc_count", e.what());
+    }
   }
   if (j.contains("published")) c.published = rd.boolean(j, "published");
   const json& prov = rd.member(j, "provenance", "");
