@@ -40,7 +40,7 @@ struct CalibrateArgs {
   std::string moduli = "linear";
   bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
   double peak_tolerance = 0;
-  std::string zc_count = "non-rattlers";
+  std::string zc_count = to_string(ZcCount::NonRattlers);
   std::string out;
   std::vector<std::string> from_packings;
 };
@@ -69,7 +69,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (a.skip_failed) s << " --skip-failed";
   if (a.uniform_model_error) s << " --uniform-model-error";
-  if (a.zc_count != "non-rattlers") s << " --zc-count " << a.zc_count;
+  if (a.zc_count != CalibrateArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -315,7 +315,7 @@ void add_calibrate(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
-      ->check(CLI::IsMember({"non-rattlers", "all"}))
+      ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "

@@ -33,7 +33,7 @@ struct FitArgs {
   std::string moduli = "C11,C22,C12,C23,C44,C55";
   std::string model_error = "residuals";
   bool uniform_model_error = false;
-  std::string zc_count = "non-rattlers";
+  std::string zc_count = to_string(ZcCount::NonRattlers);
 };
 
 std::string command_line(const FitArgs& a) {
@@ -230,7 +230,7 @@ void add_fit(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
-      ->check(CLI::IsMember({"non-rattlers", "all"}))
+      ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();
   cmd->add_option("--moduli", a->moduli,
                   "Comma-separated moduli to fit; only C44 may be left out, with --constraints")

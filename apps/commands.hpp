@@ -2,7 +2,12 @@
 // Each subcommand of the `polyelastic` executable registers itself here. A
 // command's file only parses its options, calls one library function and
 // prints; library exceptions reach main(), which turns them into exit codes.
+#include <string>
+#include <vector>
+
 #include <CLI/CLI.hpp>
+
+#include "polyelastic/model/trajectory.hpp"
 
 namespace polyelastic::app {
 
@@ -31,7 +36,11 @@ inline constexpr const char* kUniformModelErrorHelp =
     "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
     "test (docs/calibrate.md, 'Growth with the anisotropy')";
 
-/// --zc-count of fit and calibrate (FitOptions::zc_count).
+/// --zc-count of fit and calibrate (FitOptions::zc_count): its accepted names
+/// are those of to_string(ZcCount), so that the CLI and the calibration key agree.
+inline std::vector<std::string> zc_count_names() {
+  return {to_string(ZcCount::NonRattlers), to_string(ZcCount::AllParticles)};
+}
 inline constexpr const char* kZcCountHelp =
     "Which particles Phi Z_c counts (Eq. 12): non-rattlers (the trajectories' zc) or all (their zc_all, "
     "rattlers and their contacts included, as Table 1 most likely counts; written since 2026-12-14). "
