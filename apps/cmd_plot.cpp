@@ -26,7 +26,7 @@ void add_plot(CLI::App& app) {
   cmd->add_option("FIGURE", *fig, "stress | moduli | micro | bulk | fabric | validation | all")->capture_default_str();
   cmd->add_option("--trajectory,-t", opt->trajectories, "Trajectory CSV(s) (docs/formats.md), one curve each")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--calibration,-c", opt->calibration, "Calibration JSON: model lines of Figs. 4-6, 9, 10")
+  cmd->add_option("--calibration,-c", opt->calibration, "Calibration JSON: model lines of Figs. 4-6, 9, 10; the rows' Z_c is then read in the calibration's count (zc_all for a --zc-count all calibration)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--validation", opt->validation, "CSV written by 'polyelastic validate --out'")
       ->check(CLI::ExistingFile);

@@ -75,7 +75,7 @@ void add_report(CLI::App& app) {
       "from a common held-out trajectory. Markdown table on stdout (and in --out).\n"
       "With --stability: the DEM stability suite instead (see --stability).");
   auto a = std::make_shared<ReportArgs>();
-  cmd->add_option("--campaign", a->campaigns, "Campaign folders (calibrate --out), one per fidelity level")
+  cmd->add_option("--campaign", a->campaigns, "Campaign folders (calibrate --out), one per fidelity level; their calibrations must count Z_c over the same particles (--zc-count), which the table states")
       ->expected(1, -1);
   cmd->add_option("--reference", a->reference,
                   "The highest-fidelity campaign (one of --campaign; default: largest N x seeds x "

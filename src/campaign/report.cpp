@@ -92,8 +92,23 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
     throw InputError(sum.reference + "/campaign.json", 0,
                      "the reference campaign has no held-out run (calibrate --holdout) and no "
                      "--trajectory was given: nothing to test the calibrations on");
+  // n, m and Phi Z_c mean different things under the two counts of Eq. 12
+  // (docs/calibrate.md, "Which particles Z_c counts"): a parameter error
+  // between a non-rattler and an all-particle calibration would be the
+  // convention, not the fidelity. One count per report, and the common rows
+  // are read in it.
+  sum.zc_count = sum.rows[ref].calibration.zc_count.value_or(ZcCount::NonRattlers);
+  for (const auto& r : sum.rows) {
+    const ZcCount c = r.calibration.zc_count.value_or(ZcCount::NonRattlers);
+    if (c != sum.zc_count)
+      throw InputError(r.folder + "/calibration.json", 0,
+                       std::string("counts Z_c over ") + to_string(c) + " but the reference " + sum.reference +
+                           " counts it over " + to_string(sum.zc_count) +
+                           ": their n, m and moduli at one row are not comparable; refit one of them with "
+                           "`polyelastic fit --zc-count` (docs/calibrate.md, \"Which particles Z_c counts\")");
+  }
   std::vector<Trajectory> common;
-  for (const auto& p : sum.trajectories) common.push_back(read_trajectory(p));
+  for (const auto& p : sum.trajectories) common.push_back(with_zc_count(read_trajectory(p), sum.zc_count));
 
   const ModelParameters& pr = sum.rows[ref].calibration.params;
   FitOptions sel;  // the pre-peak rule of the fit and of validate
@@ -180,6 +195,8 @@ std::string report_markdown(const ReportSummary& s, const std::string& command) 
       std::snprintf(b, sizeof b, " – | – |\n");
     o << b;
   }
+  o << "\nZ_c counted over " << (s.zc_count == ZcCount::AllParticles ? "all particles (zc_all)" : "non-rattlers (zc)")
+    << ", as every calibration of the table counts it.\n";
   o << "\nCommon held-out trajectories:";
   for (const auto& t : s.trajectories) o << " `" << t << "`";
   o << "\n\nForward error of Eq. 29 on the same rows (RMS of (predicted − measured)/measured, pre-peak):\n\n";

@@ -168,10 +168,11 @@ std::string body_moduli(const std::vector<Curve>& cs, const PlotOptions& opt, bo
   return s + "unset multiplot\n";
 }
 
-std::string body_micro(const std::vector<Curve>& cs, const PlotOptions& opt) {
+std::string body_micro(const std::vector<Curve>& cs, const PlotOptions& opt, ZcCount count) {
   std::string s = "set multiplot layout 1,2 title 'Constraint number and fabric anisotropy (paper Fig. 7)'\n";
   s += strain_axis(opt);
-  s += "set ylabel 'Z_c'\nplot " + curves(cs, "1:4") + "\n";
+  s += std::string("set ylabel '") + (count == ZcCount::AllParticles ? "Z_c (all particles)" : "Z_c") + "'\nplot " +
+       curves(cs, "1:4") + "\n";
   s += "set ylabel 'a_c'\nplot " + curves(cs, "1:5") + "\n";
   return s + "unset multiplot\n";
 }
@@ -346,13 +347,20 @@ std::string figure_script(Figure f, const PlotOptions& opt, const std::string& i
     body = body_validation(opt);
   } else {
     if (opt.trajectories.empty()) throw ConfigError(std::string("plot ") + name(f) + ": --trajectory FILE... is required");
-    const std::vector<Curve> cs = load(opt);
+    std::vector<Curve> cs = load(opt);
+    // Eq. 29's lines are evaluated at the rows' Phi Z_c: in the count the
+    // calibration was fitted in, or they would be shifted by the rattlers
+    // (docs/calibrate.md, "Which particles Z_c counts").
+    if (have_cal)
+      for (Curve& c : cs) c.t = with_zc_count(std::move(c.t), cal.zc_count.value_or(ZcCount::NonRattlers));
     for (std::size_t k = 0; k < cs.size(); ++k)
       data += trajectory_block(static_cast<int>(k), cs[k], have_cal ? &cal : nullptr, opt.log_strain);
     switch (f) {
       case Figure::Stress: body = body_stress(cs, opt); break;
       case Figure::Moduli: body = body_moduli(cs, opt, have_cal); break;
-      case Figure::Micro: body = body_micro(cs, opt); break;
+      case Figure::Micro:
+        body = body_micro(cs, opt, have_cal ? cal.zc_count.value_or(ZcCount::NonRattlers) : ZcCount::NonRattlers);
+        break;
       case Figure::Bulk: body = body_bulk(cs, opt, have_cal ? &cal : nullptr); break;
       case Figure::Fabric: body = body_fabric(cs, have_cal ? &cal : nullptr); break;
       case Figure::Validation: break;

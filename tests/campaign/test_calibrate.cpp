@@ -498,6 +498,57 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
   }
   EXPECT_NE(report_markdown(s2, "x").find("| – | – |"), std::string::npos);
 
+  // Z_c counted over all particles (calibrate --zc-count all, as Table 1):
+  // a report of one all-particle and one non-rattler calibration would
+  // compare conventions, not fidelities, and is refused; with both refitted
+  // in the all-particle count the moduli are compared at the rows' zc_all.
+  ro.trajectories.clear();
+  FitOptions all;
+  all.zc_count = ZcCount::AllParticles;
+  auto refit = [&](const std::string& dir) {
+    std::vector<Trajectory> train;
+    for (const char* mu : {"0.2", "0.4"})
+      for (int seed : {1, 2})
+        train.push_back(read_trajectory(dir + "/trajectory-mu" + mu + "-seed" + std::to_string(seed) + ".csv"));
+    write_calibration(dir + "/calibration.json", fit_calibration(train, all));
+  };
+  refit(db);
+  try {
+    (void)error_vs_runtime(ro);
+    ADD_FAILURE() << "a report of two Z_c counts";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), da + "/calibration.json");
+    EXPECT_NE(std::string(e.what()).find("--zc-count"), std::string::npos) << e.what();
+  }
+  refit(da);
+  const ReportSummary s3 = error_vs_runtime(ro);
+  EXPECT_EQ(s3.zc_count, ZcCount::AllParticles);
+  EXPECT_NE(report_markdown(s3, "x").find("Z_c counted over all particles (zc_all)"), std::string::npos);
+  const Calibration a3 = read_calibration(da + "/calibration.json"), b3 = read_calibration(db + "/calibration.json");
+  double ss = 0;
+  std::size_t nn = 0;
+  bool differs = false;  // rattlers: zc_all < zc somewhere, or the check is empty
+  for (const auto& path : s3.trajectories) {
+    const Trajectory t = read_trajectory(path);
+    const FileSelection fsel = select_rows(t, FitOptions{});
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      if (!fsel.used[i]) continue;
+      const TrajectoryRow& row = t.rows[i];
+      differs = differs || row.zc_all < row.zc;
+      const double x = row.phi * row.zc_all;
+      for (std::size_t j = 0; j < kNumTIModuli; ++j) {
+        const Modulus id = static_cast<Modulus>(j);
+        const double c = a3.params.modulus(id, x, row.ac), c0 = b3.params.modulus(id, x, row.ac);
+        ss += (c - c0) * (c - c0) / (c0 * c0);
+        ++nn;
+      }
+    }
+  }
+  EXPECT_TRUE(differs);
+  const ReportRow& a_all = s3.rows[0].particles == 100 ? s3.rows[0] : s3.rows[1];
+  EXPECT_NEAR(a_all.moduli_rms_vs_reference, std::sqrt(ss / static_cast<double>(nn)), 1e-12);
+  EXPECT_NEAR(a_all.n_rel, std::abs(a3.params.n - b3.params.n) / std::abs(b3.params.n), 1e-12);
+
   // A folder that is not a campaign is refused.
   ro.campaigns = {da, temp_dir("report_none")};
   ro.reference = da;

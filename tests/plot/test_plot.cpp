@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/model/calibration.hpp"
+#include "polyelastic/model/trajectory.hpp"
 #include "polyelastic/plot/plot.hpp"
 #include "support/run_exe.hpp"
 
@@ -117,4 +119,40 @@ TEST(Plot, ScriptCarriesModelPrediction) {
   EXPECT_NE(s.find("calibration (Eq. 27): "), std::string::npos);
   EXPECT_NE(s.find("EMT (Eq. 26)"), std::string::npos);
   EXPECT_THROW(plot::figures_from_name("nope", false), ConfigError);
+}
+
+// With a calibration fitted over all particles (fit --zc-count all) the rows
+// are drawn and predicted at their zc_all, the count of the calibration's
+// Phi Z_c; the non-rattler zc would shift every Eq. 29 line by the rattlers.
+TEST(Plot, AllParticleCalibrationReadsTheZcAllColumn) {
+  const std::string d = tmpdir("zc_all");
+  Trajectory t = read_trajectory(kData + "examples/synthetic-dodecahedra-mu0.1.csv");
+  ASSERT_FALSE(t.rows.empty());
+  for (auto& r : t.rows) r.zc_all = 0.9 * r.zc;
+  write_trajectory(d + "/t.csv", t);
+  Calibration cal = read_calibration(kCalibration);
+  cal.zc_count = ZcCount::AllParticles;
+  write_calibration(d + "/cal.json", cal);
+  plot::PlotOptions o;
+  o.trajectories = {d + "/t.csv"};
+  o.calibration = d + "/cal.json";
+  o.out_prefix = "unused";
+  const std::string s = plot::figure_script(plot::Figure::Micro, o, "base");
+  EXPECT_NE(s.find("'Z_c (all particles)'"), std::string::npos) << s;
+  // First datablock row: eps_q q/p phi zc ac ... phizc pred_C11 ...
+  const std::size_t at = s.find("$T0 << EOD\n");
+  ASSERT_NE(at, std::string::npos);
+  std::istringstream row(s.substr(at + 11, s.find('\n', at + 11) - at - 11));
+  std::vector<double> v;
+  for (double x; row >> x;) v.push_back(x);
+  ASSERT_GE(v.size(), 14u);
+  const TrajectoryRow& r0 = t.rows[0];
+  EXPECT_NEAR(v[3], r0.zc_all, 1e-9 * r0.zc_all);
+  EXPECT_NEAR(v[12], r0.phi * r0.zc_all, 1e-9 * r0.zc_all);
+  EXPECT_NEAR(v[13], cal.params.modulus(Modulus::C11, r0.phi * r0.zc_all, r0.ac), 1e-9);
+
+  // A trajectory without zc_all cannot be drawn in that count: a clear error.
+  o.trajectories = {kData + "examples/synthetic-dodecahedra-mu0.1.csv"};
+  EXPECT_THROW((void)plot::figure_script(plot::Figure::Micro, o, "base"), InputError);
+  std::filesystem::remove_all(d);
 }

@@ -56,6 +56,8 @@ struct ReportSummary {
   std::vector<ReportRow> rows;    ///< in order of increasing particles x seeds x instances
   std::string reference;
   std::vector<std::string> trajectories;
+  /// Which particles Z_c counts: the calibrations' (all the same; Eq. 12).
+  ZcCount zc_count = ZcCount::NonRattlers;
 };
 
 /// Reads the campaigns and computes the table. Throws InputError (a folder
