@@ -40,7 +40,7 @@ struct CalibrateArgs {
   std::string moduli = "linear";
   bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
   double peak_tolerance = 0;
-  std::string zc_count = to_string(ZcCount::NonRattlers);
+  std::string zc_count = to_string(FitOptions{}.zc_count);
   std::string out;
   std::vector<std::string> from_packings;
 };

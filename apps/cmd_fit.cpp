@@ -33,7 +33,7 @@ struct FitArgs {
   std::string moduli = "C11,C22,C12,C23,C44,C55";
   std::string model_error = "residuals";
   bool uniform_model_error = false;
-  std::string zc_count = to_string(ZcCount::NonRattlers);
+  std::string zc_count = to_string(FitOptions{}.zc_count);
 };
 
 std::string command_line(const FitArgs& a) {

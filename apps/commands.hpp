@@ -42,10 +42,12 @@ inline std::vector<std::string> zc_count_names() {
   return {to_string(ZcCount::NonRattlers), to_string(ZcCount::AllParticles)};
 }
 inline constexpr const char* kZcCountHelp =
-    "Which particles Phi Z_c counts (Eq. 12): non-rattlers (the trajectories' zc) or all (their zc_all, "
-    "rattlers and their contacts included, as Table 1 most likely counts; written since 2026-12-14). "
-    "Recorded in the calibration; validate and invert results are then in that count "
-    "(docs/calibrate.md, 'Which particles Z_c counts')";
+    "Which particles Phi Z_c counts: all (default; the trajectories' zc_all, rattlers and their contacts "
+    "included: Eq. 12 divides by N_p, and only then is Phi Z_c / (2 V_p) the contact density n_c of Eq. 24 "
+    "that the moduli are proportional to) or non-rattlers (their zc; the default until "
+    "2026-12-14, and the only count of trajectories written before then, which have no zc_all). Recorded in the "
+    "calibration; validate and invert results are then in that count (docs/calibrate.md, 'Which particles "
+    "Z_c counts')";
 
 /// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
 inline const char* pre_peak_rule(double peak_tolerance) {

@@ -498,21 +498,22 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
   }
   EXPECT_NE(report_markdown(s2, "x").find("| – | – |"), std::string::npos);
 
-  // Z_c counted over all particles (calibrate --zc-count all, as Table 1):
-  // a report of one all-particle and one non-rattler calibration would
-  // compare conventions, not fidelities, and is refused; with both refitted
-  // in the all-particle count the moduli are compared at the rows' zc_all.
+  // Z_c counted over all particles (the default, Eq. 12 over N_p): a report
+  // of one all-particle and one non-rattler calibration would compare
+  // conventions, not fidelities, and is refused; with both in the
+  // all-particle count the moduli are compared at the rows' zc_all.
+  EXPECT_EQ(s.zc_count, ZcCount::AllParticles);
   ro.trajectories.clear();
-  FitOptions all;
-  all.zc_count = ZcCount::AllParticles;
-  auto refit = [&](const std::string& dir) {
+  auto refit = [&](const std::string& dir, ZcCount count) {
     std::vector<Trajectory> train;
     for (const char* mu : {"0.2", "0.4"})
       for (int seed : {1, 2})
         train.push_back(read_trajectory(dir + "/trajectory-mu" + mu + "-seed" + std::to_string(seed) + ".csv"));
-    write_calibration(dir + "/calibration.json", fit_calibration(train, all));
+    FitOptions fo;
+    fo.zc_count = count;
+    write_calibration(dir + "/calibration.json", fit_calibration(train, fo));
   };
-  refit(db);
+  refit(db, ZcCount::NonRattlers);
   try {
     (void)error_vs_runtime(ro);
     ADD_FAILURE() << "a report of two Z_c counts";
@@ -520,7 +521,8 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
     EXPECT_EQ(e.file(), da + "/calibration.json");
     EXPECT_NE(std::string(e.what()).find("--zc-count"), std::string::npos) << e.what();
   }
-  refit(da);
+  refit(db, ZcCount::AllParticles);
+  refit(da, ZcCount::AllParticles);
   const ReportSummary s3 = error_vs_runtime(ro);
   EXPECT_EQ(s3.zc_count, ZcCount::AllParticles);
   EXPECT_NE(report_markdown(s3, "x").find("Z_c counted over all particles (zc_all)"), std::string::npos);

@@ -321,7 +321,7 @@ TEST(ValidateCli, ErrorsExitCodesAndNoPartialOutput) {
   const std::string bad = tmp("bad.csv");
   {
     std::string text = slurp(example("0.1"));
-    const auto p = text.find(",synthetic\n");
+    const auto p = text.find(",synthetic,");  // method, then zc_all
     ASSERT_NE(p, std::string::npos);
     const auto q = text.rfind(',', p - 1);
     text.replace(q + 1, p - q - 1, "abc");  // inertial_number of the first row
@@ -464,9 +464,12 @@ TEST(ValidateZcCount, AllParticlesFitsAndValidatesTheZcAllColumn) {
     }
   const std::vector<Trajectory> train_truth(truth.begin(), truth.begin() + 3);
   const std::vector<Trajectory> train(counted.begin(), counted.begin() + 3);
-  const Calibration ref = fit_calibration(train_truth, FitOptions{});
-  FitOptions all;
-  all.zc_count = ZcCount::AllParticles;
+  // All particles is the default count (Eq. 12 over N_p; Eq. 24).
+  const FitOptions all;
+  ASSERT_EQ(all.zc_count, ZcCount::AllParticles);
+  FitOptions nonrattlers;
+  nonrattlers.zc_count = ZcCount::NonRattlers;
+  const Calibration ref = fit_calibration(train_truth, nonrattlers);
   const Calibration cal = fit_calibration(train, all);
   ASSERT_TRUE(cal.zc_count.has_value());
   EXPECT_EQ(*cal.zc_count, ZcCount::AllParticles);
@@ -475,7 +478,7 @@ TEST(ValidateZcCount, AllParticlesFitsAndValidatesTheZcAllColumn) {
   EXPECT_EQ(cal.params.n, ref.params.n);
   EXPECT_EQ(cal.params.m, ref.params.m);
   EXPECT_EQ(cal.params.s.C44, ref.params.s.C44);
-  const Calibration nonr = fit_calibration(train, FitOptions{});
+  const Calibration nonr = fit_calibration(train, nonrattlers);
   EXPECT_GT(std::abs(nonr.params.m - ref.params.m), 0.05 * ref.params.m);  // m scales with 0.9
   const Calibration back = parse_calibration(calibration_to_json(cal), "cal.json");
   ASSERT_TRUE(back.zc_count.has_value());

@@ -126,6 +126,9 @@ Trajectory make_trajectory(const ModelParameters& p, const PathSpec& path,
     r.n_particles = np;
     r.n_rattlers = 20 + std::lround(10 * s);
     r.zc = 2.0 * static_cast<double>(r.n_simple + 2 * r.n_double + 3 * r.n_triple) / np;  // Eq. 12
+    // The model's count is Eq. 12's over all N_p particles, so both columns
+    // carry it: a fit in either count sees the same Phi Z_c.
+    r.zc_all = r.zc;
     r.z = 2.0 * static_cast<double>(r.n_simple + r.n_double + r.n_triple) /
           static_cast<double>(np - r.n_rattlers);
     r.ac = a;

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "polyelastic/common/error.hpp"
@@ -151,8 +152,11 @@ TEST(Plot, AllParticleCalibrationReadsTheZcAllColumn) {
   EXPECT_NEAR(v[12], r0.phi * r0.zc_all, 1e-9 * r0.zc_all);
   EXPECT_NEAR(v[13], cal.params.modulus(Modulus::C11, r0.phi * r0.zc_all, r0.ac), 1e-9);
 
-  // A trajectory without zc_all cannot be drawn in that count: a clear error.
-  o.trajectories = {kData + "examples/synthetic-dodecahedra-mu0.1.csv"};
+  // A trajectory without zc_all (written before 2026-12-14) cannot be drawn
+  // in that count: a clear error.
+  for (auto& r : t.rows) r.zc_all = std::numeric_limits<double>::quiet_NaN();
+  write_trajectory(d + "/old.csv", t);
+  o.trajectories = {d + "/old.csv"};
   EXPECT_THROW((void)plot::figure_script(plot::Figure::Micro, o, "base"), InputError);
   std::filesystem::remove_all(d);
 }
