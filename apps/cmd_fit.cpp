@@ -154,6 +154,10 @@ void run_fit(const FitArgs& a) {
   }
 
   print_parameter_table(cal, sum);
+  if (o.method == FitMethod::Joint && table1_for(cal.shape) && !o.constraints)
+    std::printf("  Table 1's n and m come from the paper's two-stage fit (K against Phi Z_c, Eq. 27; then C_ij/K\n"
+                "  against a_c, Eq. 28); with s_K != 0 the joint fit's n, m differ from it: compare Table 1 with\n"
+                "  `--method two-stage` (docs/calibrate.md, \"Which particles Z_c counts\").\n");
   std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
   std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
               o.constraints ? "  (imposed)"

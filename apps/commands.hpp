@@ -42,12 +42,11 @@ inline std::vector<std::string> zc_count_names() {
   return {to_string(ZcCount::NonRattlers), to_string(ZcCount::AllParticles)};
 }
 inline constexpr const char* kZcCountHelp =
-    "Which particles Phi Z_c counts: all (default; the trajectories' zc_all, rattlers and their contacts "
-    "included: Eq. 12 divides by N_p, and only then is Phi Z_c / (2 V_p) the contact density n_c of Eq. 24 "
-    "that the moduli are proportional to) or non-rattlers (their zc; the default until "
-    "2026-12-14, and the only count of trajectories written before then, which have no zc_all). Recorded in the "
-    "calibration; validate and invert results are then in that count (docs/calibrate.md, 'Which particles "
-    "Z_c counts')";
+    "Which particles Phi Z_c counts: non-rattlers (default; the trajectories' zc, the paper's count: its "
+    "isotropic Z_c and Table 1's n, m come out in it) or all (their zc_all, rattlers and their contacts "
+    "included: then Phi Z_c / (2 V_p) is exactly the contact density n_c of Eq. 24, and K is linear in it with "
+    "less scatter; trajectories written before 2026-12-14 have no zc_all). Recorded in the calibration; "
+    "validate and invert results are then in that count (docs/calibrate.md, 'Which particles Z_c counts')";
 
 /// The pre-peak rule in words, for the row-selection headings of fit and calibrate.
 inline const char* pre_peak_rule(double peak_tolerance) {

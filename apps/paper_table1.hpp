@@ -90,4 +90,35 @@ inline void print_parameter_table(const Calibration& cal, const FitSummary& fit)
                 fit.packing_note.c_str());
 }
 
+/// n and m of the paper's own procedure (two-stage fit: Eq. 27, then Eq. 28)
+/// next to Table 1: the like-for-like comparison, which the joint fit's n, m
+/// are not (CalibrateSummary::paper_procedure). Nothing without a Table 1 row.
+inline void print_paper_procedure(const Calibration& joint, const std::optional<Calibration>& two,
+                                  const FitSummary& fit, const std::string& note) {
+  const Table1Row* t1 = table1_for(joint.shape);
+  if (!t1) return;
+  if (!two) {
+    std::printf("  the paper's two-stage fit (Eq. 27, then Eq. 28) could not be made: %s\n", note.c_str());
+    return;
+  }
+  ParameterVector v;
+  for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
+  const ParameterVector g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
+  const ParameterVector p = two->params.to_vector();
+  std::printf("\nn and m as the paper obtains them (two-stage fit of the same rows: K against Phi Z_c, Eq. 27,\n"
+              "Fig. 9; then C_ij/K against a_c, Eq. 28; `fit --method two-stage`). Table 1's n, m are these,\n"
+              "not the joint fit's, whose a_c terms (s_K = sum_w s = %+.2f here) take up part of K's variation:\n",
+              joint.params.s.K());
+  std::printf("  %-6s %10s %9s%s | %9s %14s %10s\n", "", "two-stage", "sigma", fit.packing_se ? "  se packings" : "",
+              "Table 1", "Table 1 gauged", fit.packing_se ? "diff/unc" : "diff/sigma");
+  for (int k = 0; k < 2; ++k) {
+    const double s = two->covariance ? std::sqrt(std::max(0.0, (*two->covariance)(k, k))) : NAN;
+    const double se = fit.packing_se ? (*fit.packing_se)[k] : NAN;
+    const double u = fit.packing_se ? std::max(s, se) : s;
+    std::printf("  %-6s %10.4f %9.4f", parameter_names()[k].c_str(), p[k], s);
+    if (fit.packing_se) std::printf("  %11.4f", se);
+    std::printf(" | %9.3f %14.4f %10.1f\n", t1->v[k], g[k], u > 0 ? (p[k] - g[k]) / u : NAN);
+  }
+}
+
 }  // namespace polyelastic::app

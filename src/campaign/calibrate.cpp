@@ -969,6 +969,20 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   }
   sum.calibration_path = dir + "/calibration.json";
   write_calibration(sum.calibration_path, cal);
+  if (fo.method == FitMethod::Joint) {
+    FitOptions two = fo;
+    two.method = FitMethod::TwoStage;
+    try {
+      Calibration c2 = fit_calibration(train, two, &sum.paper_procedure_fit);
+      if (sum.paper_procedure_fit.status == FitStatus::Converged)
+        sum.paper_procedure = std::move(c2);
+      else
+        sum.paper_procedure_note = sum.paper_procedure_fit.message;
+    } catch (const Error& e) {
+      // Only this comparison is lost; the calibration is written and valid.
+      sum.paper_procedure_note = e.what();
+    }
+  }
   sum.calibration = cal;
   ValidateOptions vo;
   vo.peak_tolerance = fo.peak_tolerance;  // the fit's own pre-peak rule

@@ -61,8 +61,8 @@ std::string zc_count_note(const Calibration& c) {
   if (c.zc_count)
     return *c.zc_count == ZcCount::AllParticles ? "over all particles (rattlers included), as the calibration's fit"
                                                 : "over non-rattlers, as the calibration's fit";
-  return c.published ? "not stated by the calibration (published rows; for spheres Table 1 most likely counts all "
-                       "particles, docs/calibrate.md)"
+  return c.published ? "not stated by the calibration (published rows; the paper's fit of Table 1 is reproduced "
+                       "with Z_c over non-rattlers, docs/calibrate.md)"
                      : "not stated by the calibration (fits before 2026-12-14 counted non-rattlers)";
 }
 

@@ -228,9 +228,9 @@ Trajectory with_zc_count(Trajectory t, ZcCount c) {
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     if (!std::isfinite(t.rows[i].zc_all))
       throw InputError(t.path, i < t.row_line.size() ? t.row_line[i] : 0,
-                       "column 'zc_all' is empty or absent, but Z_c is counted over all particles (--zc-count all, "
-                       "the default); trajectories written before 2026-12-14 do not count it: "
-                       "give --zc-count non-rattlers (their zc), or run the campaign again");
+                       "column 'zc_all' is empty or absent, but Z_c over all particles was asked (--zc-count all); "
+                       "trajectories written before 2026-12-14 do not count it: run the campaign again, or use "
+                       "--zc-count non-rattlers (the default)");
     t.rows[i].zc = t.rows[i].zc_all;
   }
   return t;

@@ -186,6 +186,20 @@ TEST(Calibrate, InterruptedAndResumedEqualsUninterrupted) {
   }
   ASSERT_TRUE(a.holdout_validation.has_value());
   EXPECT_EQ(a.holdout_validation->files.size(), 2u);
+  // Beside the joint fit, the paper's two-stage fit of the same training
+  // rows (the n, m Table 1 reports): what `fit --method two-stage` gives.
+  ASSERT_TRUE(a.paper_procedure.has_value()) << a.paper_procedure_note;
+  {
+    std::vector<Trajectory> train;
+    for (const auto& f : a.fit.files) train.push_back(read_trajectory(f.path));
+    FitOptions two;
+    two.method = FitMethod::TwoStage;
+    const Calibration ref = fit_calibration(train, two);
+    EXPECT_EQ(a.paper_procedure->params.n, ref.params.n);
+    EXPECT_EQ(a.paper_procedure->params.m, ref.params.m);
+    EXPECT_NEAR(a.paper_procedure->params.s.K(), 0, 1e-12);  // Eq. 27: K does not depend on a_c
+    EXPECT_NE(a.paper_procedure->params.n, a.calibration->params.n);
+  }
 
   // The same campaign stopped three times: twice during the runs (after 3,
   // then 4 more rows were measured over all runs) and once by a "kill" during
@@ -498,11 +512,11 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
   }
   EXPECT_NE(report_markdown(s2, "x").find("| – | – |"), std::string::npos);
 
-  // Z_c counted over all particles (the default, Eq. 12 over N_p): a report
-  // of one all-particle and one non-rattler calibration would compare
+  // Z_c counted over all particles (--zc-count all): a report of one
+  // all-particle and one non-rattler (default) calibration would compare
   // conventions, not fidelities, and is refused; with both in the
   // all-particle count the moduli are compared at the rows' zc_all.
-  EXPECT_EQ(s.zc_count, ZcCount::AllParticles);
+  EXPECT_EQ(s.zc_count, ZcCount::NonRattlers);
   ro.trajectories.clear();
   auto refit = [&](const std::string& dir, ZcCount count) {
     std::vector<Trajectory> train;
@@ -513,7 +527,7 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
     fo.zc_count = count;
     write_calibration(dir + "/calibration.json", fit_calibration(train, fo));
   };
-  refit(db, ZcCount::NonRattlers);
+  refit(db, ZcCount::AllParticles);
   try {
     (void)error_vs_runtime(ro);
     ADD_FAILURE() << "a report of two Z_c counts";
@@ -521,7 +535,6 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
     EXPECT_EQ(e.file(), da + "/calibration.json");
     EXPECT_NE(std::string(e.what()).find("--zc-count"), std::string::npos) << e.what();
   }
-  refit(db, ZcCount::AllParticles);
   refit(da, ZcCount::AllParticles);
   const ReportSummary s3 = error_vs_runtime(ro);
   EXPECT_EQ(s3.zc_count, ZcCount::AllParticles);

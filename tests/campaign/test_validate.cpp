@@ -464,11 +464,11 @@ TEST(ValidateZcCount, AllParticlesFitsAndValidatesTheZcAllColumn) {
     }
   const std::vector<Trajectory> train_truth(truth.begin(), truth.begin() + 3);
   const std::vector<Trajectory> train(counted.begin(), counted.begin() + 3);
-  // All particles is the default count (Eq. 12 over N_p; Eq. 24).
-  const FitOptions all;
-  ASSERT_EQ(all.zc_count, ZcCount::AllParticles);
-  FitOptions nonrattlers;
-  nonrattlers.zc_count = ZcCount::NonRattlers;
+  // Non-rattlers is the default count (the paper's; docs/calibrate.md).
+  const FitOptions nonrattlers;
+  ASSERT_EQ(nonrattlers.zc_count, ZcCount::NonRattlers);
+  FitOptions all;
+  all.zc_count = ZcCount::AllParticles;
   const Calibration ref = fit_calibration(train_truth, nonrattlers);
   const Calibration cal = fit_calibration(train, all);
   ASSERT_TRUE(cal.zc_count.has_value());

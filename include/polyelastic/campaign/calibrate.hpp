@@ -191,6 +191,16 @@ struct CalibrateSummary {
   /// coverage for a sample of unknown friction, which one hold-out in the
   /// middle of the range overstates.
   std::optional<LeftOutValidation> friction_validation;
+  /// The joint fit's n and m are not the paper's: Table 1 takes n, m from a
+  /// straight line of K against Phi Z_c (Eq. 27, Fig. 9) and r, s from C_ij/K
+  /// against a_c (Eq. 28), while the joint fit lets sum_w s differ from 0,
+  /// which trades n and m against the a_c terms. So a joint-fit campaign also
+  /// fits its training rows by that two-stage procedure (FitMethod::TwoStage,
+  /// same options otherwise), the comparison with Table 1 to make. Not
+  /// written to the calibration; empty when the fit itself is two-stage.
+  std::optional<Calibration> paper_procedure;
+  FitSummary paper_procedure_fit;
+  std::string paper_procedure_note;  ///< why it is missing, when it failed
 };
 
 /// Runs (or resumes) the campaign. Throws ConfigError (options, or DIR holds

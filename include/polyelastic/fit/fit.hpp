@@ -156,15 +156,17 @@ struct FitOptions {
   /// linearly; a dodecahedra quick-poly campaign (N = 150, 3 frictions)
   /// needed 51, one more than the old cap of 50, so the cap is generous.
   int max_reweightings = 500;
-  /// Which particles Z_c counts: the rows' zc_all (all particles, default) or
-  /// their zc (non-rattlers); with_zc_count. All particles is Eq. 12's count
-  /// (2 N_c / N_p), the one for which Phi Z_c = 2 V_p n_c (Eq. 24) and so the
-  /// one the moduli of Eqs. 21-23 are linear in; a non-rattler count divides
-  /// the same contacts by fewer particles, by 1/(1 - rattler fraction), which
-  /// grows with friction and shear. Rows without zc_all (files written before
-  /// 2026-12-14) need NonRattlers. Recorded in Calibration::zc_count, and
-  /// validate then reads the trajectories in the same count.
-  ZcCount zc_count = ZcCount::AllParticles;
+  /// Which particles Z_c counts: the rows' zc (non-rattlers, default) or their
+  /// zc_all (all particles; with_zc_count). Non-rattlers is the paper's count:
+  /// its isotropic Z_c (6.03 spheres, 12.05 dodecahedra) are the isostatic
+  /// values only a non-rattler count gives, and its two-stage fit (Eq. 27,
+  /// then Eq. 28) reproduces Table 1's n and m on our rows only in this count
+  /// (docs/calibrate.md, "Which particles Z_c counts"). All particles makes
+  /// Phi Z_c / (2 V_p) exactly the contact density of Eq. 24, and K is linear
+  /// in it with less scatter; files written before 2026-12-14 have no zc_all.
+  /// Recorded in Calibration::zc_count, and validate then reads the
+  /// trajectories in the same count.
+  ZcCount zc_count = ZcCount::NonRattlers;
   /// Recorded in the calibration's provenance (the command that ran the fit).
   std::string command_line;
 
