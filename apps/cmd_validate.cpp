@@ -58,7 +58,7 @@ void run_validate(const ValidateArgs& a) {
 void add_validate(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "validate",
-      "Validate a calibration on trajectory CSVs: predict C11 C22 C12 C23 C44 C55 (Eq. 29) and K (Eq. 27)\n"
+      "Validate a calibration on trajectory CSVs: predict C11 C22 C12 C23 C44 C55 (Eq. 29) and K (Eq. 23 of them; Eq. 27 alone is reported too when the calibration's s_K is not 0)\n"
       "of every row from its Phi, Z_c, a_c and report the relative errors (pre-peak and post-peak rows\n"
       "separately; the peak is the maximum of q/p, as in `fit`); invert each row's C11..C55 with its Phi\n"
       "back to Z_c and a_c and report the errors and the coverage of the 95 % intervals.\n"

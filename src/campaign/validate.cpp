@@ -198,13 +198,19 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
                            std::string(kModulusNames[j]) + " = " + std::to_string(y[j]) +
                                " is not positive: relative errors and the inversion need positive moduli");
       if (!(tr.K > 0)) throw InputError(t.path, r.line, "K = " + std::to_string(tr.K) + " is not positive");
+      // Eq. 29 for C11..C55, and K as the rows measure it: Eq. 23 of those
+      // predictions, (n + m Phi Z_c)(1 + s_K a_c). That is Eq. 27 only when
+      // s_K = sum_w s = 0 (the paper's two-stage fit, --constraints); a joint
+      // fit's s_K is free, and Eq. 27 alone then misses K by s_K a_c, which is
+      // kept apart (eq27_*) as a check of Eq. 27.
+      const TIModuli pred = cal.params.moduli(tr.phi_zc(), tr.ac);
       for (std::size_t j = 0; j < kNumModuli; ++j) {
         const auto id = static_cast<Modulus>(j);
-        // Eq. 29 for C11..C55; K by Eq. 27 (the isotropic part, r_K = 1, s_K = 0).
-        r.predicted[j] = cal.params.modulus(id, tr.phi_zc(), tr.ac);
+        r.predicted[j] = j < kNumTIModuli ? pred.get(id) : pred.K();
         const double meas = j < kNumTIModuli ? y[j] : tr.K;
         r.rel_error[j] = (r.predicted[j] - meas) / meas;
       }
+      r.eq27_rel_error = (cal.params.bulk(tr.phi_zc()) - tr.K) / tr.K;
       S.rows.push_back(std::move(r));
     }
   }
@@ -216,12 +222,18 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
 
   // Forward errors.
   std::array<Acc, kNumModuli> pre{}, post{};
-  for (const ValidateRow& r : S.rows)
+  Acc pre27, post27;
+  for (const ValidateRow& r : S.rows) {
     for (std::size_t j = 0; j < kNumModuli; ++j) (r.pre_peak ? pre : post)[j].add(r.rel_error[j]);
+    (r.pre_peak ? pre27 : post27).add(r.eq27_rel_error);
+  }
   for (std::size_t j = 0; j < kNumModuli; ++j) {
     S.pre_peak_error[j] = pre[j].stats();
     S.post_peak_error[j] = post[j].stats();
   }
+  S.s_K = cal.params.s.K();
+  S.eq27_pre_peak_error = pre27.stats();
+  S.eq27_post_peak_error = post27.stats();
 
   // Sigma of each modulus for the inversion (docs/validate.md, "Which sigma").
   const bool use_model_error = o.model_error && cal.model_error.has_value();
@@ -495,11 +507,11 @@ std::string validate_rows_to_csv(const ValidateSummary& S) {
 
 std::string validate_summary_table(const ValidateSummary& S) {
   std::ostringstream o;
-  char b[256];
+  char b[512];
   o << "validation of " << S.rows.size() << " rows from " << S.files.size() << " trajector"
     << (S.files.size() == 1 ? "y" : "ies") << " (pre-peak: " << S.pre_peak.n_rows
     << ", post-peak: " << S.post_peak.n_rows << ")\n\n";
-  o << "forward: relative error (predicted - measured)/measured, Eq. 29 (K: Eq. 27)\n";
+  o << "forward: relative error (predicted - measured)/measured, Eq. 29 (K: Eq. 23 of the predicted C_ij)\n";
   std::snprintf(b, sizeof b, "%-8s %10s %10s %10s   %10s %10s %10s\n", "modulus", "pre mean", "pre max",
                 "pre rms", "post mean", "post max", "post rms");
   o << b;
@@ -514,6 +526,16 @@ std::string validate_summary_table(const ValidateSummary& S) {
     std::snprintf(b, sizeof b, "%-8s %10s %10s %10s   %10s %10s %10s\n", kModulusNames[j],
                   pct(a, a.mean, true).c_str(), pct(a, a.max_abs, false).c_str(), pct(a, a.rms, false).c_str(),
                   pct(p, p.mean, true).c_str(), pct(p, p.max_abs, false).c_str(), pct(p, p.rms, false).c_str());
+    o << b;
+  }
+  // A joint fit's n, m are not Eq. 27's line when its s_K is not 0: say how
+  // far Eq. 27 alone is from the measured K (docs/validate.md).
+  if (std::abs(S.s_K) > 1e-9 && S.eq27_pre_peak_error.n > 0) {
+    std::snprintf(b, sizeof b,
+                  "Eq. 27 alone (K = n + m Phi Z_c) misses K by %+.2f%% pre-peak (rms %.2f%%): the calibration's\n"
+                  "s_K = sum_w s = %+.3f makes its K depend on a_c too, so its n, m are not exactly Eq. 27's line of K\n"
+                  "against Phi Z_c (Table 1's n, m are that line: fit --method two-stage)\n",
+                  100 * S.eq27_pre_peak_error.mean, 100 * S.eq27_pre_peak_error.rms, S.s_K);
     o << b;
   }
   if (S.model_error_used) {
@@ -606,6 +628,8 @@ std::string validate_summary_json(const ValidateSummary& S) {
   for (std::size_t k = 0; k < kNumModuli; ++k)
     fw[kModulusNames[k]] = json{{"pre_peak", err(S.pre_peak_error[k])}, {"post_peak", err(S.post_peak_error[k])}};
   j["forward_relative_error"] = fw;
+  j["s_K"] = S.s_K;
+  j["eq27_relative_error"] = json{{"pre_peak", err(S.eq27_pre_peak_error)}, {"post_peak", err(S.eq27_post_peak_error)}};
   j["inversion"] = json{{"pre_peak", invs(S.pre_peak)}, {"post_peak", invs(S.post_peak)}};
   json per = json::array();
   for (std::size_t f = 0; f < S.files.size(); ++f)

@@ -519,3 +519,38 @@ TEST(ValidateZcCount, AllParticlesFitsAndValidatesTheZcAllColumn) {
     EXPECT_NE(std::string(e.what()).find("zc_count"), std::string::npos) << e.what();
   }
 }
+
+// K is predicted as the rows measure it, by Eq. 23 of the predicted C_ij:
+// (n + m Phi Z_c)(1 + s_K a_c). Eq. 27 alone (n + m Phi Z_c) is that only for
+// s_K = 0; a calibration with s_K != 0 gets Eq. 27's own error reported apart,
+// and one with s_K = 0 (the paper's two-stage fit) does not.
+TEST(ValidateForward, KIsEq23OfThePredictedModuliAndEq27IsReportedApart) {
+  auto trajs = synthetic::make_campaign(synthetic::paper_dodecahedra(), synthetic::campaign_paths(30, 10, 0.08),
+                                        synthetic::default_sigma_rel(), 77);
+  const std::vector<Trajectory> train(trajs.begin(), trajs.begin() + 3);
+  Calibration cal = fit_calibration(train, FitOptions{});
+  cal.params.s.C12 += 0.5;  // s_K = sum_w s well away from 0: K depends on a_c
+  ASSERT_GT(std::abs(cal.params.s.K()), 0.1);
+  const ValidateSummary v = validate(cal, {trajs[3]}, ValidateOptions{});
+  ASSERT_FALSE(v.rows.empty());
+  const std::size_t k = static_cast<std::size_t>(Modulus::K);
+  for (const ValidateRow& r : v.rows) {
+    const double x = r.phi * r.zc;
+    const TrajectoryRow& row = trajs[3].rows[r.row];
+    EXPECT_DOUBLE_EQ(r.predicted[k], cal.params.moduli(x, r.ac).K());
+    EXPECT_NEAR(r.predicted[k], cal.params.bulk(x) * (1 + cal.params.s.K() * r.ac), 1e-12);
+    EXPECT_DOUBLE_EQ(r.eq27_rel_error, (cal.params.bulk(x) - row.K) / row.K);
+  }
+  EXPECT_DOUBLE_EQ(v.s_K, cal.params.s.K());
+  EXPECT_GT(v.eq27_pre_peak_error.n, 0u);
+  EXPECT_NE(validate_summary_table(v).find("Eq. 27 alone"), std::string::npos);
+  EXPECT_NE(validate_summary_json(v).find("eq27_relative_error"), std::string::npos);
+
+  FitOptions two;
+  two.method = FitMethod::TwoStage;
+  const Calibration ts = fit_calibration(train, two);
+  ASSERT_NEAR(ts.params.s.K(), 0, 1e-12);
+  const ValidateSummary w = validate(ts, {trajs[3]}, ValidateOptions{});
+  for (const ValidateRow& r : w.rows) EXPECT_NEAR(r.predicted[k], ts.params.bulk(r.phi * r.zc), 1e-12);
+  EXPECT_EQ(validate_summary_table(w).find("Eq. 27 alone"), std::string::npos);
+}

@@ -88,10 +88,13 @@ struct ValidateRow {
   std::size_t line = 0;   ///< line in the file (0 if not read from a file)
   bool pre_peak = true;
   double eps_q = 0, q_over_p = 0, phi = 0, zc = 0, ac = 0;
-  /// Predicted moduli over E*, C11 C22 C12 C23 C44 C55 by Eq. 29 and K by Eq. 27.
+  /// Predicted moduli over E*, C11 C22 C12 C23 C44 C55 by Eq. 29 and K by
+  /// Eq. 23 of those (as the rows' K is measured).
   std::array<double, kNumModuli> predicted{};
   /// (predicted - measured) / measured per modulus.
   std::array<double, kNumModuli> rel_error{};
+  /// (n + m Phi Z_c - K) / K: Eq. 27 alone (ValidateSummary::eq27_*).
+  double eq27_rel_error = 0;
   InverseResult inversion;  ///< of C11..C55 with Phi given
   bool zc_covered = false, ac_covered = false;
 };
@@ -111,8 +114,14 @@ struct ValidateSummary {
   std::array<double, kNumTIModuli> model_error_sd{};  ///< sqrt of its diagonal (relative), at a_c = 0
   double model_error_ac_beta = 0;       ///< its growth with a_c: variance x (1 + beta a_c^2)
   double confidence = 0.95;
-  /// Per modulus (kModulusNames order, K last): forward errors.
+  /// Per modulus (kModulusNames order, K last): forward errors. K is
+  /// predicted as it is measured, by Eq. 23 of the predicted C11..C23.
   std::array<ErrorStats, kNumModuli> pre_peak_error{}, post_peak_error{};
+  /// Eq. 27 alone, K = E*(n + m Phi Z_c): equal to the K above when the
+  /// calibration's s_K = sum_w s is 0 (two-stage fit, --constraints), else
+  /// off by s_K a_c, a measure of how far its n, m are from Eq. 27's line.
+  double s_K = 0;
+  ErrorStats eq27_pre_peak_error, eq27_post_peak_error;
   InversionStats pre_peak, post_peak;
   std::vector<ValidateRow> rows;
   /// Per file: N of its packing (0 when unknown) and its pre-peak inversion.
