@@ -43,7 +43,7 @@ inline std::vector<std::string> zc_count_names() {
 }
 inline constexpr const char* kZcCountHelp =
     "Which particles Phi Z_c counts: non-rattlers (default; the trajectories' zc, the paper's count: its "
-    "isotropic Z_c and Table 1's n, m come out in it) or all (their zc_all, rattlers and their contacts "
+    "isotropic sphere Z_c and Table 1's n, m come out in it) or all (their zc_all, rattlers and their contacts "
     "included: then Phi Z_c / (2 V_p) is exactly the contact density n_c of Eq. 24, and K is linear in it with "
     "less scatter; trajectories written before 2026-12-14 have no zc_all). Recorded in the calibration; "
     "validate and invert results are then in that count (docs/calibrate.md, 'Which particles Z_c counts')";

@@ -158,10 +158,10 @@ struct FitOptions {
   int max_reweightings = 500;
   /// Which particles Z_c counts: the rows' zc (non-rattlers, default) or their
   /// zc_all (all particles; with_zc_count). Non-rattlers is the paper's count:
-  /// its isotropic Z_c (6.03 spheres, 12.05 dodecahedra) are the isostatic
-  /// values only a non-rattler count gives, and its two-stage fit (Eq. 27,
-  /// then Eq. 28) reproduces Table 1's n and m on our rows only in this count
-  /// (docs/calibrate.md, "Which particles Z_c counts"). All particles makes
+  /// its two-stage fit (Eq. 27, then Eq. 28) reproduces Table 1's n and m on
+  /// our rows only in this count, and its isotropic sphere Z_c of 6.03 is a
+  /// non-rattler value (ours 6.022; 5.94 over all particles; docs/calibrate.md,
+  /// "Which particles Z_c counts"). All particles makes
   /// Phi Z_c / (2 V_p) exactly the contact density of Eq. 24, and K is linear
   /// in it with less scatter; files written before 2026-12-14 have no zc_all.
   /// Recorded in Calibration::zc_count, and validate then reads the
