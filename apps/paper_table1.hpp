@@ -46,17 +46,21 @@ inline void print_model_error_growth(const FitSummary& s, const char* indent) {
   std::printf(" (likelihood ratio against none %.3g, p = %.2g)\n", s.model_error_ac_lr, s.model_error_ac_p);
 }
 
+/// A Table 1 row as printed, scaled to the gauge of our fits (sum_w r = 1).
+inline ParameterVector table1_gauged(const Table1Row& t) {
+  ParameterVector v;
+  for (int k = 0; k < kNumModelParameters; ++k) v[k] = t.v[k];
+  return canonical_gauge(ModelParameters::from_vector(v)).to_vector();
+}
+
 /// The parameter table of fit and calibrate: value, sigma, the spread between
 /// packings when known, and the Table 1 row as printed and in this gauge.
 inline void print_parameter_table(const Calibration& cal, const FitSummary& fit) {
   const Table1Row* t1 = table1_for(cal.shape);
   const ParameterVector p = cal.params.to_vector();
   const bool jk = fit.packing_se.has_value();
-  ParameterVector t1g = ParameterVector::Zero();
+  const ParameterVector t1g = t1 ? table1_gauged(*t1) : ParameterVector::Zero();
   if (t1) {
-    ParameterVector v;
-    for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
-    t1g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
     std::printf("\nParameters of Eq. 29 (gauge sum_w r = 1, Eq. 23 weights: K = E*(n + m Phi Z_c) at a_c = 0)\n"
                 "next to paper Table 1, 'Simulation (%s)', for comparison only:\n",
                 t1->label);
@@ -101,9 +105,7 @@ inline void print_paper_procedure(const Calibration& joint, const std::optional<
     std::printf("  the paper's two-stage fit (Eq. 27, then Eq. 28) could not be made: %s\n", note.c_str());
     return;
   }
-  ParameterVector v;
-  for (int k = 0; k < kNumModelParameters; ++k) v[k] = t1->v[k];
-  const ParameterVector g = canonical_gauge(ModelParameters::from_vector(v)).to_vector();
+  const ParameterVector g = table1_gauged(*t1);
   const ParameterVector p = two->params.to_vector();
   std::printf("\nn and m as the paper obtains them (two-stage fit of the same rows: K against Phi Z_c, Eq. 27,\n"
               "Fig. 9; then C_ij/K against a_c, Eq. 28; `fit --method two-stage`). Table 1's n, m are these,\n"
