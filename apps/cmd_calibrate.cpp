@@ -41,6 +41,8 @@ struct CalibrateArgs {
   bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
   double peak_tolerance = 0;
   std::string zc_count = to_string(FitOptions{}.zc_count);
+  std::string s_K = "free";
+  std::string weights = "independent";
   std::string out;
   std::vector<std::string> from_packings;
 };
@@ -70,6 +72,8 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.skip_failed) s << " --skip-failed";
   if (a.uniform_model_error) s << " --uniform-model-error";
   if (a.zc_count != CalibrateArgs{}.zc_count) s << " --zc-count " << a.zc_count;
+  if (a.s_K != CalibrateArgs{}.s_K) s << " --s-K " << a.s_K;
+  if (a.weights != CalibrateArgs{}.weights) s << " --weights " << a.weights;
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -156,6 +160,8 @@ void run_calibrate(const CalibrateArgs& a) {
   o.fit.peak_tolerance = a.peak_tolerance;
   o.fit.model_error_ac = !a.uniform_model_error;
   o.fit.zc_count = zc_count_from_string(a.zc_count);
+  o.fit.s_K_zero = a.s_K == "zero";
+  o.fit.weights = fit_weights_from_string(a.weights);
   o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
   o.out_dir = a.out;
@@ -317,6 +323,10 @@ void add_calibrate(CLI::App& app) {
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
       ->check(CLI::IsMember(zc_count_names()))
+      ->capture_default_str();
+  cmd->add_option("--s-K", a->s_K, kSKHelp)->check(CLI::IsMember({"zero", "free"}))->capture_default_str();
+  cmd->add_option("--weights", a->weights, kWeightsHelp)
+      ->check(CLI::IsMember({"independent", "correlated"}))
       ->capture_default_str();
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "

@@ -23,6 +23,8 @@ struct FitArgs {
   std::string out;
   std::string method = "joint";
   bool constraints = false;
+  std::string s_K = "free";
+  std::string weights = "independent";
   std::string loss = "none";
   double loss_scale = 0;
   double max_strain = 0;
@@ -42,6 +44,8 @@ std::string command_line(const FitArgs& a) {
   for (const auto& t : a.trajectories) s << ' ' << t;
   s << " --out " << a.out << " --method " << a.method;
   if (a.constraints) s << " --constraints";
+  if (a.s_K != "free") s << " --s-K " << a.s_K;
+  if (a.weights != "independent") s << " --weights " << a.weights;
   if (a.loss != "none") s << " --loss " << a.loss;
   if (a.loss_scale > 0) s << " --loss-scale " << a.loss_scale;
   if (a.max_strain > 0) s << " --max-strain " << a.max_strain;
@@ -60,6 +64,8 @@ void run_fit(const FitArgs& a) {
   FitOptions o;
   o.method = fit_method_from_string(a.method);
   o.constraints = a.constraints;
+  o.s_K_zero = a.s_K == "zero";
+  o.weights = fit_weights_from_string(a.weights);
   o.loss = fit_loss_from_string(a.loss);
   o.loss_scale = a.loss_scale;
   if (a.all_rows && a.max_strain > 0) throw ConfigError("--all-rows and --max-strain exclude each other");
@@ -104,9 +110,10 @@ void run_fit(const FitArgs& a) {
 
   std::printf("polyelastic fit: %zu trajectories, shape %s, alpha_t %g\n", trajs.size(), cal.shape.c_str(),
               cal.alpha_t);
-  std::printf("method %s, constraints %s, loss %s\n",
+  std::printf("method %s, weights %s, s_K %s, Eq. 6 %s, loss %s\n",
               o.method == FitMethod::Joint ? "joint (Ceres)" : "two-stage (paper Sect. 6.2, linear)",
-              o.constraints ? "on (sum_w s = 0, Eq. 6)" : "off", to_string(o.loss));
+              o.method == FitMethod::Joint ? to_string(o.weights) : "-", cal.fit.s_K_zero ? "0 (Eq. 27)" : "free",
+              o.constraints ? "imposed" : "free", to_string(o.loss));
   const char* rule = o.selection == RowSelection::PrePeak
                          ? pre_peak_rule(o.peak_tolerance)
                          : o.selection == RowSelection::MaxStrain ? "rows with eps_q <= --max-strain"
@@ -128,8 +135,19 @@ void run_fit(const FitArgs& a) {
   for (std::size_t j = 0; j < 6; ++j)
     if (o.use_modulus[j]) std::printf("  %s %.3f %%", kModulusNames[j], 100 * sum.sigma_rel[j]);
   std::printf("\n");
-  if (sum.sigma_estimated && o.loss == FitLoss::None)
+  if (sum.weights == FitWeights::Correlated) {
+    std::printf("  weights: correlated (--weights correlated); correlation of the rows' relative residuals they use:\n");
+    const auto& R = sum.weight_covariance;
+    for (int j = 0; j < 6; ++j) {
+      if (!o.use_modulus[static_cast<std::size_t>(j)]) continue;
+      std::printf("    %-4s", kModulusNames[j]);
+      for (int k = 0; k < 6; ++k)
+        if (o.use_modulus[static_cast<std::size_t>(k)]) std::printf(" %+.2f", R(j, k) / std::sqrt(R(j, j) * R(k, k)));
+      std::printf("\n");
+    }
+  } else if (sum.sigma_estimated && o.loss == FitLoss::None) {
     std::printf("  (sigma estimated from the residuals: chi2 = dof by construction)\n");
+  }
   if (sum.model_error) {
     const auto& R = sum.model_error->matrix;
     std::printf("  model-error covariance (%s, %d rows): sd and correlation\n", sum.model_error->method.c_str(),
@@ -154,14 +172,15 @@ void run_fit(const FitArgs& a) {
   }
 
   print_parameter_table(cal, sum);
-  if (o.method == FitMethod::Joint && table1_for(cal.shape) && !o.constraints)
+  if (o.method == FitMethod::Joint && table1_for(cal.shape))
     std::printf("  Table 1's n and m come from the paper's two-stage fit (K against Phi Z_c, Eq. 27; then C_ij/K\n"
-                "  against a_c, Eq. 28); with s_K != 0 the joint fit's n, m differ from it: compare Table 1 with\n"
-                "  `--method two-stage` (docs/calibrate.md, \"Which particles Z_c counts\").\n");
+                "  against a_c, Eq. 28); the joint fit weights each modulus by its own noise, and its n, m differ\n"
+                "  from that: compare Table 1 with `--method two-stage` (docs/calibrate.md, \"s_K and the\n"
+                "  weighting of the joint fit\").\n");
   std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
   std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
-              o.constraints ? "  (imposed)"
-                            : o.method == FitMethod::TwoStage ? "  (by construction of the two-stage fit)" : "");
+              o.method == FitMethod::TwoStage ? "  (by construction of the two-stage fit)"
+                                              : cal.fit.s_K_zero ? "  (imposed, Eq. 27)" : "");
   std::printf("  r22 - r23 - 2 r44       = %+.4f +- %.4f%s\n", sum.ti_r, sum.ti_r_sigma,
               o.constraints ? "  (imposed)" : "");
   std::printf("  s22 - s23 - 2 s44       = %+.4f +- %.4f%s\n", sum.ti_s, sum.ti_s_sigma,
@@ -183,7 +202,8 @@ void add_fit(CLI::App& app) {
       "fit",
       "Fit Eq. 29, C_ij/E* = (n + m Phi Z_c)(r_ij + s_ij a_c), to trajectory CSVs and write a calibration JSON.\n"
       "Data: C11 C22 C12 C23 C44 C55 of the selected rows (the K column is Eq. 23 of them and is not fitted).\n"
-      "Gauge: sum_w r = 1 with the Eq. 23 weights, i.e. K = E*(n + m Phi Z_c) at a_c = 0.\n"
+      "Gauge: sum_w r = 1 with the Eq. 23 weights, i.e. K = E*(n + m Phi Z_c) at a_c = 0 (at every a_c with --s-K zero,\n"
+      "Eq. 27).\n"
       "Noise: relative error per modulus, estimated from the residuals unless --sigma-rel is given.");
   auto a = std::make_shared<FitArgs>();
   cmd->add_option("--trajectory", a->trajectories,
@@ -198,8 +218,11 @@ void add_fit(CLI::App& app) {
       ->check(CLI::IsMember({"joint", "two-stage"}))
       ->capture_default_str();
   cmd->add_flag("--constraints", a->constraints,
-                "Impose sum_w s = 0 (K independent of a_c, Eq. 27) and Eq. 6 (r22 - r23 = 2 r44, "
-                "s22 - s23 = 2 s44) exactly (joint only)");
+                "Impose Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44) exactly, with s_K = 0 (joint only)");
+  cmd->add_option("--s-K", a->s_K, kSKHelp)->check(CLI::IsMember({"zero", "free"}))->capture_default_str();
+  cmd->add_option("--weights", a->weights, kWeightsHelp)
+      ->check(CLI::IsMember({"independent", "correlated"}))
+      ->capture_default_str();
   cmd->add_option("--loss", a->loss, "Robust loss on the normalized residuals (joint only)")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}))
       ->capture_default_str();

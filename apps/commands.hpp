@@ -36,6 +36,21 @@ inline constexpr const char* kUniformModelErrorHelp =
     "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
     "test (docs/calibrate.md, 'Growth with the anisotropy')";
 
+/// --s-K of fit and calibrate (FitOptions::s_K_zero).
+inline constexpr const char* kSKHelp =
+    "s_K = sum_w s, the dependence of K on a_c of the joint fit: free = estimated and printed with its "
+    "error, a test of Eq. 27; zero = imposed (K = E*(n + m Phi Z_c) at every state, Eq. 27, as in the "
+    "paper's model and its two-stage fit). With zero, C12 has no parameter of its own and takes the "
+    "misfit (docs/calibrate.md, 's_K and the weighting of the joint fit'). --constraints and the "
+    "two-stage fit have s_K = 0 whatever this says";
+
+/// --weights of fit and calibrate (FitOptions::weights).
+inline constexpr const char* kWeightsHelp =
+    "Weights of the joint fit: independent = 1/(sigma_j C_model) per modulus; correlated = the 6 x 6 "
+    "covariance of the rows' relative residuals, estimated iteratively (feasible GLS, seemingly unrelated "
+    "regressions): the misfit of Eq. 29 is correlated across the moduli of a state, and K = sum_w C is "
+    "then weighted by its own precision (docs/calibrate.md, 's_K and the weighting of the joint fit')";
+
 /// --zc-count of fit and calibrate (FitOptions::zc_count): its accepted names
 /// are those of to_string(ZcCount), so that the CLI and the calibration key agree.
 inline std::vector<std::string> zc_count_names() {

@@ -108,9 +108,14 @@ inline void print_paper_procedure(const Calibration& joint, const std::optional<
   const ParameterVector g = table1_gauged(*t1);
   const ParameterVector p = two->params.to_vector();
   std::printf("\nn and m as the paper obtains them (two-stage fit of the same rows: K against Phi Z_c, Eq. 27,\n"
-              "Fig. 9; then C_ij/K against a_c, Eq. 28; `fit --method two-stage`). Table 1's n, m are these,\n"
-              "not the joint fit's, whose a_c terms (s_K = sum_w s = %+.2f here) take up part of K's variation:\n",
-              joint.params.s.K());
+              "Fig. 9; then C_ij/K against a_c, Eq. 28; `fit --method two-stage`). Table 1's n, m are these.\n");
+  if (joint.fit.s_K_zero)
+    std::printf("The joint fit has the same model (s_K = 0) but weights each modulus by its noise, so its n, m\n"
+                "differ from these by the weighting only:\n");
+  else
+    std::printf("The joint fit weights each modulus by its own noise, which fits K (= sum_w C) loosely, and its\n"
+                "a_c terms (s_K = sum_w s = %+.2f here, left free) take up part of K's variation:\n",
+                joint.params.s.K());
   std::printf("  %-6s %10s %9s%s | %9s %14s %10s\n", "", "two-stage", "sigma", fit.packing_se ? "  se packings" : "",
               "Table 1", "Table 1 gauged", fit.packing_se ? "diff/unc" : "diff/sigma");
   for (int k = 0; k < 2; ++k) {

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""K against Phi Z_c under both Z_c counts (docs/calibrate.md, "Why all particles is the default").
+"""K against Phi Z_c under both Z_c counts (docs/calibrate.md, "Which particles Z_c counts").
 
     scripts/diag/k_vs_phizc.py CAMPAIGN_DIR...
 
@@ -31,7 +31,8 @@ def load(d):
                 za = float(r["zc_all"])
             else:
                 za, approx = float(r["zc"]) * (n - nr) / n, True
-            rows.append(dict(mu=mu, phi=float(r["phi"]), zc=float(r["zc"]), za=za, K=float(r["K"]), fr=nr / n))
+            rows.append(dict(mu=mu, phi=float(r["phi"]), zc=float(r["zc"]), za=za, ac=float(r["ac"]), K=float(r["K"]),
+                             fr=nr / n))
     return rows, approx, fr_max
 
 
@@ -41,21 +42,26 @@ def line(x, y):
     return my - b * mx, b
 
 
-for d in sys.argv[1:]:
-    rows, approx, fr_max = load(d)
-    if len(rows) < 3:
-        sys.exit(d + ": fewer than 3 pre-peak rows")
-    print("%s: %d pre-peak rows, rattler fraction pre-peak mean %.3f, any row max %.3f%s" % (
-        d, len(rows), sum(r["fr"] for r in rows) / len(rows), fr_max,
-        " (zc_all absent: zc (N - N_r)/N)" if approx else ""))
-    for key, name in (("zc", "non-rattlers"), ("za", "all particles")):
-        x = [r["phi"] * r[key] for r in rows]
-        k = [r["K"] for r in rows]
-        a, b = line(x, k)
-        rel = [(kk - (a + b * xx)) / (a + b * xx) for kk, xx in zip(k, x)]
-        per = []
-        for mu in sorted(set(r["mu"] for r in rows)):
-            e = [v for v, r in zip(rel, rows) if r["mu"] == mu]
-            per.append("mu %g %+.2f %%" % (mu, 100 * sum(e) / len(e)))
-        print("  %-13s K = %+.4f + %.4f Phi Z_c   RMS relative residual %.2f %%   mean by friction: %s" % (
-            name, a, b, 100 * math.sqrt(sum(v * v for v in rel) / len(rel)), ", ".join(per)))
+def main(dirs):
+    for d in dirs:
+        rows, approx, fr_max = load(d)
+        if len(rows) < 3:
+            sys.exit(d + ": fewer than 3 pre-peak rows")
+        print("%s: %d pre-peak rows, rattler fraction pre-peak mean %.3f, any row max %.3f%s" % (
+            d, len(rows), sum(r["fr"] for r in rows) / len(rows), fr_max,
+            " (zc_all absent: zc (N - N_r)/N)" if approx else ""))
+        for key, name in (("zc", "non-rattlers"), ("za", "all particles")):
+            x = [r["phi"] * r[key] for r in rows]
+            k = [r["K"] for r in rows]
+            a, b = line(x, k)
+            rel = [(kk - (a + b * xx)) / (a + b * xx) for kk, xx in zip(k, x)]
+            per = []
+            for mu in sorted(set(r["mu"] for r in rows)):
+                e = [v for v, r in zip(rel, rows) if r["mu"] == mu]
+                per.append("mu %g %+.2f %%" % (mu, 100 * sum(e) / len(e)))
+            print("  %-13s K = %+.4f + %.4f Phi Z_c   RMS relative residual %.2f %%   mean by friction: %s" % (
+                name, a, b, 100 * math.sqrt(sum(v * v for v in rel) / len(rel)), ", ".join(per)))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

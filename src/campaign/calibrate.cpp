@@ -972,6 +972,8 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   if (fo.method == FitMethod::Joint) {
     FitOptions two = fo;
     two.method = FitMethod::TwoStage;
+    two.s_K_zero = true;  // by construction of the two-stage fit
+    two.constraints = false;
     try {
       Calibration c2 = fit_calibration(train, two, &sum.paper_procedure_fit);
       if (sum.paper_procedure_fit.status == FitStatus::Converged)

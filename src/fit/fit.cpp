@@ -30,6 +30,7 @@ const char* to_string(FitLoss l) {
   }
   return "none";
 }
+const char* to_string(FitWeights w) { return w == FitWeights::Correlated ? "correlated" : "independent"; }
 const char* to_string(RowSelection s) {
   switch (s) {
     case RowSelection::PrePeak: return "pre-peak";
@@ -72,6 +73,12 @@ FitLoss fit_loss_from_string(const std::string& s) {
   throw ConfigError("unknown loss '" + s + "' (expected none, huber or cauchy)");
 }
 
+FitWeights fit_weights_from_string(const std::string& s) {
+  if (s == "independent") return FitWeights::Independent;
+  if (s == "correlated") return FitWeights::Correlated;
+  throw ConfigError("unknown weights '" + s + "' (expected independent or correlated)");
+}
+
 const std::array<double, 6>& bulk_weights() {
   // Eq. 23: K = (C11 + 4 C12 + 2 C22 + 2 C23) / 9, in the order C11 C22 C12 C23 C44 C55.
   static const std::array<double, 6> w = {1.0 / 9, 2.0 / 9, 4.0 / 9, 2.0 / 9, 0.0, 0.0};
@@ -100,6 +107,13 @@ void FitOptions::validate() const {
     throw ConfigError("loss_scale must be >= 0 (0 = the default of the loss)");
   if (loss == FitLoss::None && loss_scale > 0)
     throw ConfigError("a loss scale is given but no robust loss (choose huber or cauchy)");
+  if (weights == FitWeights::Correlated) {
+    if (method != FitMethod::Joint) throw ConfigError("correlated weights apply to the joint fit only");
+    if (sigma_rel)
+      throw ConfigError("correlated weights are estimated from the residuals: they cannot be combined "
+                        "with given relative errors (sigma_rel)");
+    if (loss != FitLoss::None) throw ConfigError("correlated weights cannot be combined with a robust loss");
+  }
   if (method == FitMethod::TwoStage) {
     if (constraints)
       throw ConfigError("constraints apply to the joint fit only (the two-stage fit satisfies sum_w r = 1 "
@@ -193,22 +207,29 @@ int FitData::points() const {
 
 void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
   const auto& w = bulk_weights();
-  const int k = o.constraints ? 4 : 1;
+  // The two-stage fit holds sum_w s = 0 by construction (each row's C_ij / K
+  // sums to 1 with the weights): it counts among its relations.
+  const bool s_K = o.s_K_zero || o.constraints || o.method == FitMethod::TwoStage;
+  const int k = 1 + (s_K ? 1 : 0) + (o.constraints ? 2 : 0);
   C->setZero(k, kNumModelParameters);
   d->setZero(k);
   // Gauge: sum_w r = 1, i.e. K at a_c = 0 is n + m Phi Z_c (Eqs. 23, 27).
   for (int j = 0; j < 6; ++j) (*C)(0, r_index(static_cast<Modulus>(j))) = w[j];
   (*d)(0) = 1.0;
+  int row = 1;
+  if (s_K) {
+    // sum_w s = 0: K independent of a_c at every state (Eq. 27).
+    for (int j = 0; j < 6; ++j) (*C)(row, s_index(static_cast<Modulus>(j))) = w[j];
+    ++row;
+  }
   if (o.constraints) {
-    // sum_w s = 0: K independent of a_c (Eq. 27).
-    for (int j = 0; j < 6; ++j) (*C)(1, s_index(static_cast<Modulus>(j))) = w[j];
     // Eq. 6 for every a_c: r22 - r23 - 2 r44 = 0 and s22 - s23 - 2 s44 = 0.
-    (*C)(2, r_index(Modulus::C22)) = 1;
-    (*C)(2, r_index(Modulus::C23)) = -1;
-    (*C)(2, r_index(Modulus::C44)) = -2;
-    (*C)(3, s_index(Modulus::C22)) = 1;
-    (*C)(3, s_index(Modulus::C23)) = -1;
-    (*C)(3, s_index(Modulus::C44)) = -2;
+    (*C)(row, r_index(Modulus::C22)) = 1;
+    (*C)(row, r_index(Modulus::C23)) = -1;
+    (*C)(row, r_index(Modulus::C44)) = -2;
+    (*C)(row + 1, s_index(Modulus::C22)) = 1;
+    (*C)(row + 1, s_index(Modulus::C23)) = -1;
+    (*C)(row + 1, s_index(Modulus::C44)) = -2;
   }
 }
 
@@ -530,13 +551,28 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   Eigen::MatrixXd Crel;
   Eigen::VectorXd drel;
   fit_detail::relations(o, &Crel, &drel);
-  const int n_free = kNumModelParameters - static_cast<int>(Crel.rows()) -
-                     (o.method == FitMethod::TwoStage ? 1 : 0);
+  const int n_free = kNumModelParameters - static_cast<int>(Crel.rows());
   if (data.rows() < 3 || data.points() <= n_free)
     throw InputError(trajectories.front().path, 0,
                      "too few rows selected (" + std::to_string(data.rows()) + " rows, " +
                          std::to_string(data.points()) + " moduli) for " + std::to_string(n_free) +
                          " free parameters");
+
+  // Correlated weights estimate the covariance of the misfit (21 entries for
+  // six moduli) together with the parameters: too few rows give a degenerate
+  // maximum likelihood (fit.hpp, "Weights").
+  if (o.method == FitMethod::Joint && o.weights == FitWeights::Correlated) {
+    int k_used = 0;
+    for (bool u : data.use) k_used += u ? 1 : 0;
+    const std::size_t need = static_cast<std::size_t>(kMinRowsPerModulusCorrelated * k_used);
+    if (data.rows() < need)
+      throw InputError(trajectories.front().path, 0,
+                       std::to_string(data.rows()) + " rows selected from " +
+                           std::to_string(trajectories.size()) + " trajectories: correlated weights need at least " +
+                           std::to_string(need) + " (" + std::to_string(kMinRowsPerModulusCorrelated) +
+                           " per modulus; on 25 rows of one packing the fit went degenerate); use independent "
+                           "weights");
+  }
 
   FitResult res;
   if (o.method == FitMethod::TwoStage) {
@@ -581,6 +617,8 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   sum.iterations = res.iterations;
   sum.reweightings = res.reweightings;
   sum.sigma_rel = res.sigma_rel;
+  sum.weights = o.method == FitMethod::Joint ? o.weights : FitWeights::Independent;
+  sum.weight_covariance = res.correlation;
   sum.sigma_estimated = !o.sigma_rel.has_value();
   ParameterVector c = ParameterVector::Zero();
   for (std::size_t j = 0; j < 6; ++j) c[s_index(static_cast<Modulus>(j))] = w[j];
@@ -812,6 +850,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   cal.fit.ac_max = *std::max_element(data.a.begin(), data.a.end());
   cal.fit.frictions.assign(frictions.begin(), frictions.end());
   cal.fit.constraints = o.constraints;
+  cal.fit.s_K_zero = o.s_K_zero || o.constraints || o.method == FitMethod::TwoStage;
   cal.fit.loss = to_string(o.loss);
 
   nlohmann::json prov;
@@ -837,8 +876,12 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   }
   prov["inputs"] = inputs;
   prov["gauge"] = "sum_w r = 1 with the Eq. 23 weights (1, 2, 4, 2, 0, 0)/9 of C11 C22 C12 C23 C44 C55";
+  if (o.method == FitMethod::Joint) prov["weights"] = to_string(o.weights);
   prov["relations_imposed"] = o.constraints ? "gauge, sum_w s = 0, r22 - r23 = 2 r44, s22 - s23 = 2 s44"
-                                            : "gauge only";
+                              : cal.fit.s_K_zero ? (o.method == FitMethod::TwoStage
+                                                        ? "gauge, sum_w s = 0 (by construction of the two-stage fit)"
+                                                        : "gauge, sum_w s = 0 (Eq. 27)")
+                                                 : "gauge only (s_K free)";
   prov["noise_model"] = std::string("relative error per modulus, ") +
                         (sum.sigma_estimated ? (o.loss == FitLoss::None ? "estimated from the residuals"
                                                                         : "estimated robustly (MAD)")

@@ -32,6 +32,8 @@ struct FitResult {
   /// Leverage sum per modulus at the optimum (trace of the hat matrix over
   /// that modulus' data): the fit's degrees of freedom taken from it.
   std::array<double, 6> leverage{};
+  /// Correlated weights: the residual covariance R they used (relative, C11..C55).
+  Eigen::Matrix<double, 6, 6> correlation = Eigen::Matrix<double, 6, 6>::Zero();
   int n_free = 0;
   double chi2 = 0;
   int iterations = 0;

@@ -70,6 +70,28 @@ struct ModulusResidual {
   }
 };
 
+// All used moduli of one row, Eq. 29, as relative residuals
+// (model - y) / C_model (C_model from the previous iterate, through inv_mu)
+// whitened by W = L^-1, R = L L^T the rows' residual covariance (rows and
+// columns of unused moduli zero): the squared norm is e^T R^-1 e.
+struct RowResidual {
+  double x, a;
+  std::array<double, 6> y;
+  const double* inv_mu;  // 6 per row
+  const Eigen::Matrix<double, 6, 6>* W;
+  template <typename T>
+  bool operator()(const T* p, T* residual) const {
+    T e[6];
+    for (int j = 0; j < 6; ++j)
+      e[j] = (eq29(p[kIndexN], p[kIndexM], p[2 + j], p[2 + 6 + j], T(x), T(a)) - T(y[j])) * inv_mu[j];
+    for (int r = 0; r < 6; ++r) {
+      residual[r] = T(0);
+      for (int j = 0; j <= r; ++j) residual[r] += (*W)(r, j) * e[j];  // W is lower triangular
+    }
+    return true;
+  }
+};
+
 ParameterVector project(const ParameterVector& p, const Eigen::MatrixXd& C, const Eigen::VectorXd& d) {
   // Closest point of {C p = d}: p - C^T (C C^T)^-1 (C p - d).
   const Eigen::MatrixXd CCt = C * C.transpose();
@@ -97,6 +119,16 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   std::vector<double> weight(N * 6, 0.0);
   struct Block { std::size_t i; int j; };
   std::vector<Block> blocks;
+  // Correlated weights: 1 / C_model per datum (in `weight`) and the whitening
+  // matrix of the current residual covariance R.
+  const bool correlated = o.weights == FitWeights::Correlated;
+  std::vector<int> used;
+  for (int j = 0; j < 6; ++j)
+    if (data.use[j]) used.push_back(j);
+  const int k_used = static_cast<int>(used.size());
+  Eigen::Matrix<double, 6, 6> R = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 6> W = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 6> Rinv = Eigen::Matrix<double, 6, 6>::Zero();  // on the used moduli
 
   ceres::Problem::Options popt;
   popt.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -107,14 +139,22 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   const double scale = o.loss_scale > 0 ? o.loss_scale : (o.loss == FitLoss::Huber ? 1.345 : 2.385);
   if (o.loss == FitLoss::Huber) loss = std::make_unique<ceres::HuberLoss>(scale);
   if (o.loss == FitLoss::Cauchy) loss = std::make_unique<ceres::CauchyLoss>(scale);
-  for (std::size_t i = 0; i < N; ++i)
+  for (std::size_t i = 0; i < N; ++i) {
+    if (correlated) {
+      auto* cost = new ceres::AutoDiffCostFunction<RowResidual, 6, kNumModelParameters>(
+          new RowResidual{data.x[i], data.a[i], data.y[i], &weight[i * 6], &W});
+      problem.AddResidualBlock(cost, nullptr, p.data());
+    }
     for (int j = 0; j < 6; ++j) {
       if (!data.use[j]) continue;
-      auto* cost = new ceres::AutoDiffCostFunction<ModulusResidual, 1, kNumModelParameters>(
-          new ModulusResidual{data.x[i], data.a[i], data.y[i][j], j, &weight[i * 6 + j]});
-      problem.AddResidualBlock(cost, loss.get(), p.data());
+      if (!correlated) {
+        auto* cost = new ceres::AutoDiffCostFunction<ModulusResidual, 1, kNumModelParameters>(
+            new ModulusResidual{data.x[i], data.a[i], data.y[i][j], j, &weight[i * 6 + j]});
+        problem.AddResidualBlock(cost, loss.get(), p.data());
+      }
       blocks.push_back({i, j});
     }
+  }
   problem.SetManifold(p.data(), &manifold);
 
   ceres::Solver::Options sopt;
@@ -141,7 +181,31 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     lev.fill(static_cast<double>(res.n_free) / 6.0);
     sigma = estimate_sigma(data, p, lev, o.loss != FitLoss::None);
   }
+  if (correlated)
+    for (int j : used) R(j, j) = sigma[j] * sigma[j];
 
+  // R -> its inverse and the whitening W = L^-1 (R = L L^T) on the used moduli.
+  auto set_whitening = [&]() {
+    Eigen::MatrixXd Ru(k_used, k_used);
+    for (int a = 0; a < k_used; ++a)
+      for (int b = 0; b < k_used; ++b) Ru(a, b) = R(used[a], used[b]);
+    const Eigen::LLT<Eigen::MatrixXd> llt(Ru);
+    if (llt.info() != Eigen::Success)
+      throw NumericalError("joint fit: the covariance of the residuals is not positive definite "
+                           "(moduli that are exact linear combinations of each other?)");
+    const Eigen::MatrixXd L = llt.matrixL();
+    const Eigen::MatrixXd Linv = L.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(k_used, k_used));
+    const Eigen::MatrixXd Ri = llt.solve(Eigen::MatrixXd::Identity(k_used, k_used));
+    W.setZero();
+    Rinv.setZero();
+    // Residual r of RowResidual runs over all 6 slots; put row a of L^-1 in the
+    // slot of the a-th used modulus, so that W stays lower triangular.
+    for (int a = 0; a < k_used; ++a)
+      for (int b = 0; b < k_used; ++b) {
+        W(used[a], used[b]) = Linv(a, b);
+        Rinv(used[a], used[b]) = Ri(a, b);
+      }
+  };
   auto set_weights = [&](const ParameterVector& q) {
     const ModelParameters mp = ModelParameters::from_vector(q);
     for (const auto& b : blocks) {
@@ -149,8 +213,57 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
       if (!(mu > 0))
         throw NumericalError(data.where[b.i] + ": the model gives " + name(static_cast<Modulus>(b.j)) +
                              " <= 0 during the fit; the relative-error model needs positive moduli");
-      weight[b.i * 6 + b.j] = 1.0 / (sigma[b.j] * mu);
+      weight[b.i * 6 + b.j] = correlated ? 1.0 / mu : 1.0 / (sigma[b.j] * mu);
     }
+    if (correlated) set_whitening();
+  };
+  // Leverage sums per modulus: the modulus' share of the trace of the hat
+  // matrix G Cov G^T Omega^-1, Omega = blockdiag(D_i R D_i), D_i = diag(C_model)
+  // (independent weights: R diagonal, h = w^2 g^T Cov g).
+  auto leverages = [&](const ParameterVector& q, const Matrix14& c) {
+    const ModelParameters mp = ModelParameters::from_vector(q);
+    std::array<double, 6> lev{};
+    if (!correlated) {
+      for (const auto& b : blocks) {
+        const ParameterVector g =
+            mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+        const double wgt = weight[b.i * 6 + b.j];
+        lev[b.j] += wgt * wgt * g.dot(c * g);
+      }
+      return lev;
+    }
+    Eigen::Matrix<double, 6, kNumModelParameters> G = Eigen::Matrix<double, 6, kNumModelParameters>::Zero();
+    for (std::size_t i = 0; i < N; ++i) {
+      for (int j : used) G.row(j) = weight[i * 6 + j] * mp.gradient_parameters(static_cast<Modulus>(j), data.x[i], data.a[i]).transpose();
+      const Eigen::Matrix<double, 6, 6> A = G * c * G.transpose();  // relative units: D^-1 G Cov G^T D^-1
+      const Eigen::Matrix<double, 6, 6> H = A * Rinv;
+      for (int j : used) lev[j] += H(j, j);
+    }
+    return lev;
+  };
+  // Residual covariance of the rows (relative residuals at q, dof-corrected).
+  auto estimate_R = [&](const ParameterVector& q, const std::array<double, 6>& lev) {
+    const ModelParameters mp = ModelParameters::from_vector(q);
+    Eigen::Matrix<double, 6, 6> S = Eigen::Matrix<double, 6, 6>::Zero();
+    std::array<double, 6> e{};
+    for (std::size_t i = 0; i < N; ++i) {
+      for (int j : used) {
+        const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+        e[j] = (data.y[i][j] - mu) / mu;
+      }
+      for (int a : used)
+        for (int b : used) S(a, b) += e[a] * e[b];
+    }
+    for (int a : used) {
+      const double dof = static_cast<double>(N) - lev[a];
+      if (!(dof > 0)) throw NumericalError(std::string("too few rows to estimate the noise of ") + kModulusNames[a]);
+    }
+    Eigen::Matrix<double, 6, 6> out = Eigen::Matrix<double, 6, 6>::Zero();
+    for (int a : used)
+      for (int b : used)
+        out(a, b) = S(a, b) / std::sqrt((static_cast<double>(N) - lev[a]) * (static_cast<double>(N) - lev[b]));
+    for (int a : used) out(a, a) = std::max(out(a, a), kSigmaFloor * kSigmaFloor);
+    return out;
   };
   auto covariance = [&](Matrix14* out) {
     ceres::Covariance cov(copt);
@@ -166,6 +279,13 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   Matrix14 cov = Matrix14::Zero();
   bool converged = false;
   double last_dsigma = NAN, last_dp = NAN;  // of the last reweighting, for the message
+  // Correlated weights: R is re-estimated with the parameters until both stop
+  // changing (iterated feasible GLS, the Gaussian maximum likelihood). That
+  // minimises det R and needs many rows per estimated covariance: on 25 rows
+  // of one N = 8000 packing it went to n = +0.006, m = 0.076 with sigma(C44)
+  // 43 % (collinear residuals instead of small ones), hence the row bound in
+  // fit.cpp. Two-step FGLS (R once, from the independent fit) was tried: it
+  // stays near the independent fit, whose C12-sink residuals then set R.
   for (int it = 0; it < o.max_reweightings; ++it) {
     set_weights(p);
     const ParameterVector before = p;
@@ -178,21 +298,19 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     res.reweightings = it + 1;
 
     std::array<double, 6> next = sigma;
-    if (!o.sigma_rel) {
-      // Leverages h = w^2 g^T Cov g of every datum, summed per modulus.
-      const ModelParameters mp = ModelParameters::from_vector(p);
-      std::array<double, 6> lev{};
-      for (const auto& b : blocks) {
-        const ParameterVector g =
-            mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
-        const double wgt = weight[b.i * 6 + b.j];
-        lev[b.j] += wgt * wgt * g.dot(cov * g);
-      }
-      next = estimate_sigma(data, p, lev, o.loss != FitLoss::None);
-    }
     double dsigma = 0, dp = 0;
-    for (int j = 0; j < 6; ++j)
-      if (data.use[j]) dsigma = std::max(dsigma, std::abs(next[j] / sigma[j] - 1.0));
+    if (correlated) {
+      const Eigen::Matrix<double, 6, 6> Rn = estimate_R(p, leverages(p, cov));
+      for (int a : used) {
+        next[a] = std::sqrt(Rn(a, a));
+        for (int b : used) dsigma = std::max(dsigma, std::abs(Rn(a, b) - R(a, b)) / std::sqrt(R(a, a) * R(b, b)));
+      }
+      R = Rn;
+    } else {
+      if (!o.sigma_rel) next = estimate_sigma(data, p, leverages(p, cov), o.loss != FitLoss::None);
+      for (int j = 0; j < 6; ++j)
+        if (data.use[j]) dsigma = std::max(dsigma, std::abs(next[j] / sigma[j] - 1.0));
+    }
     for (int q = 0; q < kNumModelParameters; ++q)
       if (cov(q, q) > 0) dp = std::max(dp, std::abs(p[q] - before[q]) / std::sqrt(cov(q, q)));
     sigma = next;
@@ -206,17 +324,9 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   // Final weights and covariance with the final sigma and model.
   set_weights(p);
   covariance(&cov);
-  {
-    // Leverage sums per modulus at the optimum: the degrees of freedom the
-    // parameters take from each modulus (model-error covariance, fit.cpp).
-    const ModelParameters mp = ModelParameters::from_vector(p);
-    res.leverage.fill(0.0);
-    for (const auto& b : blocks) {
-      const ParameterVector g = mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
-      const double wgt = weight[b.i * 6 + b.j];
-      res.leverage[b.j] += wgt * wgt * g.dot(cov * g);
-    }
-  }
+  // Leverage sums per modulus at the optimum: the degrees of freedom the
+  // parameters take from each modulus (model-error covariance, fit.cpp).
+  res.leverage = leverages(p, cov);
 
   res.p = p;
   res.cov = cov;
@@ -225,14 +335,27 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   res.chi2 = 0;
   {
     const ModelParameters mp = ModelParameters::from_vector(p);
-    for (const auto& b : blocks) {
-      const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
-      res.chi2 += std::pow((data.y[b.i][b.j] - mu) / (sigma[b.j] * mu), 2);
+    if (correlated) {
+      Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+      for (std::size_t i = 0; i < N; ++i) {
+        for (int j : used) {
+          const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+          e[j] = (data.y[i][j] - mu) / mu;
+        }
+        res.chi2 += e.dot(Rinv * e);
+      }
+      res.correlation = R;
+    } else {
+      for (const auto& b : blocks) {
+        const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+        res.chi2 += std::pow((data.y[b.i][b.j] - mu) / (sigma[b.j] * mu), 2);
+      }
     }
   }
-  res.message = converged ? "joint Ceres fit converged (" + std::to_string(res.reweightings) +
+  const std::string kind = correlated ? "joint Ceres fit (correlated weights)" : "joint Ceres fit";
+  res.message = converged ? kind + " converged (" + std::to_string(res.reweightings) +
                                 " reweightings, " + std::to_string(res.iterations) + " Ceres iterations)"
-                          : "joint Ceres fit: weights/sigma not converged after " +
+                          : kind + ": weights/sigma not converged after " +
                                 std::to_string(res.reweightings) + " reweightings (last change: sigma " +
                                 std::to_string(last_dsigma) + " relative, needed < 1e-7; parameters " +
                                 std::to_string(last_dp) + " standard errors, needed < 1e-6)";

@@ -371,7 +371,7 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   const json& f = rd.member(j, "fit", "");
   if (!f.is_object()) rd.fail("fit", "expected an object");
   rd.only_keys(f, "fit", {"method", "chi2", "dof", "rms", "n_points", "n_instances", "phi_zc_range",
-                          "ac_range", "frictions", "constraints", "loss"});
+                          "ac_range", "frictions", "constraints", "s_K_zero", "loss"});
   c.fit.method = rd.string(f, "method", "fit");
   if (c.fit.method.empty()) rd.fail("fit.method", "empty");
   if (f.contains("chi2")) c.fit.chi2 = rd.nonneg_or_null(f, "chi2", "fit");
@@ -396,6 +396,8 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
     }
   }
   if (f.contains("constraints")) c.fit.constraints = rd.boolean(f, "constraints", "fit");
+  c.fit.s_K_zero = f.contains("s_K_zero") ? rd.boolean(f, "s_K_zero", "fit")
+                                          : c.fit.constraints || c.fit.method == "two-stage";
   if (f.contains("loss")) c.fit.loss = rd.string(f, "loss", "fit");
 
   if (j.contains("zc_count")) {
@@ -482,6 +484,7 @@ std::string calibration_to_json(const Calibration& c) {
   f["ac_range"] = {c.fit.ac_min, c.fit.ac_max};
   f["frictions"] = c.fit.frictions;
   f["constraints"] = c.fit.constraints;
+  f["s_K_zero"] = c.fit.s_K_zero;
   f["loss"] = c.fit.loss;
   j["fit"] = f;
   if (c.zc_count) j["zc_count"] = to_string(*c.zc_count);

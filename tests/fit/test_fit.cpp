@@ -112,6 +112,19 @@ TEST(FitOptions, ValidateRejectsBadCombinations) {
   o.loss = FitLoss::Cauchy;
   EXPECT_THROW(o.validate(), ConfigError);
   o = FitOptions{};
+  o.weights = FitWeights::Correlated;
+  EXPECT_NO_THROW(o.validate());
+  o.sigma_rel = std::array<double, 6>{0.01, 0.01, 0.02, 0.02, 0.01, 0.01};
+  EXPECT_THROW(o.validate(), ConfigError);  // correlated weights are estimated
+  o.sigma_rel.reset();
+  o.loss = FitLoss::Huber;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.loss = FitLoss::None;
+  o.method = FitMethod::TwoStage;
+  EXPECT_THROW(o.validate(), ConfigError);
+  EXPECT_EQ(fit_weights_from_string("correlated"), FitWeights::Correlated);
+  EXPECT_THROW(fit_weights_from_string("diagonal"), ConfigError);
+  o = FitOptions{};
   o.use_modulus[static_cast<int>(Modulus::C12)] = false;
   EXPECT_THROW(o.validate(), ConfigError);  // needed by the K gauge
   o = FitOptions{};
@@ -228,14 +241,16 @@ TEST(FitNoiseless, AllMethodsRecoverConsistentParametersExactly) {
 
 TEST(FitNoiseless, JointRecoversThePaperRowInItsGauge) {
   // The printed row has sum_w s = -0.069: K of Eq. 23 then depends on a_c.
-  // The joint fit models that (s_K free); the two-stage fit cannot, which is
-  // why it is only a reference method.
+  // The joint fit with s_K free (default) models that; neither the joint fit
+  // with s_K = 0 (Eq. 27, FitConstraints.HoldExactly... below) nor the
+  // two-stage fit can.
   const ModelParameters truth = canonical_gauge(synthetic::paper_dodecahedra());
   const auto trajs = campaign(truth, 5, 0.0);
   FitSummary sum;
   const Calibration joint = fit_calibration(trajs, FitOptions{}, &sum);
   EXPECT_LT(max_abs_diff(joint.params, truth), 1e-9);
   EXPECT_NEAR(sum.s_K, sum_w(truth.s), 1e-9);
+  EXPECT_FALSE(joint.fit.s_K_zero);
   EXPECT_NEAR(sum_w(truth.s), -0.0686 / 1.003, 1e-3);
   FitOptions t;
   t.method = FitMethod::TwoStage;
@@ -264,6 +279,22 @@ TEST(FitConstraints, HoldExactlyWhenImposedAndCovarianceRespectsThem) {
   const Calibration free_fit = fit_calibration(trajs, o, &free_sum);
   EXPECT_NEAR(sum_w(free_fit.params.r), 1.0, 1e-12);  // the gauge, always
   EXPECT_GT(std::abs(free_sum.s_K), 1e-4);             // not imposed: estimated
+  EXPECT_GT(free_sum.s_K_sigma, 0.0);
+  EXPECT_EQ(free_sum.n_free, 13);
+
+  // s_K_zero: sum_w s = 0 (Eq. 27) exact, with zero variance; Eq. 6 estimated.
+  o.s_K_zero = true;
+  FitSummary def_sum;
+  const Calibration def = fit_calibration(trajs, o, &def_sum);
+  EXPECT_NEAR(sum_w(def.params.r), 1.0, 1e-12);
+  EXPECT_NEAR(sum_w(def.params.s), 0.0, 1e-12);
+  EXPECT_EQ(def_sum.n_free, 12);
+  EXPECT_GT(def_sum.ti_r_sigma, 0.0);
+  EXPECT_LT(def_sum.s_K_sigma * def_sum.s_K_sigma, 1e-12 * def.covariance->diagonal().maxCoeff());
+  EXPECT_TRUE(def.fit.s_K_zero);
+  EXPECT_FALSE(def.fit.constraints);
+
+  o = FitOptions{};
 
   o.constraints = true;
   FitSummary sum;
@@ -311,6 +342,10 @@ TEST(FitRecovery, SingleDrawWithinThreeSigma) {
   EXPECT_EQ(sum.n_free, 13);
 
   FitOptions o;
+  o.s_K_zero = true;
+  expect_recovered(fit_calibration(campaign(consistent, 1000, 1.0, 40, 0), o), consistent, 12,
+                   "joint, s_K = 0, seed 1000");
+  o = FitOptions{};
   o.constraints = true;
   expect_recovered(fit_calibration(campaign(consistent, 1000, 1.0, 40, 0), o), consistent, 10, "joint+constraints, seed 1000");
   o = FitOptions{};
@@ -538,4 +573,28 @@ TEST(FitPackings, JackknifeSeesTheSpreadBetweenPackingsThatSigmaDoesNot) {
   FitSummary none;
   fit_calibration(all, off, &none);
   EXPECT_FALSE(none.packing_se.has_value());
+}
+
+TEST(FitWeights, CorrelatedNeedsTenRowsPerModulus) {
+  // 4 paths x 10 rows = 40 < 60: refused with the reason, not fitted.
+  const ModelParameters truth = synthetic::consistent_dodecahedra();
+  FitOptions o;
+  o.weights = FitWeights::Correlated;
+  try {
+    fit_calibration(campaign(truth, 1000, 1.0, 10, 0), o);
+    ADD_FAILURE() << "40 rows were accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("need at least 60"), std::string::npos) << e.what();
+  }
+  FitSummary sum;
+  const Calibration c = fit_calibration(campaign(truth, 1000, 1.0, 40, 0), o, &sum);
+  EXPECT_EQ(sum.status, FitStatus::Converged) << sum.message;
+  EXPECT_EQ(sum.weights, FitWeights::Correlated);
+  // The weights' covariance is the rows' residual covariance: symmetric, with
+  // sigma_rel the root of its diagonal.
+  for (int a = 0; a < 6; ++a) {
+    EXPECT_NEAR(std::sqrt(sum.weight_covariance(a, a)), sum.sigma_rel[a], 1e-12);
+    for (int b = 0; b < 6; ++b) EXPECT_EQ(sum.weight_covariance(a, b), sum.weight_covariance(b, a));
+  }
+  EXPECT_NE(c.provenance_json.find("\"weights\":\"correlated\""), std::string::npos);
 }

@@ -64,6 +64,7 @@ Calibration full_calibration() {
   c.fit.ac_max = 0.45;
   c.fit.frictions = {0.1, 0.2, 0.3, 0.4};
   c.fit.constraints = true;
+  c.fit.s_K_zero = true;
   c.fit.loss = "huber";
   c.published = true;
   c.provenance_json = R"({"command":"polyelastic fit a.csv","nested":{"seeds":[1,2,3]}})";
@@ -120,6 +121,7 @@ TEST(Calibration, RoundTripKeepsEveryFieldExactly) {
   EXPECT_EQ(b.fit.ac_max, c.fit.ac_max);
   EXPECT_EQ(b.fit.frictions, c.fit.frictions);
   EXPECT_EQ(b.fit.constraints, c.fit.constraints);
+  EXPECT_EQ(b.fit.s_K_zero, c.fit.s_K_zero);
   EXPECT_EQ(b.fit.loss, c.fit.loss);
   EXPECT_EQ(b.published, c.published);
   EXPECT_EQ(json::parse(b.provenance_json), json::parse(c.provenance_json));
@@ -245,11 +247,16 @@ TEST(Calibration, EachMissingRequiredKeyIsNamed) {
   // Optional keys really are optional.
   json j = valid_json();
   for (const char* key : {"estar_definition", "published"}) j.erase(key);
-  for (const char* key : {"chi2", "dof", "rms", "n_points", "n_instances", "frictions", "constraints", "loss"})
+  for (const char* key : {"chi2", "dof", "rms", "n_points", "n_instances", "frictions", "constraints", "s_K_zero", "loss"})
     j["fit"].erase(key);
   const Calibration c = parse_calibration(j.dump(), "x.json");
   EXPECT_FALSE(c.published);
   EXPECT_EQ(c.fit.loss, "none");
+  // Without the key, s_K = 0 is known only for two-stage fits and constraints
+  // (joint fits written before 2026-12-15 left it free).
+  EXPECT_FALSE(c.fit.s_K_zero);
+  j["fit"]["method"] = "two-stage";
+  EXPECT_TRUE(parse_calibration(j.dump(), "x.json").fit.s_K_zero);
 }
 
 TEST(Calibration, WrongTypesAreNamed) {
@@ -277,6 +284,7 @@ TEST(Calibration, WrongTypesAreNamed) {
       {json::json_pointer("/fit/ac_range/1"), "0.4", "key 'fit.ac_range[1]': expected a number"},
       {json::json_pointer("/fit/frictions/2"), "0.3", "key 'fit.frictions[2]': expected a number"},
       {json::json_pointer("/fit/constraints"), "yes", "key 'fit.constraints': expected true or false"},
+      {json::json_pointer("/fit/s_K_zero"), 1, "key 'fit.s_K_zero': expected true or false"},
       {json::json_pointer("/fit/loss"), false, "key 'fit.loss': expected a string"},
       {json::json_pointer("/published"), 1, "key 'published': expected true or false"},
       {json::json_pointer("/provenance"), json::array(), "key 'provenance': expected an object"},

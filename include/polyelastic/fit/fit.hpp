@@ -10,12 +10,23 @@
 // residual on K would count the noise of those four moduli twice and make the
 // covariance wrong. Its exact counterpart is a condition on the parameters:
 //   sum_w r = 1  (gauge: K at a_c = 0 is n + m Phi Z_c; always imposed),
-//   sum_w s = 0  (K does not depend on a_c, as Eq. 27 states; with constraints).
-// So the data are C11..C55 only, the gauge sum_w r = 1 is always exact, and
-// FitOptions::constraints adds sum_w s = 0 and the Eq. 6 relations
-// r22 - r23 = 2 r44, s22 - s23 = 2 s44. Without constraints, s_K = sum_w s and
-// the Eq. 6 residuals are estimated with their errors and reported (a test of
-// the model: FitSummary::s_K, ti_r, ti_s).
+//   sum_w s = 0  (K does not depend on a_c, as Eq. 27 states; FitOptions::s_K_zero).
+// Together they are DESIGN.md's gauge r_K = 1, s_K = 0: K = E*(n + m Phi Z_c)
+// at every state, the paper's Eq. 27, which its two-stage fit satisfies by
+// construction. So the data are C11..C55 only, the gauge sum_w r = 1 is
+// always exact, s_K_zero makes sum_w s = 0 exact, and FitOptions::constraints
+// adds the Eq. 6 relations r22 - r23 = 2 r44, s22 - s23 = 2 s44. Otherwise
+// s_K = sum_w s and the Eq. 6 residuals are estimated with their errors and
+// reported (a test of the model: FitSummary::s_K, ti_r, ti_s).
+// Why s_K stays free by default (measured 2026-12-15, docs/calibrate.md,
+// "s_K and the weighting of the joint fit"): with sum_w r = 1 and sum_w s = 0
+// both imposed, C12 = (9 K - C11 - 2 C22 - 2 C23) / 4 has no parameter of its
+// own, and with independent per-modulus weights the noisiest modulus (C12,
+// ~20 %) becomes the sink of the misfit: on the paper-preset spheres the
+// held-out C12 error is 47 % RMS and K's 8 % (s_K free: 16 %, 3.4 %; the
+// two-stage fit: 11 %, 2.0 %). The free s_K (+2.09 quick spheres) is not a
+// property of K, whose own regression on a_c at fixed Phi Z_c gives
+// -0.06 +- 0.05 there, but of that weighting.
 //
 // Noise model. Each modulus has a relative error, C_obs = C (1 + sigma_ij e),
 // e ~ N(0, 1), independent between moduli and rows, with one sigma_ij per
@@ -30,6 +41,20 @@
 // construction and the covariance is the Gauss-Newton inverse with the
 // estimated sigmas, which is what "scaled by the residual variance" means for
 // a fit with several variance components.
+//
+// Weights (FitOptions::weights). The misfit of Eq. 29 is correlated across the
+// moduli of one state (see "Model error" below: C22, C44, C55 move together,
+// C12 against them), so K = sum_w C is far better determined than its four
+// terms one by one. Independent weights ignore that and fit K loosely (the
+// noisiest term, C12, takes the misfit; with s_K = 0 imposed, C12 has no
+// parameter of its own). Correlated weights use, for each row, the 6 x 6
+// covariance R of the relative residuals, estimated from them in the outer
+// loop as the model error is, R_jk = sum_i e_ij e_ik / sqrt((N - H_j)(N - H_k))
+// with H_j the modulus' share of the trace of the hat matrix: the iterated
+// feasible GLS of seemingly unrelated regressions (Zellner), the Gaussian
+// maximum likelihood of the rows' correlated misfit. It minimises det R, and
+// with few rows it can trade small residuals for collinear ones, so it needs
+// kMinRowsPerModulusCorrelated rows per fitted modulus (src/fit/joint.cpp).
 //
 // Model error. The misfit of Eq. 29 is not measurement noise: the residuals
 // of one row are strongly correlated across the moduli (one state's fabric
@@ -91,6 +116,11 @@ enum class ModelErrorMethod {
   NewPacking,
 };
 enum class FitLoss { None, Huber, Cauchy };
+/// How the joint fit weights the moduli of one row (see "Weights" above).
+enum class FitWeights {
+  Independent,  ///< 1 / (sigma_j C_model) per modulus, as if the misfits were independent (default)
+  Correlated    ///< the 6 x 6 covariance of the rows' relative residuals, estimated iteratively (SUR)
+};
 enum class RowSelection {
   PrePeak,    ///< rows up to and including the maximum of q_over_p, per file (default)
   MaxStrain,  ///< rows with eps_q <= max_strain
@@ -99,6 +129,7 @@ enum class RowSelection {
 
 const char* to_string(FitMethod m);
 const char* to_string(FitLoss l);
+const char* to_string(FitWeights w);
 const char* to_string(RowSelection s);
 const char* to_string(ModelErrorMethod m);
 /// "none" | "residuals" | "lofo" | "lopo" | "new-packing"; ConfigError otherwise.
@@ -106,12 +137,27 @@ ModelErrorMethod model_error_method_from_string(const std::string& s);
 /// "joint" | "two-stage", "none" | "huber" | "cauchy"; ConfigError otherwise.
 FitMethod fit_method_from_string(const std::string& s);
 FitLoss fit_loss_from_string(const std::string& s);
+/// "independent" | "correlated"; ConfigError otherwise.
+FitWeights fit_weights_from_string(const std::string& s);
+
+/// Rows per fitted modulus that correlated weights need (FitWeights::Correlated):
+/// 25 rows of one packing (4 per modulus) gave a degenerate fit, 157 (26) and
+/// 504 (84) did not; 10 is a round bound between, not a tuned one.
+inline constexpr int kMinRowsPerModulusCorrelated = 10;
 
 struct FitOptions {
   FitMethod method = FitMethod::Joint;
-  /// Impose sum_w s = 0 and Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44)
-  /// exactly; the gauge sum_w r = 1 is always imposed.
+  /// Impose sum_w s = 0 exactly: K = E*(n + m Phi Z_c) at every a_c (Eq. 27;
+  /// the gauge sum_w r = 1 is always imposed). Off (default, see "Why s_K
+  /// stays free" above) = s_K estimated. The two-stage fit has s_K = 0 by
+  /// construction, whatever this says.
+  bool s_K_zero = false;
+  /// Impose Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44) exactly, together
+  /// with sum_w s = 0 (joint only).
   bool constraints = false;
+  /// Weights of the joint fit: independent per modulus, or correlated within
+  /// a row (estimated; needs sigma estimated and no robust loss).
+  FitWeights weights = FitWeights::Independent;
   /// Robust loss on the normalized residuals (C_model - C_obs) / (sigma C_model).
   FitLoss loss = FitLoss::None;
   /// Loss scale in units of sigma; 0 = the usual 95 %-efficiency value
@@ -203,11 +249,15 @@ struct FitSummary {
   int iterations = 0;     ///< Ceres iterations, all solves
   int reweightings = 0;   ///< outer iterations (weights and sigma updates)
   std::array<double, 6> sigma_rel{};  ///< relative error per modulus (given or estimated)
+  FitWeights weights = FitWeights::Independent;
+  /// Correlated weights: the covariance of the rows' relative residuals the
+  /// final solve weighted with (C11..C55; sigma_rel is the root of its diagonal).
+  Eigen::Matrix<double, 6, 6> weight_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   bool sigma_estimated = true;
   std::array<double, 6> rms_rel{};    ///< RMS relative residual per modulus
-  /// sum_w s (K's dependence on a_c) and the Eq. 6 residuals
-  /// r22 - r23 - 2 r44, s22 - s23 - 2 s44, each with its standard error
-  /// (exactly 0 with constraints).
+  /// sum_w s (K's dependence on a_c; exactly 0 when imposed) and
+  /// the Eq. 6 residuals r22 - r23 - 2 r44, s22 - s23 - 2 s44 (exactly 0 with
+  /// constraints), each with its standard error.
   double s_K = 0, s_K_sigma = 0;
   double ti_r = 0, ti_r_sigma = 0;
   double ti_s = 0, ti_s_sigma = 0;

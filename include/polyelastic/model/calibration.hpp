@@ -25,7 +25,11 @@ struct FitDiagnostics {
   double phi_zc_min = 0, phi_zc_max = 0;  ///< calibrated range of Phi Z_c (required in files)
   double ac_min = 0, ac_max = 0;          ///< calibrated range of a_c, within [-5/4, 5/2] (required)
   std::vector<double> frictions;          ///< interparticle frictions in the fit
-  bool constraints = false;               ///< consistency relations imposed
+  bool constraints = false;               ///< Eq. 6 relations (and sum_w s = 0) imposed
+  /// sum_w s = 0 held exactly (imposed, or by construction of the two-stage fit):
+  /// K = E*(n + m Phi Z_c) at every a_c, Eq. 27. Files without the key: true
+  /// for two-stage or constraints, else false (joint fits before 2026-12-15).
+  bool s_K_zero = false;
   std::string loss = "none";              ///< robust loss used
 };
 
