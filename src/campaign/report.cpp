@@ -107,8 +107,13 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
                            ": their n, m and moduli at one row are not comparable; refit one of them with "
                            "`polyelastic fit --zc-count` (docs/calibrate.md, \"Which particles Z_c counts\")");
   }
-  std::vector<Trajectory> common;
-  for (const auto& p : sum.trajectories) common.push_back(with_zc_count(read_trajectory(p), sum.zc_count));
+  // As read (validate converts them to each calibration's count itself), and
+  // in the common count for the comparison of the predicted moduli below.
+  std::vector<Trajectory> read, common;
+  for (const auto& p : sum.trajectories) {
+    read.push_back(read_trajectory(p));
+    common.push_back(with_zc_count(read.back(), sum.zc_count));
+  }
 
   const ModelParameters& pr = sum.rows[ref].calibration.params;
   FitOptions sel;  // the pre-peak rule of the fit and of validate
@@ -139,7 +144,7 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
       }
     }
     r.moduli_rms_vs_reference = n > 0 ? std::sqrt(ss / static_cast<double>(n)) : 0;
-    const ValidateSummary val = validate(r.calibration, common, ValidateOptions{});
+    const ValidateSummary val = validate(r.calibration, read, ValidateOptions{});
     r.inversion = val.pre_peak;
     r.forward = val.pre_peak_error;
     r.inversion_own_size =
