@@ -43,6 +43,7 @@ struct CalibrateArgs {
   std::string zc_count = to_string(FitOptions{}.zc_count);
   std::string s_K = "free";
   std::string weights = "independent";
+  long long packing_max_steps = 0;
   std::string out;
   std::vector<std::string> from_packings;
 };
@@ -70,6 +71,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.all_rows) s << " --all-rows";
   if (a.peak_tolerance > 0) s << " --peak-tolerance " << a.peak_tolerance;
   if (a.skip_failed) s << " --skip-failed";
+  if (a.packing_max_steps > 0) s << " --packing-max-steps " << a.packing_max_steps;
   if (a.uniform_model_error) s << " --uniform-model-error";
   if (a.zc_count != CalibrateArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   if (a.s_K != CalibrateArgs{}.s_K) s << " --s-K " << a.s_K;
@@ -162,6 +164,7 @@ void run_calibrate(const CalibrateArgs& a) {
   o.fit.zc_count = zc_count_from_string(a.zc_count);
   o.fit.s_K_zero = a.s_K == "zero";
   o.fit.weights = fit_weights_from_string(a.weights);
+  o.packing_max_steps = a.packing_max_steps;
   o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
   o.out_dir = a.out;
@@ -340,6 +343,12 @@ void add_calibrate(CLI::App& app) {
       ->expected(1, -1);
   cmd->add_option("--out", a->out, "Campaign folder (created; holding a campaign: resumed)")->required();
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
+  cmd->add_option("--packing-max-steps", a->packing_max_steps,
+                  "Step limit of each packing's compaction (default 0 = the protocol's, 10 M). A packing not static "
+                  "within it fails with its runs (--skip-failed fits without them), and a later call with no larger "
+                  "limit says so at once. A flickering contact point can hold one of several N = 150 dodecahedra "
+                  "packings for millions of steps where the others need ~150 000 (docs/relaxation.md)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--skip-failed", a->skip_failed,
                 "Fit and validate without the runs that failed (named in the output and in the calibration's "
                 "provenance) once every other run is done. The runs are deterministic: without this flag a failed "

@@ -156,6 +156,7 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
   p.engine.alpha_t = o.scene.alpha_t;  // recorded in the snapshot; compaction is frictionless
   p.engine.threads = 1;
   p.out_dir = dir;
+  if (o.packing_max_steps > 0) p.max_steps = o.packing_max_steps;
   if (is_sphere(o.shape)) {
     p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
   } else {
@@ -486,6 +487,25 @@ bool packing_done(const std::string& path, const CalibrateOptions& o, std::uint6
          get("seed") == std::to_string(seed) && s.scene.particles.size() == o.scene.particles;
 }
 
+// A packing compacted before that did not become static within `max_steps`
+// (no checkpoint left, status not converged, as many steps as allowed): its
+// failure is final for that limit, and is reported again without a new
+// compaction. Returns the snapshot's summary of it, or "" if none.
+std::string packing_failed_before(const std::string& path, const CalibrateOptions& o, std::uint64_t seed,
+                                  std::int64_t max_steps) {
+  if (!fs::exists(path) || fs::exists(fs::path(path).parent_path() / "checkpoint.txt")) return "";
+  const dem::Snapshot s = dem::read_snapshot(path);
+  const auto get = [&](const char* k) {
+    auto it = s.metadata.find(k);
+    return it == s.metadata.end() ? std::string() : it->second;
+  };
+  if (get("protocol") != "isotropic" || get("seed") != std::to_string(seed) ||
+      s.scene.particles.size() != o.scene.particles || get("status") == dem::to_string(dem::RunStatus::Converged) ||
+      s.scene.steps < max_steps)
+    return "";
+  return get("status") + " after " + std::to_string(s.scene.steps) + " steps";
+}
+
 // A packing imported before (--from-packings) is reused when it came from the
 // same file.
 bool imported_done(const std::string& path, const std::string& source) {
@@ -666,6 +686,9 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
   Scheduler sched, sched_runs;
   std::vector<int> packing_task(seeds.size(), -1);
   std::vector<double> packing_seconds(seeds.size(), 0.0);
+  // Why a packing's runs cannot start ("" = they can): set by its task,
+  // read by its runs, which the scheduler starts only after it.
+  std::vector<std::string> packing_failed(seeds.size());
   const auto t_sim = Clock::now();
   for (std::size_t k = 0; k < seeds.size(); ++k) {
     if (!owns_packing(k)) continue;
@@ -691,6 +714,16 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
         mon.event(CampaignProgress::Event::kPacking,
                   "packing seed " + std::to_string(seeds[k]) + ": reused " + snap);
         return;
+      }
+      const std::int64_t max_steps = packing_options(opt, seeds[k], "").max_steps;
+      if (ranks == 1) {
+        const std::string before = packing_failed_before(snap, opt, seeds[k], max_steps);
+        if (!before.empty()) {
+          packing_failed[k] = "packing seed " + std::to_string(seeds[k]) + " (" + snap + ") not static: " + before +
+                              " (an earlier call; a larger --packing-max-steps tries again)";
+          mon.event(CampaignProgress::Event::kPacking, packing_failed[k] + "; its runs fail");
+          return;
+        }
       }
       const auto tk = Clock::now();
       mon.event(CampaignProgress::Event::kPacking,
@@ -724,10 +757,18 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
       // Ended: the snapshot is the packing, nothing is left to resume.
       fs::remove(po.checkpoint_path);
       fs::remove(po.checkpoint_path + ".csv");
-      if (s.status != dem::RunStatus::Converged)
-        throw NumericalError("packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +
-                             dem::to_string(s.status) + ": " + s.message +
-                             " (a triaxial run needs a static isotropic packing)");
+      if (s.status != dem::RunStatus::Converged) {
+        const std::string what = "packing seed " + std::to_string(seeds[k]) + " (" + snap + ") " +
+                                 dem::to_string(s.status) + ": " + s.message +
+                                 " (a triaxial run needs a static isotropic packing)";
+        // Under several ranks the others start the runs from the files: stop all.
+        if (ranks > 1 || s.status == dem::RunStatus::Failed) throw NumericalError(what);
+        // Not static within the step limit: its runs fail, the others go on
+        // (skip_failed_runs fits without them); the snapshot records it.
+        packing_failed[k] = what;
+        mon.event(CampaignProgress::Event::kPacking, what + "; its runs fail");
+        return;
+      }
       char line[300];
       std::snprintf(line, sizeof line,
                     "packing seed %llu: %s, phi %.4f, Z_c %.3f, %d rattlers, %.1f s",
@@ -751,6 +792,12 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
               mon.end_run(static_cast<int>(i), true, r.label + ": finished before, reused");
               return;
             }
+          }
+          if (!packing_failed[k].empty()) {
+            r.status = "failed";
+            r.message = packing_failed[k];
+            mon.end_run(static_cast<int>(i), false, r.label + ": failed: " + r.message);
+            return;
           }
           const auto tr = Clock::now();
           const std::string work = dir + "/work/" + r.label;

@@ -400,6 +400,47 @@ TEST(Calibrate, SkipFailedFitsWithoutARunThatFailsOnEveryRerun) {
   fs::remove_all(d);
 }
 
+TEST(Calibrate, APackingNotStaticWithinItsStepLimitFailsItsRunsOnly) {
+  // Seed 1's campaign first; then a second seed whose compaction is cut at
+  // 300 steps (a gas, far from static). Its runs fail, seed 1's are kept; a
+  // rerun reports the failure from the kept snapshot without compacting
+  // again; with skip_failed_runs the fit goes on without seed 2.
+  const std::string d = temp_dir("packfail");
+  CalibrateOptions o = tiny(d);
+  o.seeds = 1;
+  ASSERT_EQ(calibrate(o).status, CampaignStatus::kCompleted);
+  o.seeds = 2;
+  o.packing_max_steps = 300;
+  const CalibrateSummary failed = calibrate(o);
+  EXPECT_EQ(failed.status, CampaignStatus::kRunFailed) << failed.message;
+  EXPECT_NE(failed.message.find("--skip-failed"), std::string::npos) << failed.message;
+  for (const auto& r : failed.runs) {
+    if (r.seed == 1) {
+      EXPECT_EQ(r.status, "reused") << r.label;
+    } else {
+      EXPECT_EQ(r.status, "failed") << r.label;
+      EXPECT_NE(r.message.find("packing seed 2"), std::string::npos) << r.message;
+    }
+  }
+  EXPECT_FALSE(fs::exists(d + "/work/packing-seed2/checkpoint.txt"));
+  std::vector<std::string> lines;
+  const CalibrateSummary again = calibrate(o, [&](const CampaignProgress& p) {
+    if (p.event == CampaignProgress::Event::kPacking) lines.push_back(p.message);
+  });
+  EXPECT_EQ(again.status, CampaignStatus::kRunFailed);
+  ASSERT_EQ(lines.size(), 2u);  // seed 1 reused, seed 2's failure from before
+  EXPECT_NE(lines[1].find("an earlier call"), std::string::npos) << lines[1];
+  EXPECT_EQ(lines[1].find("isotropic compaction"), std::string::npos) << lines[1];
+
+  o.skip_failed_runs = true;
+  const CalibrateSummary s = calibrate(o);
+  ASSERT_EQ(s.status, CampaignStatus::kCompleted) << s.message;
+  for (const auto& f : s.fit.files) EXPECT_EQ(f.path.find("seed2"), std::string::npos) << f.path;
+  const nlohmann::json prov = nlohmann::json::parse(s.calibration->provenance_json);
+  EXPECT_EQ(prov.at("campaign").at("runs_failed").size(), 3u);  // the three frictions of seed 2
+  fs::remove_all(d);
+}
+
 TEST(Calibrate, FailedFitKeepsTheTimeAndTheRerunFits) {
   // The fit capped at one reweighting cannot converge: the campaign throws,
   // writes no calibration, but its manifest keeps the time spent, and the

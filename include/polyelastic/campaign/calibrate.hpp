@@ -104,6 +104,16 @@ struct CalibrateOptions {
   /// before the fit. The failed runs are named in the calibration's provenance
   /// (campaign.runs_failed) and in the summary's message.
   bool skip_failed_runs = false;
+  /// Step limit of each packing's isotropic compaction (0 = the protocol's
+  /// own, IsotropicOptions::max_steps, 10 M). A packing that is not static
+  /// within it fails, and so do its runs (skip_failed_runs then fits without
+  /// them); its not-static snapshot is kept, and a later call with no larger
+  /// limit reports the failure again instead of compacting anew. Why: one or
+  /// two of eight N = 150 dodecahedra packings can stay in the preload hold
+  /// for millions of steps, held by a flickering contact point
+  /// (docs/relaxation.md, "Two N = 150 packings that do not settle"), where
+  /// the others are static within ~150 000 steps.
+  std::int64_t packing_max_steps = 0;
   /// The processes the campaign is farmed over (see above); nullptr: this
   /// process alone. Not owned.
   farm::Group* group = nullptr;
