@@ -474,17 +474,24 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
+// The metadata value of key k in snapshot s ("" if absent).
+std::string meta(const dem::Snapshot& s, const char* k) {
+  auto it = s.metadata.find(k);
+  return it == s.metadata.end() ? std::string() : it->second;
+}
+
+// The snapshot is an isotropic packing of this scene's size and this seed.
+bool packing_of(const dem::Snapshot& s, const CalibrateOptions& o, std::uint64_t seed) {
+  return meta(s, "protocol") == "isotropic" && meta(s, "seed") == std::to_string(seed) &&
+         s.scene.particles.size() == o.scene.particles;
+}
+
 // A packing made before is reused when it is a converged isotropic snapshot
 // of this scene and seed.
 bool packing_done(const std::string& path, const CalibrateOptions& o, std::uint64_t seed) {
   if (!fs::exists(path)) return false;
   const dem::Snapshot s = dem::read_snapshot(path);
-  const auto get = [&](const char* k) {
-    auto it = s.metadata.find(k);
-    return it == s.metadata.end() ? std::string() : it->second;
-  };
-  return get("protocol") == "isotropic" && get("status") == dem::to_string(dem::RunStatus::Converged) &&
-         get("seed") == std::to_string(seed) && s.scene.particles.size() == o.scene.particles;
+  return packing_of(s, o, seed) && meta(s, "status") == dem::to_string(dem::RunStatus::Converged);
 }
 
 // A packing compacted before that did not become static within `max_steps`
@@ -495,15 +502,10 @@ std::string packing_failed_before(const std::string& path, const CalibrateOption
                                   std::int64_t max_steps) {
   if (!fs::exists(path) || fs::exists(fs::path(path).parent_path() / "checkpoint.txt")) return "";
   const dem::Snapshot s = dem::read_snapshot(path);
-  const auto get = [&](const char* k) {
-    auto it = s.metadata.find(k);
-    return it == s.metadata.end() ? std::string() : it->second;
-  };
-  if (get("protocol") != "isotropic" || get("seed") != std::to_string(seed) ||
-      s.scene.particles.size() != o.scene.particles || get("status") == dem::to_string(dem::RunStatus::Converged) ||
+  if (!packing_of(s, o, seed) || meta(s, "status") == dem::to_string(dem::RunStatus::Converged) ||
       s.scene.steps < max_steps)
     return "";
-  return get("status") + " after " + std::to_string(s.scene.steps) + " steps";
+  return meta(s, "status") + " after " + std::to_string(s.scene.steps) + " steps";
 }
 
 // A packing imported before (--from-packings) is reused when it came from the

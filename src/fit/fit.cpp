@@ -205,11 +205,15 @@ int FitData::points() const {
   return per_row * static_cast<int>(rows());
 }
 
-void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
-  const auto& w = bulk_weights();
+bool s_K_imposed(const FitOptions& o) {
   // The two-stage fit holds sum_w s = 0 by construction (each row's C_ij / K
   // sums to 1 with the weights): it counts among its relations.
-  const bool s_K = o.s_K_zero || o.constraints || o.method == FitMethod::TwoStage;
+  return o.s_K_zero || o.constraints || o.method == FitMethod::TwoStage;
+}
+
+void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
+  const auto& w = bulk_weights();
+  const bool s_K = s_K_imposed(o);
   const int k = 1 + (s_K ? 1 : 0) + (o.constraints ? 2 : 0);
   C->setZero(k, kNumModelParameters);
   d->setZero(k);
@@ -850,7 +854,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   cal.fit.ac_max = *std::max_element(data.a.begin(), data.a.end());
   cal.fit.frictions.assign(frictions.begin(), frictions.end());
   cal.fit.constraints = o.constraints;
-  cal.fit.s_K_zero = o.s_K_zero || o.constraints || o.method == FitMethod::TwoStage;
+  cal.fit.s_K_zero = fit_detail::s_K_imposed(o);
   cal.fit.loss = to_string(o.loss);
 
   nlohmann::json prov;

@@ -42,6 +42,10 @@ struct FitResult {
   std::string message;
 };
 
+/// sum_w s = 0 holds exactly: imposed (s_K_zero, constraints) or by
+/// construction (two-stage).
+bool s_K_imposed(const FitOptions& o);
+
 /// Linear relations C p = d imposed exactly (gauge, and with constraints the
 /// consistency relations), one per row of C.
 void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d);

@@ -428,9 +428,13 @@ TEST(Calibrate, APackingNotStaticWithinItsStepLimitFailsItsRunsOnly) {
     if (p.event == CampaignProgress::Event::kPacking) lines.push_back(p.message);
   });
   EXPECT_EQ(again.status, CampaignStatus::kRunFailed);
-  ASSERT_EQ(lines.size(), 2u);  // seed 1 reused, seed 2's failure from before
-  EXPECT_NE(lines[1].find("an earlier call"), std::string::npos) << lines[1];
-  EXPECT_EQ(lines[1].find("isotropic compaction"), std::string::npos) << lines[1];
+  // Seed 1 reused, seed 2's failure from before (in either order: two jobs).
+  ASSERT_EQ(lines.size(), 2u);
+  const auto seed2 = std::find_if(lines.begin(), lines.end(),
+                                  [](const std::string& l) { return l.find("packing seed 2") != std::string::npos; });
+  ASSERT_NE(seed2, lines.end());
+  EXPECT_NE(seed2->find("an earlier call"), std::string::npos) << *seed2;
+  EXPECT_EQ(seed2->find("isotropic compaction"), std::string::npos) << *seed2;
 
   o.skip_failed_runs = true;
   const CalibrateSummary s = calibrate(o);
