@@ -245,7 +245,8 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("\n");
   if (!a.uniform_model_error) print_model_error_growth(f, "  ");
   print_parameter_table(*s.calibration, s.fit);
-  print_paper_procedure(*s.calibration, s.paper_procedure, s.paper_procedure_fit, s.paper_procedure_note);
+  print_paper_procedure(*s.calibration, s.fit.weights, s.paper_procedure, s.paper_procedure_fit,
+                        s.paper_procedure_note);
   if (s.holdout_validation) {
     std::printf("\nHeld-out runs (validate):\n");
     std::fputs(validate_summary_table(*s.holdout_validation).c_str(), stdout);

@@ -174,9 +174,10 @@ void run_fit(const FitArgs& a) {
   print_parameter_table(cal, sum);
   if (o.method == FitMethod::Joint && table1_for(cal.shape))
     std::printf("  Table 1's n and m come from the paper's two-stage fit (K against Phi Z_c, Eq. 27; then C_ij/K\n"
-                "  against a_c, Eq. 28); the joint fit weights each modulus by its own noise, and its n, m differ\n"
+                "  against a_c, Eq. 28); the joint fit weights the moduli %s, and its n, m differ\n"
                 "  from that: compare Table 1 with `--method two-stage` (docs/calibrate.md, \"s_K and the\n"
-                "  weighting of the joint fit\").\n");
+                "  weighting of the joint fit\").\n",
+                o.weights == FitWeights::Correlated ? "by their correlated misfit" : "each by its own noise");
   std::printf("\nModel checks (0 if Eq. 27 / Eq. 6 hold exactly):\n");
   std::printf("  s_K = sum_w s           = %+.4f +- %.4f%s\n", sum.s_K, sum.s_K_sigma,
               o.method == FitMethod::TwoStage ? "  (by construction of the two-stage fit)"

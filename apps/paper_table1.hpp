@@ -97,8 +97,9 @@ inline void print_parameter_table(const Calibration& cal, const FitSummary& fit)
 /// n and m of the paper's own procedure (two-stage fit: Eq. 27, then Eq. 28)
 /// next to Table 1: the like-for-like comparison, which the joint fit's n, m
 /// are not (CalibrateSummary::paper_procedure). Nothing without a Table 1 row.
-inline void print_paper_procedure(const Calibration& joint, const std::optional<Calibration>& two,
-                                  const FitSummary& fit, const std::string& note) {
+inline void print_paper_procedure(const Calibration& joint, FitWeights joint_weights,
+                                  const std::optional<Calibration>& two, const FitSummary& fit,
+                                  const std::string& note) {
   const Table1Row* t1 = table1_for(joint.shape);
   if (!t1) return;
   if (!two) {
@@ -109,9 +110,15 @@ inline void print_paper_procedure(const Calibration& joint, const std::optional<
   const ParameterVector p = two->params.to_vector();
   std::printf("\nn and m as the paper obtains them (two-stage fit of the same rows: K against Phi Z_c, Eq. 27,\n"
               "Fig. 9; then C_ij/K against a_c, Eq. 28; `fit --method two-stage`). Table 1's n, m are these.\n");
+  const bool correlated = joint_weights == FitWeights::Correlated;
   if (joint.fit.s_K_zero)
-    std::printf("The joint fit has the same model (s_K = 0) but weights each modulus by its noise, so its n, m\n"
-                "differ from these by the weighting only:\n");
+    std::printf("The joint fit has the same model (s_K = 0) but %s, so its n, m differ from these\n"
+                "by the weighting only:\n",
+                correlated ? "weights each state by its moduli's correlated misfit" : "weights each modulus by its noise");
+  else if (correlated)
+    std::printf("The joint fit weights each state by its moduli's correlated misfit, and its a_c terms\n"
+                "(s_K = sum_w s = %+.2f here, left free) take up part of K's variation:\n",
+                joint.params.s.K());
   else
     std::printf("The joint fit weights each modulus by its own noise, which fits K (= sum_w C) loosely, and its\n"
                 "a_c terms (s_K = sum_w s = %+.2f here, left free) take up part of K's variation:\n",
