@@ -328,10 +328,7 @@ void add_calibrate(CLI::App& app) {
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
       ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();
-  cmd->add_option("--s-K", a->s_K, kSKHelp)->check(CLI::IsMember({"zero", "free"}))->capture_default_str();
-  cmd->add_option("--weights", a->weights, kWeightsHelp)
-      ->check(CLI::IsMember({"independent", "correlated"}))
-      ->capture_default_str();
+  add_joint_fit_choices(cmd, &a->s_K, &a->weights);
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
                   "under mpirun/srun with R > 1 ranks: 1 per rank)")

@@ -220,10 +220,7 @@ void add_fit(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--constraints", a->constraints,
                 "Impose Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44) exactly, with s_K = 0 (joint only)");
-  cmd->add_option("--s-K", a->s_K, kSKHelp)->check(CLI::IsMember({"zero", "free"}))->capture_default_str();
-  cmd->add_option("--weights", a->weights, kWeightsHelp)
-      ->check(CLI::IsMember({"independent", "correlated"}))
-      ->capture_default_str();
+  add_joint_fit_choices(cmd, &a->s_K, &a->weights);
   cmd->add_option("--loss", a->loss, "Robust loss on the normalized residuals (joint only)")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}))
       ->capture_default_str();

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "polyelastic/fit/fit.hpp"
 #include "polyelastic/model/trajectory.hpp"
 
 namespace polyelastic::app {
@@ -50,6 +51,18 @@ inline constexpr const char* kWeightsHelp =
     "covariance of the rows' relative residuals, estimated iteratively (feasible GLS, seemingly unrelated "
     "regressions): the misfit of Eq. 29 is correlated across the moduli of a state, and K = sum_w C is "
     "then weighted by its own precision (docs/calibrate.md, 's_K and the weighting of the joint fit')";
+
+/// Registers --s-K and --weights, the joint fit's two modelling choices, on
+/// fit and calibrate alike (one list of names, one help text). The weights'
+/// names are those of to_string(FitWeights), which fit_weights_from_string
+/// reads back.
+inline void add_joint_fit_choices(CLI::App* cmd, std::string* s_K, std::string* weights) {
+  cmd->add_option("--s-K", *s_K, kSKHelp)->check(CLI::IsMember({"zero", "free"}))->capture_default_str();
+  cmd->add_option("--weights", *weights, kWeightsHelp)
+      ->check(CLI::IsMember({std::string(to_string(FitWeights::Independent)),
+                             std::string(to_string(FitWeights::Correlated))}))
+      ->capture_default_str();
+}
 
 /// --zc-count of fit and calibrate (FitOptions::zc_count): its accepted names
 /// are those of to_string(ZcCount), so that the CLI and the calibration key agree.
