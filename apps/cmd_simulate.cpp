@@ -82,10 +82,23 @@ void add_isotropic(CLI::App& sim) {
           ->capture_default_str();
   auto* seed_opt = cmd->add_option("--seed", o->seed, "Random seed of the gas")->capture_default_str();
   cmd->add_option("--pressure", o->pressure, "Target pressure p/E* (> 0; paper 4e-6)")->capture_default_str();
-  cmd->add_option("--preload", o->preload_pressure,
+  auto preload = std::make_shared<std::string>("auto");
+  cmd->add_option("--preload", *preload,
                   "Compress to this pressure p/E* first, relax to static there, then decompress to --pressure "
-                  "(0 = none; in (--pressure, 1e-2]). Frictionless polyhedra compressed from below to 1e-4 "
-                  "creep without becoming static; from 1e-3 they jam (docs/relaxation.md)")
+                  "(0 = none; in (--pressure, 1e-2]). auto: as calibrate, min(10 --pressure, 1e-2) for polyhedra "
+                  "below 1e-3, none for spheres and with --from. Frictionless polyhedra compressed from below to "
+                  "1e-4 creep without becoming static, or overshoot the target and stall there; from 1e-3 they "
+                  "jam (docs/relaxation.md)")
+      ->check([](const std::string& v) -> std::string {
+        if (v == "auto") return "";
+        try {
+          std::size_t used = 0;
+          const double x = std::stod(v, &used);
+          if (used == v.size() && x >= 0) return "";
+        } catch (const std::exception&) {
+        }
+        return "expected auto or a pressure p/E* >= 0, not '" + v + "'";
+      })
       ->capture_default_str();
   cmd->add_option("--out", *out, "Output directory (created)")->required();
   auto* mu_opt =
@@ -209,6 +222,8 @@ void add_isotropic(CLI::App& sim) {
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
     o->contact_normal = parse_contact_normal(*normal);
+    o->preload_pressure = *preload == "auto" ? (from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0)
+                                             : std::stod(*preload);
     if (poly && phi_gas_opt->count() == 0) o->phi_gas = 0.2;
     if (poly && dt_opt->count() == 0) {
       if (!(o->rounding > 0) || o->rounding > 0.2)

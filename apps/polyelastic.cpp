@@ -32,8 +32,14 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // a command's own status, e.g. 130 = interrupted, resumable
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // CLI11 prints help (exit code 0) or the error; a bad option is status 2,
+    // as the exit-status table of every --help says (CLI11's own codes, e.g.
+    // 105 for a failed check, would not be).
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
   } catch (const polyelastic::InputError& e) {
     std::cerr << "polyelastic: input error: " << e.what() << "\n";
     return 2;

@@ -169,7 +169,7 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
     // Approach the pressure from above: compressed from below, frictionless
     // polyhedra creep at 1e-4 and never become static; at ten times the
     // pressure they jam (docs/relaxation.md, "Polyhedra").
-    if (o.scene.pressure < 1e-3) p.preload_pressure = std::min(1e-2, 10 * o.scene.pressure);
+    p.preload_pressure = dem::default_preload_pressure(true, o.scene.pressure);
     p.engine.dt_fraction =
         std::min(p.engine.dt_fraction, 0.9 * dem::polyhedron_dt_limit_tau(o.shape, p.rounding, p.engine));
   }

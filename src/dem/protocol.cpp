@@ -34,6 +34,10 @@ const char* to_string(IsotropicOptions::Relax r) {
   return r == IsotropicOptions::Relax::Fire ? "fire" : "servo";
 }
 
+double default_preload_pressure(bool polyhedral, double pressure) {
+  return polyhedral && pressure < 1e-3 ? std::min(1e-2, 10 * pressure) : 0.0;
+}
+
 IsotropicOptions::Relax parse_relax(const std::string& name) {
   if (name == "fire") return IsotropicOptions::Relax::Fire;
   if (name == "servo") return IsotropicOptions::Relax::Servo;

@@ -351,3 +351,21 @@ TEST(Servo, IsotropicAndTriaxialSigns) {
   EXPECT_LT(L(1, 1), 0);
   EXPECT_EQ(L(2, 2), -1e-5);  // imposed axial compression whatever sigma_zz
 }
+
+TEST(Isotropic, DefaultPreloadApproachesPolyhedraFromAbove) {
+  using polyelastic::dem::default_preload_pressure;
+  EXPECT_DOUBLE_EQ(default_preload_pressure(true, 1e-4), 1e-3);
+  EXPECT_DOUBLE_EQ(default_preload_pressure(true, 4e-6), 4e-5);
+  EXPECT_DOUBLE_EQ(default_preload_pressure(true, 9e-4), 9e-3);
+  EXPECT_DOUBLE_EQ(default_preload_pressure(true, 1e-3), 0.0);  // polyhedra jam there from below
+  EXPECT_DOUBLE_EQ(default_preload_pressure(false, 1e-4), 0.0);  // spheres become static from below
+  // Whatever it returns is a valid preload for that pressure.
+  for (double p : {1e-7, 1e-5, 1e-4, 5e-4, 9.99e-4}) {
+    polyelastic::dem::IsotropicOptions o;
+    o.shape = "dodecahedron";
+    o.phi_gas = 0.2;  // as simulate and calibrate set it for polyhedra
+    o.pressure = p;
+    o.preload_pressure = default_preload_pressure(true, p);
+    EXPECT_NO_THROW(o.validate()) << p;
+  }
+}

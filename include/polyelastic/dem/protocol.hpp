@@ -199,6 +199,14 @@ const char* to_string(IsotropicOptions::Relax r);
 /// "servo" or "fire"; throws ConfigError otherwise.
 IsotropicOptions::Relax parse_relax(const std::string& name);
 
+/// The preload an isotropic packing of this kind needs to end static
+/// (IsotropicOptions::preload_pressure): polyhedra below p/E* = 1e-3 are
+/// compressed to min(10 p, 1e-2) first and decompressed, because compressed
+/// from below they creep at 1e-4, or overshoot the target and stall there
+/// (docs/relaxation.md, "Polyhedra"); spheres and p >= 1e-3: none (0).
+/// `calibrate` and `simulate isotropic --preload auto` both use it.
+double default_preload_pressure(bool polyhedral, double pressure);
+
 struct IsotropicSummary {
   RunStatus status = RunStatus::NotConverged;
   std::string message;
