@@ -42,6 +42,17 @@ constexpr char kTriaxialStopMessage[] =
 
 namespace {
 
+// --preload as a number: true when v is all of a pressure p/E* >= 0.
+bool parse_preload(const std::string& v, double* x) {
+  try {
+    std::size_t used = 0;
+    *x = std::stod(v, &used);
+    return used == v.size() && *x >= 0;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 void add_isotropic(CLI::App& sim) {
   auto* cmd = sim.add_subcommand(
       "isotropic",
@@ -90,14 +101,8 @@ void add_isotropic(CLI::App& sim) {
                   "1e-4 creep without becoming static, or overshoot the target and stall there; from 1e-3 they "
                   "jam (docs/relaxation.md)")
       ->check([](const std::string& v) -> std::string {
-        if (v == "auto") return "";
-        try {
-          std::size_t used = 0;
-          const double x = std::stod(v, &used);
-          if (used == v.size() && x >= 0) return "";
-        } catch (const std::exception&) {
-        }
-        return "expected auto or a pressure p/E* >= 0, not '" + v + "'";
+        double x = 0;
+        return v == "auto" || parse_preload(v, &x) ? "" : "expected auto or a pressure p/E* >= 0, not '" + v + "'";
       })
       ->capture_default_str();
   cmd->add_option("--out", *out, "Output directory (created)")->required();
@@ -222,8 +227,10 @@ void add_isotropic(CLI::App& sim) {
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
     o->contact_normal = parse_contact_normal(*normal);
-    o->preload_pressure = *preload == "auto" ? (from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0)
-                                             : std::stod(*preload);
+    if (*preload == "auto")
+      o->preload_pressure = from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0;
+    else
+      parse_preload(*preload, &o->preload_pressure);  // checked at parse time
     if (poly && phi_gas_opt->count() == 0) o->phi_gas = 0.2;
     if (poly && dt_opt->count() == 0) {
       if (!(o->rounding > 0) || o->rounding > 0.2)
