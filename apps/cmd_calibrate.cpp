@@ -38,7 +38,7 @@ struct CalibrateArgs {
   double pressure = 0, inertial_number = 0, max_strain = 0, alpha_t = -1, relax_max_time = 0;
   double polydispersity = -1, probe_relax_time = 0;
   std::string moduli = "linear";
-  bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false;
+  bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false, scalar_growth = false;
   double peak_tolerance = 0;
   std::string zc_count = to_string(FitOptions{}.zc_count);
   std::string s_K = "free";
@@ -73,6 +73,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.skip_failed) s << " --skip-failed";
   if (a.packing_max_steps > 0) s << " --packing-max-steps " << a.packing_max_steps;
   if (a.uniform_model_error) s << " --uniform-model-error";
+  if (a.scalar_growth) s << " --scalar-growth";
   if (a.zc_count != CalibrateArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   if (a.s_K != CalibrateArgs{}.s_K) s << " --s-K " << a.s_K;
   if (a.weights != CalibrateArgs{}.weights) s << " --weights " << a.weights;
@@ -161,6 +162,7 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.all_rows) o.fit.selection = RowSelection::All;
   o.fit.peak_tolerance = a.peak_tolerance;
   o.fit.model_error_ac = !a.uniform_model_error;
+  o.fit.model_error_common = !a.scalar_growth;
   o.fit.zc_count = zc_count_from_string(a.zc_count);
   o.fit.s_K_zero = a.s_K == "zero";
   o.fit.weights = fit_weights_from_string(a.weights);
@@ -325,6 +327,7 @@ void add_calibrate(CLI::App& app) {
       ->check(CLI::Range(0.0, 0.4999))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
+  cmd->add_flag("--scalar-growth", a->scalar_growth, kScalarGrowthHelp);
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
       ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();

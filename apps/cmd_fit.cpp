@@ -35,6 +35,7 @@ struct FitArgs {
   std::string moduli = "C11,C22,C12,C23,C44,C55";
   std::string model_error = "residuals";
   bool uniform_model_error = false;
+  bool scalar_growth = false;
   std::string zc_count = to_string(FitOptions{}.zc_count);
 };
 
@@ -56,6 +57,7 @@ std::string command_line(const FitArgs& a) {
   if (a.moduli != FitArgs{}.moduli) s << " --moduli " << a.moduli;
   if (a.model_error != FitArgs{}.model_error) s << " --model-error " << a.model_error;
   if (a.uniform_model_error) s << " --uniform-model-error";
+  if (a.scalar_growth) s << " --scalar-growth";
   if (a.zc_count != FitArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   return s.str();
 }
@@ -96,6 +98,7 @@ void run_fit(const FitArgs& a) {
   }
   o.model_error = model_error_method_from_string(a.model_error);
   o.model_error_ac = !a.uniform_model_error;
+  o.model_error_common = !a.scalar_growth;
   o.zc_count = zc_count_from_string(a.zc_count);
   o.command_line = command_line(a);
   o.validate();
@@ -254,6 +257,7 @@ void add_fit(CLI::App& app) {
       ->check(CLI::IsMember({"none", "residuals", "lofo", "lopo", "new-packing"}))
       ->capture_default_str();
   cmd->add_flag("--uniform-model-error", a->uniform_model_error, kUniformModelErrorHelp);
+  cmd->add_flag("--scalar-growth", a->scalar_growth, kScalarGrowthHelp);
   cmd->add_option("--zc-count", a->zc_count, kZcCountHelp)
       ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();

@@ -37,6 +37,13 @@ inline constexpr const char* kUniformModelErrorHelp =
     "(1 + beta a_c^2), beta >= 0 estimated by maximum likelihood and printed with its likelihood-ratio "
     "test (docs/calibrate.md, 'Growth with the anisotropy')";
 
+/// --scalar-growth of fit and calibrate (FitOptions::model_error_common = false).
+inline constexpr const char* kScalarGrowthHelp =
+    "One growth law (1 + beta a_c^2) for the whole model-error covariance, as before 2026-12-15. Default: its "
+    "common mode (the part that sets Z_c) has its own law (1 + beta_c a_c^2)(K_ref/K)^(2 gamma), K = n + m Phi "
+    "Z_c, gamma in [0, 1], by maximum likelihood with its likelihood-ratio test against this one, kept when the "
+    "ratio exceeds 4 (docs/calibrate.md, 'Growth as K falls')";
+
 /// --s-K of fit and calibrate (FitOptions::s_K_zero).
 inline constexpr const char* kSKHelp =
     "s_K = sum_w s, the dependence of K on a_c of the joint fit: free = estimated and printed with its "

@@ -36,14 +36,29 @@ inline const Table1Row* table1_for(std::string shape) {
   return nullptr;
 }
 
-/// The growth of the model error with a_c (FitOptions::model_error_ac), for fit
-/// and calibrate; nothing when no model error was estimated or the growth was off.
+/// The growth of the model error with the state (FitOptions::model_error_ac,
+/// model_error_common), for fit and calibrate; nothing when no model error was
+/// estimated or the growth was off.
 inline void print_model_error_growth(const FitSummary& s, const char* indent) {
   if (!s.model_error) return;
+  const ModelErrorCovariance& me = *s.model_error;
   std::printf("%smodel error grows with the anisotropy: variance x (1 + beta a_c^2), beta = %.4g", indent,
-              s.model_error->ac_beta);
+              s.model_error_scalar_beta);
   if (std::isfinite(s.model_error_ac_beta_se)) std::printf(" +- %.2g", s.model_error_ac_beta_se);
-  std::printf(" (likelihood ratio against none %.3g, p = %.2g)\n", s.model_error_ac_lr, s.model_error_ac_p);
+  std::printf(" (likelihood ratio against none %.3g, p = %.2g)%s\n", s.model_error_ac_lr, s.model_error_ac_p,
+              s.model_error_common_used ? "; used for:" : "");
+  if (!s.model_error_common) return;
+  if (!s.model_error_common_used) {
+    std::printf("%s  its common mode's own law (1 + beta_c a_c^2)(K_ref/K)^(2 gamma) is not kept: likelihood ratio "
+                "against the one law %.3g, not above 4 (Akaike: 2 per added parameter)\n",
+                indent, s.model_error_common_lr);
+    return;
+  }
+  std::printf("%s  the shape of the misfit: variance x (1 + %.4g a_c^2); its common mode (the part that sets Z_c): "
+              "variance x (1 + %.4g a_c^2)(K_ref/K)^(2 x %.3g), K_ref %.4g, K = n + m Phi Z_c (likelihood ratio "
+              "against the one law %.3g, p = %.2g; --scalar-growth keeps the one law)\n",
+              indent, me.ac_beta, me.beta_common(), me.k_gamma, me.k_ref, s.model_error_common_lr,
+              s.model_error_common_p);
 }
 
 /// A Table 1 row as printed, scaled to the gauge of our fits (sum_w r = 1).

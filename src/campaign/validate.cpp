@@ -289,6 +289,10 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   if (S.model_error_used) {
     S.model_error_method = cal.model_error->method;
     S.model_error_ac_beta = cal.model_error->ac_beta;
+    S.model_error_ac_beta_common = cal.model_error->beta_common();
+    S.model_error_k_gamma = cal.model_error->k_gamma;
+    S.model_error_k_ref = cal.model_error->k_ref;
+    S.model_error_growth = cal.model_error->growth_text();
   }
   for (std::size_t k = 0; k < S.rows.size(); ++k) {
     ValidateRow& r = S.rows[k];
@@ -545,10 +549,8 @@ std::string validate_summary_table(const ValidateSummary& S) {
       std::snprintf(b, sizeof b, " %s %.3g%%", kModulusNames[j], 100 * S.model_error_sd[j]);
       o << b;
     }
-    if (S.model_error_ac_beta > 0) {
-      std::snprintf(b, sizeof b, " at a_c = 0, variance x (1 + %.3g a_c^2)", S.model_error_ac_beta);
-      o << b;
-    }
+    if (!S.model_error_growth.empty()) o << (S.model_error_k_gamma > 0 ? " at a_c = 0, K = k_ref" : " at a_c = 0")
+                                          << S.model_error_growth;
     std::snprintf(b, sizeof b, ", correlated; measurement sigma_rel %.3g%%", 100 * S.sigma_rel[0]);
     o << b;
   } else {
@@ -623,6 +625,9 @@ std::string validate_summary_json(const ValidateSummary& S) {
   if (S.model_error_used) {
     j["model_error_method"] = S.model_error_method;
     j["model_error_ac_beta"] = S.model_error_ac_beta;
+    j["model_error_ac_beta_common"] = S.model_error_ac_beta_common;
+    j["model_error_k_gamma"] = S.model_error_k_gamma;
+    j["model_error_k_ref"] = S.model_error_k_ref;
   }
   json fw = json::object();
   for (std::size_t k = 0; k < kNumModuli; ++k)

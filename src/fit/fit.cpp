@@ -4,9 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -296,79 +298,178 @@ ParameterVector relative_gradient(const ModelParameters& mp, int j, double x, do
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-// Growth of the model error with the anisotropy (fit.hpp, "Model error"):
-// the relative misfit e_i of state i is taken as N(0, w_i R0), w_i = 1 + beta a_i^2.
-// For a given beta the maximum-likelihood R0 is sum_i e_i e_i^T / (w_i N), and
-// the profile log-likelihood is, up to a constant,
-//   l(beta) = -1/2 [ k sum_i ln w_i + N ln det R0(beta) ],
-// k the moduli used. beta = argmax over [0, kMaxAcBeta] (a grid in ln(1 + beta),
-// then golden section). beta = 0 is on the boundary of the parameter space, so
-// the likelihood-ratio statistic is a 50:50 mixture of 0 and chi^2_1 under
-// "one R for every state" (Self and Liang 1987): p = erfc(sqrt(LR / 2)) / 2.
+// Growth of the model error with the state (fit.hpp, "Model error";
+// ModelErrorCovariance): the relative misfit e_i of state i is N(0, S_i R0 S_i),
+//   S_i = s_c,i P + s_d,i (I - P),  P the common mode of the k used moduli,
+//   s_d^2 = 1 + beta a_i^2,  s_c^2 = (1 + beta_c a_i^2) (k_ref / K_i)^(2 gamma),
+// K_i = n + m x_i (Eq. 27). For given (beta, beta_c, gamma) the maximum-
+// likelihood R0 is sum_i S_i^-1 e_i e_i^T S_i^-1 / N, and the profile
+// log-likelihood is, up to a constant,
+//   l = -1/2 [ sum_i (ln s_c,i^2 + (k - 1) ln s_d,i^2) + N ln det R0 ].
+// First the scalar law (beta_c = beta, gamma = 0, S = s I): beta = argmax over
+// [0, kMaxAcBeta] (a grid in ln(1 + beta), then golden section). beta = 0 is on
+// the boundary of the parameter space, so the likelihood-ratio statistic is a
+// 50:50 mixture of 0 and chi^2_1 under "one R for every state" (Self and
+// Liang 1987): p = erfc(sqrt(LR / 2)) / 2. Then, with the common mode's own
+// law, coordinate ascent from the scalar solution over beta, beta_c and
+// gamma in [0, kMaxKGamma]; its LR against the scalar law (two more
+// parameters, gamma on its bound) is referred to the 50:50 mixture of chi^2_1
+// and chi^2_2, p = [erfc(sqrt(LR / 2)) + exp(-LR / 2)] / 2.
 constexpr double kMaxAcBeta = 1e4;  // sd x 100 at a_c = 1: far beyond any measured growth
+constexpr double kCommonLawMinLR = 4.0;  // AIC: 2 per added parameter (beta_c, gamma)
 
-struct AcScale {
-  double beta = 0, se = std::numeric_limits<double>::quiet_NaN(), lr = 0, p = 1;
+struct Growth {
+  double beta = 0, beta_c = 0, gamma = 0, k_ref = 1;
+  double k_min = 0, k_max = std::numeric_limits<double>::infinity();  // K range of the rows
+  double se = std::numeric_limits<double>::quiet_NaN();  // of beta, scalar law
+  double lr = 0, p = 1;                                   // scalar law against none
+  double lr_common = 0, p_common = 1;                     // common-mode law against the scalar one
+  double beta_scalar = 0;                                 // beta of the scalar law
+  bool common = false;                                    // the common-mode law was estimated
+  bool common_used = false;                               // and kept (LR > kCommonLawMinLR)
 };
 
-AcScale fit_ac_scale(const std::vector<Vec6>& e, const std::vector<double>& a, const std::array<bool, 6>& use) {
-  std::vector<int> idx;
-  for (int j = 0; j < 6; ++j)
-    if (use[static_cast<std::size_t>(j)]) idx.push_back(j);
-  const int k = static_cast<int>(idx.size());
-  const double N = static_cast<double>(e.size());
-  AcScale out;
-  if (e.size() <= static_cast<std::size_t>(k) + 1) return out;
-  // -2 l(beta); +inf when R0 is not positive definite.
-  auto neg2l = [&](double beta) {
-    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(k, k);
-    double sum_lnw = 0;
-    for (std::size_t i = 0; i < e.size(); ++i) {
-      const double w = 1.0 + beta * a[i] * a[i];
-      sum_lnw += std::log(w);
-      Eigen::VectorXd v(k);
-      for (int q = 0; q < k; ++q) v[q] = e[i][idx[static_cast<std::size_t>(q)]];
-      S.noalias() += v * v.transpose() / w;
+class GrowthLikelihood {
+ public:
+  GrowthLikelihood(const std::vector<Vec6>& e, const std::vector<double>& a, const std::vector<double>& K,
+                   const std::array<bool, 6>& use, double k_ref)
+      : a_(a), K_(K), k_ref_(k_ref) {
+    for (int j = 0; j < 6; ++j)
+      if (use[static_cast<std::size_t>(j)]) idx_.push_back(j);
+    k_ = static_cast<int>(idx_.size());
+    for (const Vec6& ei : e) {
+      Eigen::VectorXd v(k_);
+      for (int q = 0; q < k_; ++q) v[q] = ei[idx_[static_cast<std::size_t>(q)]];
+      const double c = v.mean();
+      common_.push_back(c);
+      shape_.push_back(v.array() - c);
     }
+  }
+  int moduli() const { return k_; }
+  std::size_t rows() const { return common_.size(); }
+  // -2 l(beta, beta_c, gamma); +inf when R0 is not positive definite.
+  double neg2l(double beta, double beta_c, double gamma) const {
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(k_, k_);
+    double sum_ln = 0;
+    for (std::size_t i = 0; i < rows(); ++i) {
+      const double a2 = a_[i] * a_[i];
+      const double sd2 = 1.0 + beta * a2;
+      double sc2 = 1.0 + beta_c * a2;
+      if (gamma != 0) sc2 *= std::pow(k_ref_ / std::max(K_[i], 1e-12 * k_ref_), 2 * gamma);
+      sum_ln += std::log(sc2) + (k_ - 1) * std::log(sd2);
+      const Eigen::VectorXd v = shape_[i] / std::sqrt(sd2) + Eigen::VectorXd::Constant(k_, common_[i] / std::sqrt(sc2));
+      S.noalias() += v * v.transpose();
+    }
+    const double N = static_cast<double>(rows());
     Eigen::LLT<Eigen::MatrixXd> llt(S / N);
     if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
     const double logdet = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
-    return k * sum_lnw + N * logdet;
-  };
-  const double f0 = neg2l(0.0);
-  if (!std::isfinite(f0)) return out;
-  const int n_grid = 120;
-  const double u_max = std::log1p(kMaxAcBeta);
-  std::vector<double> f(n_grid + 1);
-  int best = 0;
-  for (int g = 0; g <= n_grid; ++g) {
-    f[static_cast<std::size_t>(g)] = g == 0 ? f0 : neg2l(std::expm1(u_max * g / n_grid));
-    if (f[static_cast<std::size_t>(g)] < f[static_cast<std::size_t>(best)]) best = g;
+    return sum_ln + N * logdet;
   }
-  if (best == 0) return out;  // no growth: beta = 0, LR = 0
-  double lo = u_max * (best - 1) / n_grid, hi = u_max * std::min(best + 1, n_grid) / n_grid;
+
+ private:
+  const std::vector<double>& a_;
+  const std::vector<double>& K_;
+  double k_ref_;
+  std::vector<int> idx_;
+  int k_ = 0;
+  std::vector<double> common_;
+  std::vector<Eigen::VectorXd> shape_;
+};
+
+// Minimum of f over u in [lo, hi]: a grid of n intervals, then golden section
+// in the bracket of the best grid point. Returns {u, f(u)}.
+std::pair<double, double> minimize_1d(const std::function<double(double)>& f, double lo, double hi, int n) {
+  std::vector<double> fs(static_cast<std::size_t>(n) + 1);
+  int best = 0;
+  for (int g = 0; g <= n; ++g) {
+    fs[static_cast<std::size_t>(g)] = f(lo + (hi - lo) * g / n);
+    if (fs[static_cast<std::size_t>(g)] < fs[static_cast<std::size_t>(best)]) best = g;
+  }
+  double a = lo + (hi - lo) * std::max(best - 1, 0) / n, b = lo + (hi - lo) * std::min(best + 1, n) / n;
   const double gr = 0.5 * (std::sqrt(5.0) - 1);
-  double c1 = hi - gr * (hi - lo), c2 = lo + gr * (hi - lo);
-  double f1 = neg2l(std::expm1(c1)), f2 = neg2l(std::expm1(c2));
-  for (int it = 0; it < 100 && hi - lo > 1e-10; ++it) {
+  double c1 = b - gr * (b - a), c2 = a + gr * (b - a);
+  double f1 = f(c1), f2 = f(c2);
+  for (int it = 0; it < 100 && b - a > 1e-10 * std::max(1.0, std::abs(hi)); ++it) {
     if (f1 < f2) {
-      hi = c2; c2 = c1; f2 = f1; c1 = hi - gr * (hi - lo); f1 = neg2l(std::expm1(c1));
+      b = c2; c2 = c1; f2 = f1; c1 = b - gr * (b - a); f1 = f(c1);
     } else {
-      lo = c1; c1 = c2; f1 = f2; c2 = lo + gr * (hi - lo); f2 = neg2l(std::expm1(c2));
+      a = c1; c1 = c2; f1 = f2; c2 = a + gr * (b - a); f2 = f(c2);
     }
   }
-  const double u = 0.5 * (lo + hi);
-  out.beta = std::expm1(u);
-  const double fb = neg2l(out.beta);
-  out.lr = std::max(0.0, f0 - fb);
-  out.p = 0.5 * std::erfc(std::sqrt(0.5 * out.lr));
-  // Standard error from the curvature of l in beta (observed information).
-  if (best < n_grid) {
+  double u = 0.5 * (a + b), fu = f(u);
+  if (fs[static_cast<std::size_t>(best)] < fu) {  // the grid point itself (e.g. on the boundary)
+    u = lo + (hi - lo) * best / n;
+    fu = fs[static_cast<std::size_t>(best)];
+  }
+  return {u, fu};
+}
+
+// e: relative misfits; a, x: a_c and Phi Z_c of their rows; mp: the fitted
+// model (K = n + m x). common: also estimate the common mode's own law.
+Growth fit_growth(const std::vector<Vec6>& e, const std::vector<double>& a, const std::vector<double>& x,
+                  const ModelParameters& mp, const std::array<bool, 6>& use, bool common) {
+  Growth out;
+  std::vector<double> K(x.size());
+  bool k_positive = true;
+  double sum_ln_k = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    K[i] = mp.n + mp.m * x[i];
+    k_positive = k_positive && K[i] > 0;
+    if (K[i] > 0) sum_ln_k += std::log(K[i]);
+  }
+  if (k_positive && !K.empty()) {
+    out.k_ref = std::exp(sum_ln_k / static_cast<double>(K.size()));
+    out.k_min = *std::min_element(K.begin(), K.end());
+    out.k_max = *std::max_element(K.begin(), K.end());
+  }
+  const GrowthLikelihood L(e, a, K, use, out.k_ref);
+  if (L.rows() <= static_cast<std::size_t>(L.moduli()) + 1) return out;
+  const double f0 = L.neg2l(0, 0, 0);
+  if (!std::isfinite(f0)) return out;
+  const double u_max = std::log1p(kMaxAcBeta);
+  // Scalar law.
+  const auto scalar = [&](double u) { const double b = std::expm1(u); return L.neg2l(b, b, 0); };
+  auto [u, fb] = minimize_1d(scalar, 0, u_max, 120);
+  if (fb < f0) {
+    out.beta = std::expm1(u);
+    out.lr = std::max(0.0, f0 - fb);
+    out.p = 0.5 * std::erfc(std::sqrt(0.5 * out.lr));
+    // Standard error from the curvature of l in beta (observed information).
     const double h = 1e-3 * std::max(out.beta, 1e-3);
-    if (out.beta - h > 0) {
-      const double d2 = (neg2l(out.beta + h) - 2 * fb + neg2l(out.beta - h)) / (h * h);
+    if (out.beta - h > 0 && out.beta + h < kMaxAcBeta) {
+      const double d2 = (L.neg2l(out.beta + h, out.beta + h, 0) - 2 * fb + L.neg2l(out.beta - h, out.beta - h, 0)) / (h * h);
       if (d2 > 0) out.se = std::sqrt(2.0 / d2);
     }
+  } else {
+    fb = f0;
+  }
+  out.beta_c = out.beta;
+  out.beta_scalar = out.beta;
+  if (!common || !k_positive) return out;
+  // The common mode's own law: coordinate ascent from the scalar solution.
+  out.common = true;
+  double b = out.beta, bc = out.beta, g = 0, f = fb;
+  for (int round = 0; round < 20; ++round) {
+    const double f_start = f;
+    auto rb = minimize_1d([&](double v) { return L.neg2l(std::expm1(v), bc, g); }, 0, u_max, 60);
+    if (rb.second < f) { b = std::expm1(rb.first); f = rb.second; }
+    auto rc = minimize_1d([&](double v) { return L.neg2l(b, std::expm1(v), g); }, 0, u_max, 60);
+    if (rc.second < f) { bc = std::expm1(rc.first); f = rc.second; }
+    auto rg = minimize_1d([&](double v) { return L.neg2l(b, bc, v); }, 0, ModelErrorCovariance::kMaxKGamma, 40);
+    if (rg.second < f) { g = rg.first; f = rg.second; }
+    if (f_start - f < 1e-8 * std::max(1.0, std::abs(f))) break;
+  }
+  out.lr_common = std::max(0.0, fb - f);
+  out.p_common = 0.5 * (std::erfc(std::sqrt(0.5 * out.lr_common)) + std::exp(-0.5 * out.lr_common));
+  // Kept only when it earns its two parameters (Akaike: LR > 2 x 2); else
+  // the scalar law, which the out-of-sample checks do not find worse
+  // (docs/calibrate.md, "Growth as K falls").
+  out.common_used = out.lr_common > kCommonLawMinLR;
+  if (out.common_used) {
+    out.beta = b;
+    out.beta_c = bc;
+    out.gamma = g;
   }
   return out;
 }
@@ -385,11 +486,16 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
   return out;
 }
 
-// Each row's misfit divided by the square root of its growth factor 1 + beta a_c^2
-// (fit.hpp, "Model error"): the rows the covariance estimates below sum over.
-std::vector<Vec6> divided_by_growth(const std::vector<Vec6>& e, const std::vector<double>& a, double beta) {
+// Each row's misfit whitened by its growth, S_i^-1 e_i (ModelErrorCovariance;
+// fit.hpp, "Model error"): the rows the covariance estimates below sum over.
+std::vector<Vec6> whitened_by_growth(const std::vector<Vec6>& e, const std::vector<double>& a,
+                                     const std::vector<double>& x, const ModelParameters& mp,
+                                     const ModelErrorCovariance& me, const std::array<bool, 6>& use) {
   std::vector<Vec6> out(e.size());
-  for (std::size_t i = 0; i < e.size(); ++i) out[i] = e[i] / std::sqrt(1.0 + beta * a[i] * a[i]);
+  for (std::size_t i = 0; i < e.size(); ++i)
+    out[i] = ModelErrorCovariance::growth_matrix(1.0 / me.common_factor(a[i], mp.n + mp.m * x[i]),
+                                                 1.0 / me.shape_factor(a[i]), use) *
+             e[i];
   return out;
 }
 
@@ -400,7 +506,7 @@ std::vector<Vec6> divided_by_growth(const std::vector<Vec6>& e, const std::vecto
 //   diag B = K/(K - 1) [mean_k m_k m_k^T - mean_k W / n_k]   (the pooled fit removes the grand mean),
 // and B takes W's correlations: its own off-diagonal, from K - 1 offsets, has
 // rank K - 1 and would leave a new packing's offset in any other direction
-// unseen. R = W + (1 + 1/K) B, from the rows divided by their a_c growth (divided_by_growth).
+// unseen. R = W + (1 + 1/K) B, from the rows whitened by their growth (whitened_by_growth).
 // Returns false (R untouched) with fewer than 2 packings.
 bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, Mat6& R, std::string& note) {
   std::map<std::string, std::vector<std::size_t>> rows;
@@ -447,7 +553,7 @@ bool new_packing_model_error(const FitData& data, const std::vector<Vec6>& e, Ma
 }
 
 // In-sample estimate (fit.hpp, "Model error"): R_jk = sum e_j e_k / sqrt((N - H_j)(N - H_k)),
-// from the rows divided by their a_c growth (divided_by_growth).
+// from the rows whitened by their growth (whitened_by_growth).
 Mat6 residual_model_error(const FitData& data, const std::vector<Vec6>& e, const std::array<double, 6>& lev) {
   Mat6 S = Mat6::Zero();
   const std::size_t N = data.rows();
@@ -643,27 +749,38 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
 
   // Model-error covariance (fit.hpp, "Model error").
   std::string model_error_note;
-  const auto record_growth = [&sum](const AcScale& sc, ModelErrorCovariance& me) {
-    me.ac_beta = sc.beta;
-    sum.model_error_ac_beta_se = sc.se;
-    sum.model_error_ac_lr = sc.lr;
-    sum.model_error_ac_p = sc.p;
+  const auto record_growth = [&sum](const Growth& g, ModelErrorCovariance& me) {
+    me.ac_beta = g.beta;
+    me.ac_beta_common = g.beta_c;
+    me.k_gamma = g.gamma;
+    me.k_ref = g.k_ref;
+    me.k_min = g.k_min;
+    me.k_max = g.k_max;
+    sum.model_error_ac_beta_se = g.se;
+    sum.model_error_ac_lr = g.lr;
+    sum.model_error_ac_p = g.p;
+    sum.model_error_common = g.common;
+    sum.model_error_common_used = g.common_used;
+    sum.model_error_scalar_beta = g.beta_scalar;
+    sum.model_error_common_lr = g.lr_common;
+    sum.model_error_common_p = g.p_common;
   };
   if (o.model_error == ModelErrorMethod::TrainingResiduals) {
     ModelErrorCovariance me;
     me.method = "training-residuals";
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
-    if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
-    me.matrix = residual_model_error(data, divided_by_growth(e, data.a, me.ac_beta), res.leverage);
+    if (o.model_error_ac) record_growth(fit_growth(e, data.a, data.x, mp, data.use, o.model_error_common), me);
+    me.matrix = residual_model_error(data, whitened_by_growth(e, data.a, data.x, mp, me, data.use), res.leverage);
     sum.model_error = me;
   } else if (o.model_error == ModelErrorMethod::NewPacking) {
     ModelErrorCovariance me;
     me.method = "new-packing";
     me.n_rows = static_cast<int>(data.rows());
     const std::vector<Vec6> e = training_residuals(data, mp);
-    if (o.model_error_ac) record_growth(fit_ac_scale(e, data.a, data.use), me);
-    if (!new_packing_model_error(data, divided_by_growth(e, data.a, me.ac_beta), me.matrix, model_error_note))
+    if (o.model_error_ac) record_growth(fit_growth(e, data.a, data.x, mp, data.use, o.model_error_common), me);
+    if (!new_packing_model_error(data, whitened_by_growth(e, data.a, data.x, mp, me, data.use), me.matrix,
+                                 model_error_note))
       throw InputError(trajectories.front().path, 0,
                        "the new-packing model error needs trajectories of at least 2 known packings "
                        "('source' or 'seed' metadata)");
@@ -711,7 +828,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     fo.command_line.clear();
     // Per out-of-fold row: its relative error, a_c and parameter part G Sigma_fold G^T.
     std::vector<Vec6> errs;
-    std::vector<double> acs;
+    std::vector<double> acs, xs;  // a_c and Phi Z_c of each out-of-fold row
     std::vector<Mat6> parts;
     int n_pred = 0;
     for (const std::string& fold : folds) {
@@ -754,6 +871,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
           }
           errs.push_back(e);
           acs.push_back(r.ac);
+          xs.push_back(r.phi_zc());
           parts.push_back(cf.covariance ? Mat6(G * (*cf.covariance) * G.transpose()) : Mat6(Mat6::Zero()));
           ++n_fold;
         }
@@ -771,12 +889,14 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     me.method = what;
     me.n_rows = n_pred;
     // From the raw errors: the parameter part is small beside them and has the same a_c trend.
-    if (o.model_error_ac) record_growth(fit_ac_scale(errs, acs, data.use), me);
+    if (o.model_error_ac) record_growth(fit_growth(errs, acs, xs, mp, data.use, o.model_error_common), me);
     Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
-    const std::vector<Vec6> scaled = divided_by_growth(errs, acs, me.ac_beta);
+    const std::vector<Vec6> scaled = whitened_by_growth(errs, acs, xs, mp, me, data.use);
     for (std::size_t i = 0; i < errs.size(); ++i) {
       S.noalias() += scaled[i] * scaled[i].transpose();
-      Sp.noalias() += parts[i] / me.scale(acs[i]);
+      const Mat6 Si = ModelErrorCovariance::growth_matrix(1.0 / me.common_factor(acs[i], mp.n + mp.m * xs[i]),
+                                                          1.0 / me.shape_factor(acs[i]), data.use);
+      Sp.noalias() += Si * parts[i] * Si;
     }
     const Mat6 raw = S / n_pred, corrected = (S - Sp) / n_pred;
     if (positive_semidefinite(corrected)) {
@@ -900,13 +1020,25 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   if (!model_error_note.empty()) prov["model_error_detail"] = model_error_note;
   if (sum.model_error) {
     nlohmann::json ac;
-    ac["form"] = "covariance of a state (1 + ac_beta a_c^2) R";
+    ac["form"] = sum.model_error_common_used
+                     ? "covariance of a state S R S, S = s_c P + s_d (I - P), P the common mode of the moduli, "
+                       "s_d^2 = 1 + ac_beta a_c^2, s_c^2 = (1 + ac_beta_common a_c^2)(k_ref/K)^(2 k_gamma), "
+                       "K = n + m Phi Z_c"
+                     : "covariance of a state (1 + ac_beta a_c^2) R";
     ac["estimated"] = o.model_error_ac;
     if (o.model_error_ac) {
       ac["ac_beta"] = sum.model_error->ac_beta;
       if (std::isfinite(sum.model_error_ac_beta_se)) ac["ac_beta_se"] = sum.model_error_ac_beta_se;
       ac["likelihood_ratio"] = sum.model_error_ac_lr;
       ac["p_value"] = sum.model_error_ac_p;
+      if (sum.model_error_common) {
+        ac["ac_beta_common"] = sum.model_error->beta_common();
+        ac["k_gamma"] = sum.model_error->k_gamma;
+        ac["k_ref"] = sum.model_error->k_ref;
+        ac["common_likelihood_ratio"] = sum.model_error_common_lr;
+        ac["common_p_value"] = sum.model_error_common_p;
+        ac["common_used"] = sum.model_error_common_used;  // LR > 4 (Akaike)
+      }
     }
     prov["model_error_ac"] = ac;
   }

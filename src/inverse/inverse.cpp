@@ -238,9 +238,11 @@ struct Problem {
   // model error) when R is there.
   bool has_R = false;
   Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Zero();
-  // R grows with the anisotropy of the state: (1 + ac_beta a^2) R6 at a_c = a
-  // (ModelErrorCovariance::ac_beta), evaluated at the current estimate.
-  double ac_beta = 0;
+  // R grows with the state: S R6 S at (a_c, K) = (a, n + m x)
+  // (ModelErrorCovariance::growth, with the calibration's n, m), evaluated at
+  // the current estimate. growth.matrix is R6.
+  ModelErrorCovariance growth;
+  double k_n = 0, k_m = 0;
   Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxK, 6> T;
   std::array<double, kMaxK> sigma0{};
 };
@@ -536,7 +538,7 @@ MatK base_covariance(const Problem& P, const ModelParameters& mp, double x, doub
   Eigen::Matrix<double, 6, 1> f;
   const double h = scale_h(P, x);
   for (int j = 0; j < 6; ++j) f[j] = h * mp.modulus(static_cast<Modulus>(j), x, a);
-  const Eigen::Matrix<double, 6, 6> Ra = (1.0 + P.ac_beta * a * a) * (f.asDiagonal() * P.R6 * f.asDiagonal());
+  const Eigen::Matrix<double, 6, 6> Ra = f.asDiagonal() * P.growth.covariance_at(a, P.k_n + P.k_m * x) * f.asDiagonal();
   MatK B = P.T * Ra * P.T.transpose();
   for (int i = 0; i < P.k; ++i) B(i, i) += P.sigma[i] * P.sigma[i];
   return 0.5 * (B + B.transpose());
@@ -723,7 +725,9 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   P.has_R = use_model_error_;
   if (P.has_R) {
     P.R6 = cal_.model_error->matrix;
-    P.ac_beta = cal_.model_error->ac_beta;
+    P.growth = *cal_.model_error;
+    P.k_n = cal_.params.n;
+    P.k_m = cal_.params.m;
     P.T.setZero(P.k, 6);
     for (int i = 0; i < P.k; ++i) {
       if (P.id[i] == Modulus::K) {
@@ -884,8 +888,9 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
           xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
           f6[j] = scale_h(P, F.x) * cal_.params.modulus(static_cast<Modulus>(j), F.x, P.fit_ac ? F.a : 0.0);
         }
-        const double grow = std::sqrt(cal_.model_error->scale(P.fit_ac ? F.a : 0.0));
-        const Eigen::Matrix<double, 6, 1> d = grow * f6.cwiseProduct(model_error_sqrt_ * xi);
+        const double a_draw = P.fit_ac ? F.a : 0.0;
+        const Eigen::Matrix<double, 6, 6> S = cal_.model_error->growth(a_draw, cal_.params.n + cal_.params.m * F.x);
+        const Eigen::Matrix<double, 6, 1> d = f6.cwiseProduct(S * (model_error_sqrt_ * xi));
         for (int i = 0; i < P.k; ++i) Q.y[i] += P.T.row(i).dot(d);
       }
       // The model error stays in the refit's weights (it is data error, like

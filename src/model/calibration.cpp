@@ -215,24 +215,91 @@ void check_covariance(const Reader& rd, const CovMatrix& M) {
 
 }  // namespace
 
+double ModelErrorCovariance::common_factor(double ac, double k) const {
+  const double f = 1.0 + beta_common() * ac * ac;
+  if (k_gamma == 0) return f;
+  const double kc = std::max(std::clamp(k, k_min, std::max(k_min, k_max)), 1e-12 * k_ref);
+  return f * std::pow(k_ref / kc, 2 * k_gamma);
+}
+
+Eigen::Matrix<double, 6, 6> ModelErrorCovariance::growth_matrix(double s_c2, double s_d2,
+                                                                const std::array<bool, 6>& use) {
+  Eigen::Matrix<double, 6, 1> u = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int j = 0; j < 6; ++j) u[j] = use[static_cast<std::size_t>(j)] ? 1.0 : 0.0;
+  const double k = u.sum();
+  Eigen::Matrix<double, 6, 6> S = Eigen::Matrix<double, 6, 6>::Zero();
+  if (k == 0) return S;
+  const Eigen::Matrix<double, 6, 6> P = u * u.transpose() / k;
+  const Eigen::Matrix<double, 6, 6> I = u.asDiagonal();  // the identity on the used moduli
+  return std::sqrt(s_c2) * P + std::sqrt(s_d2) * (I - P);
+}
+
+Eigen::Matrix<double, 6, 6> ModelErrorCovariance::growth(double ac, double k) const {
+  std::array<bool, 6> use{};
+  for (int j = 0; j < 6; ++j) use[static_cast<std::size_t>(j)] = matrix(j, j) > 0;
+  return growth_matrix(common_factor(ac, k), shape_factor(ac), use);
+}
+
+Eigen::Matrix<double, 6, 6> ModelErrorCovariance::covariance_at(double ac, double k) const {
+  const Eigen::Matrix<double, 6, 6> S = growth(ac, k);
+  const Eigen::Matrix<double, 6, 6> V = S * matrix * S;
+  return 0.5 * (V + V.transpose());
+}
+
 std::string ModelErrorCovariance::growth_text() const {
-  if (!(ac_beta > 0)) return "";
-  char b[96];
-  std::snprintf(b, sizeof b, ", variance x (1 + %.3g a_c^2)", ac_beta);
+  char b[200];
+  if (scalar_growth()) {
+    if (!(ac_beta > 0)) return "";
+    std::snprintf(b, sizeof b, ", variance x (1 + %.3g a_c^2)", ac_beta);
+  } else {
+    std::snprintf(b, sizeof b,
+                  ", shape variance x (1 + %.3g a_c^2), common-mode variance x (1 + %.3g a_c^2)(%.3g/K)^%.3g",
+                  ac_beta, beta_common(), k_ref, 2 * k_gamma);
+  }
   return b;
 }
 
 namespace {
 
-// "model_error": {"order": [C11 ...], "matrix": 6 x 6, "method": ..., "rows": N, "ac_beta": b}.
+// "model_error": {"order": [C11 ...], "matrix": 6 x 6, "method": ..., "rows": N, "ac_beta": b,
+//                 "ac_beta_common": bc, "k_gamma": g, "k_ref": k, "k_min": k0, "k_max": k1}.
 ModelErrorCovariance parse_model_error(const Reader& rd, const json& v) {
-  if (!v.is_object()) rd.fail("model_error", "expected null or an object {order, matrix, method, rows, ac_beta}");
-  rd.only_keys(v, "model_error", {"order", "matrix", "method", "rows", "ac_beta"});
+  if (!v.is_object())
+    rd.fail("model_error",
+            "expected null or an object {order, matrix, method, rows, ac_beta, ac_beta_common, k_gamma, k_ref}");
+  rd.only_keys(v, "model_error",
+               {"order", "matrix", "method", "rows", "ac_beta", "ac_beta_common", "k_gamma", "k_ref", "k_min", "k_max"});
   ModelErrorCovariance me;
   if (v.contains("ac_beta")) {
     me.ac_beta = rd.as_number(v["ac_beta"], "model_error.ac_beta");
     if (!(me.ac_beta >= 0))
       rd.fail("model_error.ac_beta", "must be >= 0 (the variance factor 1 + ac_beta a_c^2 cannot fall below 1)");
+  }
+  if (v.contains("ac_beta_common")) {  // files before 2026-12-15: absent, the scalar law
+    me.ac_beta_common = rd.as_number(v["ac_beta_common"], "model_error.ac_beta_common");
+    if (!(*me.ac_beta_common >= 0))
+      rd.fail("model_error.ac_beta_common",
+              "must be >= 0 (the variance factor 1 + ac_beta_common a_c^2 cannot fall below 1)");
+  }
+  if (v.contains("k_gamma")) {
+    me.k_gamma = rd.as_number(v["k_gamma"], "model_error.k_gamma");
+    if (!(me.k_gamma >= 0 && me.k_gamma <= ModelErrorCovariance::kMaxKGamma))
+      rd.fail("model_error.k_gamma", "must be in [0, 1] (beyond 1 the variance of the moduli grows without bound "
+                                     "as K -> 0)");
+  }
+  if (v.contains("k_ref")) {
+    me.k_ref = rd.as_number(v["k_ref"], "model_error.k_ref");
+    if (!(me.k_ref > 0)) rd.fail("model_error.k_ref", "must be > 0 (a bulk modulus K/E*)");
+  } else if (me.k_gamma > 0) {
+    rd.fail("model_error.k_ref", "missing: k_gamma > 0 needs the K/E* at which the matrix holds");
+  }
+  if (v.contains("k_min")) {
+    me.k_min = rd.as_number(v["k_min"], "model_error.k_min");
+    if (!(me.k_min >= 0)) rd.fail("model_error.k_min", "must be >= 0 (a bulk modulus K/E*)");
+  }
+  if (v.contains("k_max")) {
+    me.k_max = rd.as_number(v["k_max"], "model_error.k_max");
+    if (!(me.k_max >= me.k_min)) rd.fail("model_error.k_max", "must be >= k_min");
   }
   me.method = rd.string(v, "method", "model_error");
   if (me.method != "training-residuals" && me.method != "leave-one-friction-out" &&
@@ -468,6 +535,13 @@ std::string calibration_to_json(const Calibration& c) {
     me["method"] = c.model_error->method;
     me["rows"] = c.model_error->n_rows;
     me["ac_beta"] = c.model_error->ac_beta;
+    if (!c.model_error->scalar_growth()) {  // else the file reads as before 2026-12-15
+      me["ac_beta_common"] = c.model_error->beta_common();
+      me["k_gamma"] = c.model_error->k_gamma;
+      me["k_ref"] = c.model_error->k_ref;
+      me["k_min"] = c.model_error->k_min;
+      if (std::isfinite(c.model_error->k_max)) me["k_max"] = c.model_error->k_max;
+    }
     j["model_error"] = me;
   }
   json f;

@@ -33,7 +33,16 @@ Mat6 known_model_error() {
 // `tilt` scales the a_c dependence per friction: C_j *= 1 + tilt (mu - 0.3) s_j a_c / (r_j + s_j a_c)
 // is a friction-dependent s_ij, the between-friction variation Eq. 29 does not have.
 // `beta`: the scatter of a row grows with its anisotropy, covariance (1 + beta a_c^2) R.
-std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, double tilt = 0, double beta = 0) {
+// `beta_c` (< 0: = beta) and `gamma`: the common mode's own law, covariance S R S
+// with S = ModelErrorCovariance::growth_matrix((1 + beta_c a^2)(k_ref/K)^(2 gamma),
+// 1 + beta a^2), K = n + m Phi Z_c, k_ref = kKRef.
+constexpr double kKRef = 0.4;
+// `independent`: every row's state redrawn, Phi Z_c uniform in [4.2, 7] and a_c
+// in [0, 0.4] independently (its moduli Eq. 29's there), so that K and a_c do
+// not move together as they do along a path.
+std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, double tilt = 0, double beta = 0,
+                                 double beta_c = -1, double gamma = 0, bool independent = false) {
+  if (beta_c < 0) beta_c = beta;
   const ModelParameters p = synthetic::consistent_dodecahedra();
   std::array<double, 6> zero{};
   auto trajs = synthetic::make_campaign(p, synthetic::campaign_paths(n_pre, 0, 0.0), zero, seed);
@@ -42,9 +51,23 @@ std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, d
   for (auto& t : trajs) {
     const double mu = *t.meta_number("mu");
     for (auto& r : t.rows) {
+      if (independent) {
+        r.zc = (4.2 + 2.8 * rng.uniform()) / r.phi;
+        r.ac = 0.4 * rng.uniform();
+        r.C11 = p.modulus(Modulus::C11, r.phi_zc(), r.ac);
+        r.C22 = p.modulus(Modulus::C22, r.phi_zc(), r.ac);
+        r.C12 = p.modulus(Modulus::C12, r.phi_zc(), r.ac);
+        r.C23 = p.modulus(Modulus::C23, r.phi_zc(), r.ac);
+        r.C44 = p.modulus(Modulus::C44, r.phi_zc(), r.ac);
+        r.C55 = p.modulus(Modulus::C55, r.phi_zc(), r.ac);
+      }
       Eigen::Matrix<double, 6, 1> xi;
       for (int j = 0; j < 6; ++j) xi[j] = rng.gauss();
-      const Eigen::Matrix<double, 6, 1> e = std::sqrt(1 + beta * r.ac * r.ac) * (L * xi);
+      const double K = p.n + p.m * r.phi_zc();
+      const Mat6 S = ModelErrorCovariance::growth_matrix(
+          (1 + beta_c * r.ac * r.ac) * std::pow(kKRef / K, 2 * gamma), 1 + beta * r.ac * r.ac,
+          {true, true, true, true, true, true});
+      const Eigen::Matrix<double, 6, 1> e = S * (L * xi);
       double* c[6] = {&r.C11, &r.C22, &r.C12, &r.C23, &r.C44, &r.C55};
       const auto rr = p.r.as_array(), ss = p.s.as_array();
       for (int j = 0; j < 6; ++j) {
@@ -244,4 +267,59 @@ TEST(FitModelError, LeaveOnePackingOutSeesTheOffsetOfANewPacking) {
   std::vector<Trajectory> one(trajs.begin(), trajs.begin() + 4);
   EXPECT_THROW(fit_calibration(one, lopo), InputError);
   EXPECT_THROW(fit_calibration(one, np), InputError);
+}
+
+// The common mode's own law (FitOptions::model_error_common; ModelErrorCovariance):
+// on rows whose common mode grows as (k_ref/K)^(2 gamma) and whose shape grows
+// as 1 + beta a_c^2, the maximum likelihood finds gamma, beta and beta_c = 0 and
+// its likelihood-ratio test rejects the scalar law; on rows of the scalar law
+// it does not reject it, and model_error_common = false keeps the one law.
+// The states are drawn independently (K and a_c uncorrelated): along the
+// synthetic paths, where a_c rises as K falls, the two laws are hard to tell
+// apart (LR 3.8, 7.8 and 19.6 for three seeds). Bands from six seeds (4242, 77,
+// 9001, 1, 2, 3): gamma 0.67-0.90, beta 8.4-13.3, beta_c 0-2.5, LR 60-92; on
+// scalar-law rows LR 0.17-1.9, gamma 0-0.13.
+TEST(FitModelError, CommonModeGrowthWithFallingKIsRecoveredAndNotInventedWithoutIt) {
+  const Mat6 R = known_model_error();
+  FitSummary s;
+  const Calibration c = fit_calibration(campaign(R, 100, 4242, 0, 10, 0, 0.8, true), FitOptions{}, &s);
+  ASSERT_TRUE(c.model_error.has_value());
+  ASSERT_TRUE(s.model_error_common);
+  EXPECT_TRUE(s.model_error_common_used);
+  const ModelErrorCovariance& me = *c.model_error;
+  std::printf("common-mode law: beta %.2f, beta_c %.2f, gamma %.3f, k_ref %.3f (true 10, 0, 0.8); LR against the "
+              "scalar law %.1f, p %.2g\n", me.ac_beta, me.beta_common(), me.k_gamma, me.k_ref,
+              s.model_error_common_lr, s.model_error_common_p);
+  EXPECT_NEAR(me.k_gamma, 0.8, 0.3);  // sd ~0.08 over the six seeds
+  EXPECT_NEAR(me.ac_beta, 10, 7);     // sd ~1.8
+  EXPECT_LT(me.beta_common(), 8.0);   // true 0; at most 2.5 over the six seeds
+  EXPECT_GT(me.k_ref, 0.35);          // the geometric mean of K over the rows
+  EXPECT_LT(me.k_ref, 0.5);
+  // The fitted K range: Phi Z_c in [4.2, 7] gives K = n + m Phi Z_c in [K(4.2), K(7)].
+  const ModelParameters p = synthetic::consistent_dodecahedra();
+  EXPECT_GE(me.k_min, p.n + p.m * 4.2 - 1e-9);
+  EXPECT_LT(me.k_min, p.n + p.m * 4.3);
+  EXPECT_LE(me.k_max, p.n + p.m * 7.0 + 1e-9);
+  EXPECT_GT(me.k_max, p.n + p.m * 6.9);
+  EXPECT_LT(s.model_error_common_p, 1e-6);
+  EXPECT_FALSE(me.scalar_growth());
+
+  FitSummary s0;
+  const Calibration c0 = fit_calibration(campaign(R, 100, 4242, 0, 20, -1, 0, true), FitOptions{}, &s0);
+  std::printf("scalar law: beta %.2f, beta_c %.2f, gamma %.3f; LR %.2f, p %.2g\n", c0.model_error->ac_beta,
+              c0.model_error->beta_common(), c0.model_error->k_gamma, s0.model_error_common_lr,
+              s0.model_error_common_p);
+  EXPECT_GT(s0.model_error_common_p, 1e-3);  // a false alarm at this level has probability 1e-3
+  EXPECT_LT(s0.model_error_common_lr, 4.0);  // at most 1.9 over the six seeds
+  EXPECT_FALSE(s0.model_error_common_used);
+  EXPECT_TRUE(c0.model_error->scalar_growth());  // not kept: the calibration has the scalar law
+  EXPECT_EQ(c0.model_error->ac_beta, s0.model_error_scalar_beta);
+
+  FitOptions one_law;
+  one_law.model_error_common = false;
+  FitSummary s1;
+  const Calibration c1 = fit_calibration(campaign(R, 100, 4242, 0, 10, 0, 0.8, true), one_law, &s1);
+  EXPECT_FALSE(s1.model_error_common);
+  EXPECT_TRUE(c1.model_error->scalar_growth());
+  EXPECT_EQ(c1.model_error->ac_beta, s1.model_error_scalar_beta);
 }

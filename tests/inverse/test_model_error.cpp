@@ -35,27 +35,38 @@ Mat6 correlated_model_error(double scale) {
   return R;
 }
 
+// A calibration's model error: R, from n_rows states, scalar growth beta.
+ModelErrorCovariance model_error(const Mat6& R, int n_rows, double beta = 0) {
+  ModelErrorCovariance me;
+  me.matrix = R;
+  me.method = "training-residuals";
+  me.n_rows = n_rows;
+  me.ac_beta = beta;
+  return me;
+}
+
 struct Coverage {
   int n = 0, zc = 0, ac = 0, failed = 0;
   double chi2 = 0;
   int n_hi = 0, zc_hi = 0;  // the states with a_c >= 0.2
+  int n_klo = 0, zc_klo = 0;  // the states with K = n + m Phi Z_c below k_split
 };
 
 bool covers(const Estimate& e, double truth) { return e.available && e.lower <= truth && truth <= e.upper; }
 
-// States drawn as in the round-trip test; moduli C_j = f_j (1 + (L xi)_j), R = L L^T.
-// beta_true: the draws' covariance is (1 + beta_true a^2) R_true at a_c = a;
-// beta_used: the calibration's ac_beta.
-Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_used, int N, unsigned long seed,
-             int mc_samples = 0, double beta_true = 0, double beta_used = 0) {
+// States (x, a_c, Phi) drawn uniformly; moduli C_j = f_j (1 + e_j) with e the
+// model error of `truth` (its matrix R = L L^T and growth law: e = S L xi, S
+// at the state's a_c and K = n + m x), inverted with the calibration's `used`.
+Coverage run_states(const Calibration& truth_cal, const ModelErrorCovariance& truth, const ModelErrorCovariance& used,
+                    int N, unsigned long seed, int mc_samples = 0, double k_split = 0) {
   Calibration cal = truth_cal;
   cal.published = false;
-  cal.model_error = ModelErrorCovariance{R_used, "training-residuals", 1000, beta_used};
+  cal.model_error = used;
   InverseOptions opt;
   opt.monte_carlo_samples = mc_samples;
   const Inverter inv(cal, opt);
   EXPECT_TRUE(inv.uses_model_error());
-  const Mat6 L = Eigen::LLT<Mat6>(R_true).matrixL();
+  const Mat6 L = Eigen::LLT<Mat6>(truth.matrix).matrixL();
   std::unique_ptr<gsl_rng, void (*)(gsl_rng*)> rng(gsl_rng_alloc(gsl_rng_mt19937), gsl_rng_free);
   gsl_rng_set(rng.get(), seed);
   Coverage c;
@@ -65,7 +76,8 @@ Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_use
     const double phi = gsl_ran_flat(rng.get(), 0.55, 0.65);
     Eigen::Matrix<double, 6, 1> xi;
     for (int j = 0; j < 6; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
-    const Eigen::Matrix<double, 6, 1> e = std::sqrt(1 + beta_true * a * a) * (L * xi);
+    const double K = cal.params.n + cal.params.m * x;
+    const Eigen::Matrix<double, 6, 1> e = truth.growth(a, K) * (L * xi);
     Measurement m;
     m.id = "t" + std::to_string(t);
     m.phi = phi;
@@ -79,15 +91,28 @@ Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_use
       continue;
     }
     ++c.n;
-    c.zc += covers(r.zc, x / phi);
+    const bool zc_in = covers(r.zc, x / phi);
+    c.zc += zc_in;
     c.ac += covers(r.ac, a);
     if (a >= 0.2) {
       ++c.n_hi;
-      c.zc_hi += covers(r.zc, x / phi);
+      c.zc_hi += zc_in;
+    }
+    if (K < k_split) {
+      ++c.n_klo;
+      c.zc_klo += zc_in;
     }
     c.chi2 += r.chi2;
   }
   return c;
+}
+
+// The same with the scalar law: the draws' covariance is (1 + beta_true a^2)
+// R_true at a_c = a; the calibration's is R_used with ac_beta = beta_used.
+Coverage run(const Calibration& truth_cal, const Mat6& R_true, const Mat6& R_used, int N, unsigned long seed,
+             int mc_samples = 0, double beta_true = 0, double beta_used = 0) {
+  return run_states(truth_cal, model_error(R_true, 1000, beta_true), model_error(R_used, 1000, beta_used), N, seed,
+                    mc_samples);
 }
 
 }  // namespace
@@ -175,7 +200,7 @@ TEST(ModelError, GrowthWithAnisotropyCoversAtSmallAndLargeAc) {
 TEST(ModelError, GrowthScalesTheSigmasBySqrtOfItsFactor) {
   Calibration cal = test::dodecahedra_calibration();
   cal.covariance.reset();
-  cal.model_error = ModelErrorCovariance{correlated_model_error(1.0), "training-residuals", 100};
+  cal.model_error = model_error(correlated_model_error(1.0), 100);
   Calibration grown = cal;
   grown.model_error->ac_beta = 30;
   const Inverter flat(cal, InverseOptions{}), grow(grown, InverseOptions{});
@@ -205,7 +230,7 @@ TEST(ModelError, ZeroSigmaWithoutModelErrorIsRefused) {
 // so V is singular without measurement noise on K; with it the row inverts.
 TEST(ModelError, KIsCoveredThroughEq23) {
   Calibration cal = test::dodecahedra_calibration();
-  cal.model_error = ModelErrorCovariance{correlated_model_error(1.0), "training-residuals", 100};
+  cal.model_error = model_error(correlated_model_error(1.0), 100);
   const Inverter inv(cal, InverseOptions{});
   Measurement m = test::exact_measurement(cal.params, 6.0, 0.2, true);
   for (int j = 0; j < 6; ++j) m.sigma[static_cast<std::size_t>(j)] = 0.0;
@@ -215,4 +240,68 @@ TEST(ModelError, KIsCoveredThroughEq23) {
   EXPECT_NEAR(r.phi_zc.value, 6.0, 1e-6);
   EXPECT_NEAR(r.ac.value, 0.2, 1e-6);
   EXPECT_EQ(r.dof, 5);
+}
+
+// The common mode's own growth as K falls (ModelErrorCovariance: s_c^2 =
+// (k_ref/K)^(2 gamma), gamma = 1, a constant absolute misfit; no growth with
+// a_c): with that law the Z_c intervals cover at the nominal rate below and
+// above k_ref; with one R of the same average size (the mean of the factor over
+// the states) they cover too little at small K and too much at large K.
+TEST(ModelError, CommonModeGrowthWithFallingKCoversAtSmallAndLargeK) {
+  const Calibration cal = test::dodecahedra_calibration();
+  ModelErrorCovariance law = model_error(correlated_model_error(0.3), 1000);
+  law.ac_beta_common = 0.0;
+  law.k_gamma = 1.0;
+  law.k_ref = 0.4;  // K = n + m x runs from 0.20 (x = 4) to 0.78 (x = 8)
+  // E[(k_ref/K)^2] for x uniform on [4, 8]: k_ref^2 / (K(4) K(8)).
+  const double K4 = cal.params.n + 4 * cal.params.m, K8 = cal.params.n + 8 * cal.params.m;
+  const double mean_w = law.k_ref * law.k_ref / (K4 * K8);
+  const ModelErrorCovariance flat = model_error(mean_w * law.matrix, 1000);
+  const int N = 2000;
+  const Coverage grow = run_states(cal, law, law, N, 616, 0, law.k_ref);
+  const Coverage one = run_states(cal, law, flat, N, 616, 0, law.k_ref);  // same states and draws
+  ASSERT_EQ(grow.failed, 0);
+  ASSERT_EQ(one.failed, 0);
+  const int n_khi = grow.n - grow.n_klo;
+  const double g_lo = double(grow.zc_klo) / grow.n_klo, g_hi = double(grow.zc - grow.zc_klo) / n_khi;
+  const double f_lo = double(one.zc_klo) / one.n_klo, f_hi = double(one.zc - one.zc_klo) / n_khi;
+  std::printf("Z_c coverage, K < %.2f (%d states) / K >= %.2f (%d): with the law %.3f / %.3f, one R %.3f / %.3f\n",
+              law.k_ref, grow.n_klo, law.k_ref, n_khi, g_lo, g_hi, f_lo, f_hi);
+  // 700-1300 states per part: binomial sd 0.6-0.8 %; +-4 sd of the larger.
+  EXPECT_NEAR(g_lo, 0.95, 0.033);
+  EXPECT_NEAR(g_hi, 0.95, 0.033);
+  EXPECT_LT(f_lo, 0.95 - 4 * 0.0082);
+  EXPECT_GT(f_hi, 0.95 + 4 * 0.0061);
+}
+
+// Monte-Carlo intervals draw the model error with the common mode's own law
+// (S R S at the estimate): at a small-K state with the law of the test above,
+// their Phi Z_c sigma matches the linearized one (400 draws: sd of a sigma
+// estimate 3.5 %; the band 15 % also takes the nonlinearity of a 10 % error),
+// and both exceed the sigma without the law by its factor's square root.
+TEST(ModelError, MonteCarloDrawsTheCommonModeLaw) {
+  Calibration cal = test::dodecahedra_calibration();
+  cal.published = false;
+  cal.covariance.reset();
+  ModelErrorCovariance law = model_error(correlated_model_error(0.3), 1000);
+  law.ac_beta_common = 0.0;
+  law.k_gamma = 1.0;
+  law.k_ref = 0.4;
+  Calibration none = cal;
+  none.model_error = model_error(law.matrix, 1000);
+  cal.model_error = law;
+  Measurement m = test::exact_measurement(cal.params, 4.5, 0.25);  // K = 0.2745
+  for (int j = 0; j < 6; ++j) m.sigma[static_cast<std::size_t>(j)] = 0.0;
+  InverseOptions mc_opt;
+  mc_opt.monte_carlo_samples = 400;
+  const InverseResult lin = Inverter(cal, InverseOptions{}).invert(m);
+  const InverseResult mc = Inverter(cal, mc_opt).invert(m, 7);
+  const InverseResult flat = Inverter(none, InverseOptions{}).invert(m);
+  ASSERT_EQ(lin.status, InverseStatus::kConverged) << lin.message;
+  ASSERT_EQ(mc.status, InverseStatus::kConverged) << mc.message;
+  ASSERT_EQ(flat.status, InverseStatus::kConverged) << flat.message;
+  std::printf("Phi Z_c sigma at K = 0.27: linearized %.4f, Monte Carlo %.4f, without the law %.4f (factor %.3f)\n",
+              lin.phi_zc.sigma, mc.phi_zc.sigma, flat.phi_zc.sigma, 0.4 / 0.2745);
+  EXPECT_NEAR(mc.phi_zc.sigma / lin.phi_zc.sigma, 1.0, 0.15);
+  EXPECT_GT(lin.phi_zc.sigma, 1.2 * flat.phi_zc.sigma);  // the common mode's sd x 0.4/0.2745 = 1.46
 }

@@ -498,7 +498,9 @@ TEST(Calibration, ModelErrorGrowthRoundTripsAndIsChecked) {
   const Calibration b = parse_calibration(calibration_to_json(c), "cal.json");
   ASSERT_TRUE(b.model_error.has_value());
   EXPECT_EQ(b.model_error->ac_beta, me.ac_beta);
-  EXPECT_DOUBLE_EQ(b.model_error->scale(0.5), 1 + me.ac_beta * 0.25);
+  EXPECT_DOUBLE_EQ(b.model_error->shape_factor(0.5), 1 + me.ac_beta * 0.25);
+  EXPECT_DOUBLE_EQ(b.model_error->common_factor(0.5, 0.3), 1 + me.ac_beta * 0.25);  // the scalar law
+  EXPECT_TRUE(b.model_error->scalar_growth());
   EXPECT_NE(b.model_error->growth_text().find("a_c^2"), std::string::npos);
 
   json j = json::parse(calibration_to_json(c));
@@ -510,4 +512,79 @@ TEST(Calibration, ModelErrorGrowthRoundTripsAndIsChecked) {
   expect_input_error(j, "key 'model_error.ac_beta': must be >= 0");
   j["model_error"]["ac_beta"] = "big";
   expect_input_error(j, "model_error.ac_beta");
+}
+
+// The common mode's own law (ModelErrorCovariance: S = s_c P + s_d (I - P)):
+// written and read back exactly; S R S is what the definition says; files
+// without the keys read as the scalar law; bad values are refused.
+TEST(Calibration, ModelErrorCommonModeLawRoundTripsAndIsChecked) {
+  Calibration c = full_calibration();
+  ModelErrorCovariance me;
+  Eigen::Matrix<double, 6, 6> R;
+  for (int j = 0; j < 6; ++j)
+    for (int k = 0; k < 6; ++k) R(j, k) = 1e-3 * (j == k ? 2.0 + j : 0.5);
+  me.matrix = R;
+  me.ac_beta = 8.5;
+  me.ac_beta_common = 1.25;
+  me.k_gamma = 0.8125;
+  me.k_ref = 0.367;
+  me.k_min = 0.1625;
+  me.k_max = 0.775;
+  c.model_error = me;
+  const Calibration b = parse_calibration(calibration_to_json(c), "cal.json");
+  EXPECT_EQ(b.model_error->k_min, 0.1625);
+  EXPECT_EQ(b.model_error->k_max, 0.775);
+  // Not extrapolated beyond the fitted K: clamped to [k_min, k_max].
+  EXPECT_EQ(b.model_error->common_factor(0.2, 1e-9), b.model_error->common_factor(0.2, 0.1625));
+  EXPECT_EQ(b.model_error->common_factor(0.2, 5.0), b.model_error->common_factor(0.2, 0.775));
+  EXPECT_GT(b.model_error->common_factor(0.2, 0.2), b.model_error->common_factor(0.2, 0.3));
+  ASSERT_TRUE(b.model_error.has_value());
+  EXPECT_EQ(b.model_error->beta_common(), 1.25);
+  EXPECT_EQ(b.model_error->k_gamma, 0.8125);
+  EXPECT_EQ(b.model_error->k_ref, 0.367);
+  EXPECT_FALSE(b.model_error->scalar_growth());
+  EXPECT_NE(b.model_error->growth_text().find("common-mode"), std::string::npos);
+
+  // S R S from the definition: the common mode u (unit, equal weights) scaled by
+  // s_c, everything orthogonal to it by s_d.
+  const double a = 0.3, K = 0.2;
+  const double sc2 = (1 + 1.25 * a * a) * std::pow(0.367 / K, 2 * 0.8125), sd2 = 1 + 8.5 * a * a;
+  const Eigen::Matrix<double, 6, 1> u = Eigen::Matrix<double, 6, 1>::Constant(1 / std::sqrt(6.0));
+  const Eigen::Matrix<double, 6, 6> P = u * u.transpose();
+  const Eigen::Matrix<double, 6, 6> I = Eigen::Matrix<double, 6, 6>::Identity();
+  const Eigen::Matrix<double, 6, 6> S = std::sqrt(sc2) * P + std::sqrt(sd2) * (I - P);
+  EXPECT_LT((b.model_error->growth(a, K) - S).norm(), 1e-12 * S.norm());
+  EXPECT_LT((b.model_error->covariance_at(a, K) - S * R * S).norm(), 1e-12 * (S * R * S).norm());
+  // S^-1 is growth_matrix(1/s_c^2, 1/s_d^2): what the fit whitens its rows with.
+  const Eigen::Matrix<double, 6, 6> Sinv =
+      ModelErrorCovariance::growth_matrix(1 / sc2, 1 / sd2, {true, true, true, true, true, true});
+  EXPECT_LT((S * Sinv - I).norm(), 1e-12);
+  // A modulus R does not have (not fitted) is outside the common mode.
+  Eigen::Matrix<double, 6, 6> R5 = R;
+  R5.row(3).setZero();
+  R5.col(3).setZero();
+  ModelErrorCovariance m5 = *b.model_error;
+  m5.matrix = R5;
+  const Eigen::Matrix<double, 6, 6> S5 = m5.growth(a, K);
+  EXPECT_EQ(S5.row(3).norm(), 0.0);
+  Eigen::Matrix<double, 6, 1> u5 = Eigen::Matrix<double, 6, 1>::Constant(1 / std::sqrt(5.0));
+  u5[3] = 0;
+  EXPECT_LT((S5 * u5 - std::sqrt(sc2) * u5).norm(), 1e-12);
+
+  json j = json::parse(calibration_to_json(c));
+  j["model_error"].erase("ac_beta_common");  // a file with the scalar law's beta for the common mode
+  EXPECT_EQ(parse_calibration(j.dump(), "cal.json").model_error->beta_common(), 8.5);
+  j["model_error"]["k_gamma"] = 1.5;
+  expect_input_error(j, "key 'model_error.k_gamma': must be in [0, 1]");
+  j["model_error"]["k_gamma"] = 0.5;
+  j["model_error"]["k_ref"] = 0.0;
+  expect_input_error(j, "key 'model_error.k_ref': must be > 0");
+  j["model_error"].erase("k_ref");
+  expect_input_error(j, "model_error.k_ref");
+  j["model_error"]["k_ref"] = 0.3;
+  j["model_error"]["k_max"] = 0.1;
+  expect_input_error(j, "key 'model_error.k_max': must be >= k_min");
+  j["model_error"]["k_max"] = 0.775;
+  j["model_error"]["ac_beta_common"] = -2.0;
+  expect_input_error(j, "key 'model_error.ac_beta_common': must be >= 0");
 }

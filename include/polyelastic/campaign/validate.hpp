@@ -113,6 +113,10 @@ struct ValidateSummary {
   std::string model_error_method;       ///< its method, when used
   std::array<double, kNumTIModuli> model_error_sd{};  ///< sqrt of its diagonal (relative), at a_c = 0
   double model_error_ac_beta = 0;       ///< its growth with a_c: variance x (1 + beta a_c^2)
+  /// Its growth law in words (ModelErrorCovariance::growth_text; "" = none),
+  /// and the common mode's own law when it has one (0, 0 and ac_beta otherwise).
+  std::string model_error_growth;
+  double model_error_ac_beta_common = 0, model_error_k_gamma = 0, model_error_k_ref = 1;
   double confidence = 0.95;
   /// Per modulus (kModulusNames order, K last): forward errors. K is
   /// predicted as it is measured, by Eq. 23 of the predicted C11..C23.

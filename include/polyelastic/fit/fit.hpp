@@ -80,12 +80,17 @@
 // 53-97 % (Z_c), because R holds the spread between the fitted packings only
 // as far as the pooled fit does not absorb it.
 // The misfit grows with the fabric anisotropy of the state (the fabric beyond
-// a_c that Eq. 29 does not see grows with it): with model_error_ac both
+// a_c that Eq. 29 does not see grows with it): with model_error_ac the
 // estimates take e_i ~ N(0, (1 + beta a_i^2) R), beta >= 0 by maximum of the
 // profile likelihood, R the sums above with each row divided by its factor.
 // Measured on N = 150 dodecahedra (3 packings, 248 pre-peak rows): the RMS
 // relative misfit is 6 % at a_c < 0.15 and 14 % at a_c > 0.3; one R for all
 // states gave intervals of Z_c twice too wide at mu = 0.1 and too narrow at 0.4.
+// Its common mode (the mean over the moduli, which sets Z_c in the inverter)
+// grows as K = n + m Phi Z_c falls, at any a_c (8 packings: RMS 0.028 at
+// K > 0.5, 0.061 at K < 0.27): with model_error_common it has its own law,
+// e_i ~ N(0, S_i R S_i), S_i = s_c P + s_d (I - P) (ModelErrorCovariance),
+// and every estimate sums S_i^-1 e_i instead.
 #include <array>
 #include <cstddef>
 #include <limits>
@@ -189,6 +194,13 @@ struct FitOptions {
   /// (1 + beta a_c^2) R (ModelErrorCovariance::ac_beta), beta >= 0 by maximum
   /// likelihood (see "Model error" above); false = one R for every state.
   bool model_error_ac = true;
+  /// With model_error_ac: let the common mode of the misfit (the part a change
+  /// of Phi Z_c absorbs) have its own law, (1 + beta_c a_c^2)(k_ref/K)^(2 gamma)
+  /// with K = n + m Phi Z_c, beside the shape's 1 + beta a_c^2
+  /// (ModelErrorCovariance; docs/calibrate.md, "Growth as K falls"), kept
+  /// when its likelihood ratio against the scalar law exceeds 4 (Akaike's 2
+  /// per added parameter); false = the scalar law (1 + beta a_c^2) R for both.
+  bool model_error_common = true;
   /// With trajectories from two or more packings (their "source" snapshot, or
   /// else their "seed"), refit once without each packing and report the
   /// jackknife standard error of every parameter (FitSummary::packing_se).
@@ -275,6 +287,18 @@ struct FitSummary {
   double model_error_ac_beta_se = std::numeric_limits<double>::quiet_NaN();
   double model_error_ac_lr = 0;
   double model_error_ac_p = 1;
+  /// The common mode's own law (FitOptions::model_error_common): estimated
+  /// (false when off, or when some row has K <= 0), and its likelihood-ratio
+  /// statistic against the scalar law with the p-value of the 50:50 mixture
+  /// of chi^2_1 and chi^2_2 (gamma on its bound 0). The estimates are
+  /// model_error->ac_beta, ac_beta_common, k_gamma, k_ref.
+  bool model_error_common = false;
+  /// The law is kept only when its LR exceeds 4 (Akaike's 2 per added
+  /// parameter); otherwise the calibration carries the scalar law.
+  bool model_error_common_used = false;
+  double model_error_scalar_beta = 0;  ///< beta of the scalar law, which the LR compares with
+  double model_error_common_lr = 0;
+  double model_error_common_p = 1;
   std::vector<double> lofo_frictions;
   /// Leave-one-packing-out: the folds' packings ("source:<file>" or "seed:<k>").
   std::vector<std::string> lopo_packings;

@@ -2,6 +2,8 @@
 // A calibration: the parameters of Eq. 29 for one particle shape and stiffness
 // ratio, with their covariance and how they were obtained. Stored as JSON
 // (schema "polyelastic.calibration/1", documented in docs/formats.md).
+#include <array>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,16 +49,55 @@ struct ModelErrorCovariance {
   /// (within-packing misfit plus the spread between packings).
   std::string method = "training-residuals";
   int n_rows = 0;  ///< states it was estimated from (0 = unknown)
-  /// The misfit grows with the fabric anisotropy: the covariance of a state
-  /// with anisotropy a_c is (1 + ac_beta a_c^2) matrix (key "ac_beta"; 0 =
-  /// the same for every state, and the value of files without the key). The
-  /// fit estimates ac_beta by maximum likelihood (docs/calibrate.md, "Model
-  /// error"); N = 150 dodecahedra: the relative misfit is 6 % at a_c < 0.15
-  /// and 14 % at a_c > 0.3.
+  /// Growth of the misfit with the state (docs/calibrate.md, "Model error",
+  /// "Growth as K falls"). The covariance of a state with anisotropy a_c and
+  /// K/E* = n + m Phi Z_c (Eq. 27, the calibration's n, m) is S R S, with
+  /// R = `matrix` and
+  ///   S = s_c P + s_d (I - P),  P = u u^T, u = the unit vector of equal
+  ///   weights on the moduli R has (its common mode: a change of Phi Z_c
+  ///   scales every modulus alike),
+  ///   s_d^2 = 1 + ac_beta a_c^2                         (the shape of the misfit),
+  ///   s_c^2 = (1 + ac_beta_common a_c^2) (k_ref / K)^(2 k_gamma)  (its common mode).
+  /// With ac_beta_common = ac_beta and k_gamma = 0, S = sqrt(1 + ac_beta a_c^2) I:
+  /// the scalar law (1 + ac_beta a_c^2) R of files without the new keys.
+  /// All 0: one R for every state. The fit estimates them by maximum
+  /// likelihood; N = 150 dodecahedra: the relative misfit is 6 % at
+  /// a_c < 0.15 and 14 % at a_c > 0.3, and its common mode doubles from
+  /// K = 0.6 to 0.2 at any a_c.
   double ac_beta = 0;
-  /// Variance factor of a state with anisotropy ac.
-  double scale(double ac) const { return 1.0 + ac_beta * ac * ac; }
-  /// ", variance x (1 + <beta> a_c^2)" for output lines; "" when ac_beta = 0.
+  /// Key "ac_beta_common"; nullopt (files without the key, and code that sets
+  /// ac_beta alone) = ac_beta, the scalar law.
+  std::optional<double> ac_beta_common;
+  double beta_common() const { return ac_beta_common.value_or(ac_beta); }
+  /// In [0, 1]: at most a constant absolute misfit, so that the variance of
+  /// the moduli stays bounded as K -> 0 (unjamming) in the inverter.
+  double k_gamma = 0;
+  double k_ref = 1;  ///< K/E* at which `matrix` holds (the fit: geometric mean over its rows); > 0
+  /// The K/E* range of the rows the law was fitted to (keys "k_min", "k_max";
+  /// the fit's smallest and largest K). The factor is evaluated at K clamped
+  /// to it: outside the calibrated states the law is not extrapolated, so
+  /// that near unjamming (K -> 0) the common mode's relative variance stays
+  /// that of the softest fitted state instead of growing without bound, and
+  /// a state stiffer than any fitted one gets no narrower interval.
+  double k_min = 0, k_max = std::numeric_limits<double>::infinity();
+  /// The largest k_gamma (see above).
+  static constexpr double kMaxKGamma = 1.0;
+  /// True when S is a multiple of the identity (ac_beta_common = ac_beta, k_gamma = 0).
+  bool scalar_growth() const { return beta_common() == ac_beta && k_gamma == 0; }
+  /// s_d^2 and s_c^2 of a state (K clamped to [k_min, k_max], and to at least 1e-12 k_ref).
+  double shape_factor(double ac) const { return 1.0 + ac_beta * ac * ac; }
+  double common_factor(double ac, double k) const;
+  /// S of a state, 6 x 6 over C11 C22 C12 C23 C44 C55 (zero rows and columns
+  /// where R has no variance).
+  Eigen::Matrix<double, 6, 6> growth(double ac, double k) const;
+  /// S = sqrt(s_c2) P + sqrt(s_d2) (I - P) with P the common mode of the
+  /// moduli in `use` (zero elsewhere): growth() with an explicit set of moduli,
+  /// for the fit, which whitens its rows before R is known.
+  static Eigen::Matrix<double, 6, 6> growth_matrix(double s_c2, double s_d2, const std::array<bool, 6>& use);
+  /// The covariance S R S of a state.
+  Eigen::Matrix<double, 6, 6> covariance_at(double ac, double k) const;
+  /// ", variance x (1 + <beta> a_c^2)" (and the common mode's law when it
+  /// differs) for output lines; "" when there is no growth.
   std::string growth_text() const;
 };
 
