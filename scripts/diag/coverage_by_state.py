@@ -21,7 +21,11 @@ reads the per-row table of the pre-peak rows. It prints:
    (k_ref/K)^(2 gamma_c) instead of (1 + beta a_c^2): each row's Z_c sigma rescaled by the square
    root of the ratio of the two laws, normalized so that the training rows' mean common-mode
    variance is unchanged. An approximation (the shape part of the misfit, which sets a_c, and the
-   coupling of Z_c to a_c are left as they are), to judge whether such a law is worth building.
+   coupling of Z_c to a_c are left as they are), to judge whether such a law is worth building;
+5. per friction, the z sd of the combination of the misfits that sets Phi Z_c at the true a_c, the
+   generalized-least-squares mean 1^T R^-1 e / 1^T R^-1 1, against the sd the calibration's model
+   error (its matrix R and its growth law, scalar or common-mode) gives it. 1 means the law is right
+   for Phi Z_c; an interval of Z_c that is still too wide or narrow then comes through a_c.
 
 The misfit here is validate's relative prediction error turned into (measured - model) / model.
 Python 3 standard library only.
@@ -198,6 +202,50 @@ def main(argv):
         print("   mu %-5s z sd %.2f -> %.2f, coverage %5.1f %% -> %5.1f %%%s"
               % (mu, st.pstdev([r["zz"] for r in d]), st.pstdev(z), 100 * coverage([r["zz"] for r in d]),
                  100 * coverage(z), "  (held out)" if float(mu) in holdout else ""))
+
+    x_combination(cal, data, holdout)
+
+
+def solve(A, b):
+    k = len(b)
+    X = [A[i][:] + [b[i]] for i in range(k)]
+    for i in range(k):
+        p = max(range(i, k), key=lambda r: abs(X[r][i]))
+        X[i], X[p] = X[p], X[i]
+        for r in range(k):
+            if r != i:
+                f = X[r][i] / X[i][i]
+                for c in range(i, k + 1):
+                    X[r][c] -= f * X[i][c]
+    return [X[i][k] / X[i][i] for i in range(k)]
+
+
+def x_combination(cal, data, holdout):
+    """Part 5: z sd per friction of the GLS combination that sets Phi Z_c."""
+    me = cal.get("model_error")
+    if not me:
+        print("\n5. (the calibration has no model-error covariance)")
+        return
+    n, m = cal["n"], cal["m"]
+    order, M = me["order"], me["matrix"]
+    used = [q for q in MODULI if M[order.index(q)][order.index(q)] > 0]
+    idx = [MODULI.index(q) for q in used]
+    R = [[M[order.index(a)][order.index(b)] for b in used] for a in used]
+    w = solve(R, [1.0] * len(used))
+    den = sum(w)
+    beta = me.get("ac_beta", 0.0)
+    bc = me.get("ac_beta_common", beta)
+    g, kref = me.get("k_gamma", 0.0), me.get("k_ref", 1.0)
+    kmin, kmax = me.get("k_min", 0.0), me.get("k_max", float("inf"))
+    print("\n5. the combination of the misfits that sets Phi Z_c (GLS mean with the calibration's R), z sd under its law")
+    for mu, d in data.items():
+        z = []
+        for r in d:
+            c = sum(wi * r["e"][j] for wi, j in zip(w, idx)) / den
+            kc = max(min(max(r["K"], kmin), max(kmin, kmax)), 1e-12 * kref)
+            sc2 = (1 + bc * r["a"] ** 2) * (kref / kc) ** (2 * g)  # S^-1 1 = 1/s_c: its variance is s_c^2 / den
+            z.append(c / math.sqrt(sc2 / den))
+        print("   mu %-5s z sd %.2f%s" % (mu, st.pstdev(z), "  (held out)" if float(mu) in holdout else ""))
 
 
 if __name__ == "__main__":
