@@ -42,6 +42,9 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from k_vs_ac import solve  # noqa: E402
+
 MODULI = ["C11", "C22", "C12", "C23", "C44", "C55"]
 
 
@@ -204,20 +207,6 @@ def main(argv):
                  100 * coverage(z), "  (held out)" if float(mu) in holdout else ""))
 
     x_combination(cal, data, holdout)
-
-
-def solve(A, b):
-    k = len(b)
-    X = [A[i][:] + [b[i]] for i in range(k)]
-    for i in range(k):
-        p = max(range(i, k), key=lambda r: abs(X[r][i]))
-        X[i], X[p] = X[p], X[i]
-        for r in range(k):
-            if r != i:
-                f = X[r][i] / X[i][i]
-                for c in range(i, k + 1):
-                    X[r][c] -= f * X[i][c]
-    return [X[i][k] / X[i][i] for i in range(k)]
 
 
 def x_combination(cal, data, holdout):

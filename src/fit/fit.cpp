@@ -488,14 +488,18 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
 
 // Each row's misfit whitened by its growth, S_i^-1 e_i (ModelErrorCovariance;
 // fit.hpp, "Model error"): the rows the covariance estimates below sum over.
+// S^-1 of a state with anisotropy a and Phi Z_c x: P / s_c + (I - P) / s_d on the used moduli.
+Mat6 inverse_growth(const ModelErrorCovariance& me, double a, double x, const ModelParameters& mp,
+                    const std::array<bool, 6>& use) {
+  return ModelErrorCovariance::growth_matrix(1.0 / me.common_factor(a, mp.n + mp.m * x), 1.0 / me.shape_factor(a),
+                                             use);
+}
+
 std::vector<Vec6> whitened_by_growth(const std::vector<Vec6>& e, const std::vector<double>& a,
                                      const std::vector<double>& x, const ModelParameters& mp,
                                      const ModelErrorCovariance& me, const std::array<bool, 6>& use) {
   std::vector<Vec6> out(e.size());
-  for (std::size_t i = 0; i < e.size(); ++i)
-    out[i] = ModelErrorCovariance::growth_matrix(1.0 / me.common_factor(a[i], mp.n + mp.m * x[i]),
-                                                 1.0 / me.shape_factor(a[i]), use) *
-             e[i];
+  for (std::size_t i = 0; i < e.size(); ++i) out[i] = inverse_growth(me, a[i], x[i], mp, use) * e[i];
   return out;
 }
 
@@ -891,11 +895,10 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
     // From the raw errors: the parameter part is small beside them and has the same a_c trend.
     if (o.model_error_ac) record_growth(fit_growth(errs, acs, xs, mp, data.use, o.model_error_common), me);
     Mat6 S = Mat6::Zero(), Sp = Mat6::Zero();
-    const std::vector<Vec6> scaled = whitened_by_growth(errs, acs, xs, mp, me, data.use);
     for (std::size_t i = 0; i < errs.size(); ++i) {
-      S.noalias() += scaled[i] * scaled[i].transpose();
-      const Mat6 Si = ModelErrorCovariance::growth_matrix(1.0 / me.common_factor(acs[i], mp.n + mp.m * xs[i]),
-                                                          1.0 / me.shape_factor(acs[i]), data.use);
+      const Mat6 Si = inverse_growth(me, acs[i], xs[i], mp, data.use);
+      const Vec6 wi = Si * errs[i];
+      S.noalias() += wi * wi.transpose();
       Sp.noalias() += Si * parts[i] * Si;
     }
     const Mat6 raw = S / n_pred, corrected = (S - Sp) / n_pred;

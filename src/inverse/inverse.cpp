@@ -237,10 +237,9 @@ struct Problem {
   // of the start, which also allow sigma = 0 (no measurement noise beyond the
   // model error) when R is there.
   bool has_R = false;
-  Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Zero();
-  // R grows with the state: S R6 S at (a_c, K) = (a, n + m x)
-  // (ModelErrorCovariance::growth, with the calibration's n, m), evaluated at
-  // the current estimate. growth.matrix is R6.
+  // R6 = growth.matrix, the calibration's R; it grows with the state: S R6 S
+  // at (a_c, K) = (a, n + m x) (ModelErrorCovariance::growth, with the
+  // calibration's n, m), evaluated at the current estimate.
   ModelErrorCovariance growth;
   double k_n = 0, k_m = 0;
   Eigen::Matrix<double, Eigen::Dynamic, 6, 0, kMaxK, 6> T;
@@ -724,7 +723,6 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   set_model(P, cal_.params);
   P.has_R = use_model_error_;
   if (P.has_R) {
-    P.R6 = cal_.model_error->matrix;
     P.growth = *cal_.model_error;
     P.k_n = cal_.params.n;
     P.k_m = cal_.params.m;
@@ -740,7 +738,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
     }
   }
   for (int i = 0; i < P.k; ++i) {
-    const double rii = P.has_R ? P.T.row(i) * P.R6 * P.T.row(i).transpose() : 0.0;
+    const double rii = P.has_R ? P.T.row(i) * P.growth.matrix * P.T.row(i).transpose() : 0.0;
     P.sigma0[i] = std::sqrt(P.sigma[i] * P.sigma[i] + rii * P.y[i] * P.y[i]);
   }
   if (P.k == 0) {
