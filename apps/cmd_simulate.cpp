@@ -163,6 +163,13 @@ void add_isotropic(CLI::App& sim) {
                   "FIRE: step the volume towards the target pressure once the fixed-cell relaxation has "
                   "brought the unbalanced force ratio below this")
       ->capture_default_str();
+  cmd->add_option("--fire-floor-from", o->fire_floor_from,
+                  "FIRE: from p >= this fraction of the target, a volume step is sized with a modulus of at "
+                  "least half the contacts' affine bulk modulus, so that it cannot overshoot the target by "
+                  "more than the deficit. 0: every step (a quasi-static compaction near the target instead of "
+                  "compressions past it; slower, docs/relaxation.md)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,
                   "OpenMP threads for the pair loop and neighbour build (sphere scenes below 4000 particles run on one: 2 threads were slower there, bench/RESULTS.md; set OMP_WAIT_POLICY=passive on a shared machine)")->capture_default_str();
   o->checkpoint_interval = 500;

@@ -38,6 +38,31 @@ double default_preload_pressure(bool polyhedral, double pressure) {
   return polyhedral && pressure < 1e-3 ? std::min(1e-2, 10 * pressure) : 0.0;
 }
 
+double fire_volume_step(const IsotropicOptions& opt, double p, double target, double secant, double k_aff,
+                        double overlap_scale) {
+  // The modulus: the secant where there is one, K_aff where there is none
+  // (an upper bound of the relaxed modulus: the first steps undershoot), and
+  // in a jammed packing never below fire_min_modulus_fraction K_aff, so that a
+  // secant spoilt by rearrangement cannot overshoot either
+  // (IsotropicOptions::fire_floor_from says where the floor starts, and why).
+  double K = secant;
+  if (!(K > 0)) K = k_aff;
+  else if (p >= opt.fire_floor_from * target) K = std::max(K, opt.fire_min_modulus_fraction * k_aff);
+  // Without contacts (p = 0 once the relaxation has unjammed the packing) the
+  // step is the largest compression allowed.
+  double du = K > 0 && p > 0 ? (p - target) / K : -opt.fire_max_volume_step;
+  du = std::clamp(du, -opt.fire_max_volume_step, opt.fire_max_volume_step);
+  // An expansion is affine: every contact point loses (du/3) |l.n| of overlap
+  // at once. If that is a good part of the mean overlap, many points open
+  // together, the network goes floppy, and the packing rearranges instead of
+  // unloading elastically (measured: dodecahedra decompressed from 1e-3 to
+  // 1e-4 in one step lost 4 % of Z_c). So an expansion takes away at most
+  // fire_max_expansion_overlap of the mean overlap; the next steps follow
+  // after the fixed-cell relaxation.
+  if (du > 0 && overlap_scale > 0) du = std::min(du, opt.fire_max_expansion_overlap * overlap_scale);
+  return du;
+}
+
 IsotropicOptions::Relax parse_relax(const std::string& name) {
   if (name == "fire") return IsotropicOptions::Relax::Fire;
   if (name == "servo") return IsotropicOptions::Relax::Servo;
@@ -205,6 +230,10 @@ void IsotropicOptions::validate() const {
     throw ConfigError("FIRE polish: checks must be >= 0 and the drag >= 0");
   if (!(fire_max_expansion_overlap > 0) || fire_max_expansion_overlap > 1)
     throw ConfigError("FIRE volume control: the overlap fraction an expansion may remove must be in (0, 1]");
+  if (!(fire_min_modulus_fraction > 0) || fire_min_modulus_fraction > 1)
+    throw ConfigError("FIRE volume control: the least modulus of a volume step, as a fraction of the affine one, must be in (0, 1]");
+  if (!(fire_floor_from >= 0) || fire_floor_from > 1)
+    throw ConfigError("FIRE volume control: the pressure (over the target) from which volume steps are floored must be in [0, 1]");
   if (!(fire_rescale_unbalanced > 0) || !(fire_max_volume_step > 0) || fire_max_volume_step > 0.05)
     throw ConfigError("FIRE volume control: rescale tolerance must be positive and the volume step in (0, 0.05]");
   const bool poly = !(shape.empty() || shape == "sphere");
@@ -379,53 +408,26 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   StateRow row;
   bool done = false;
   std::unique_ptr<FireRelaxer> fire;
-  // Fire: volume steps between fixed-cell relaxations. The pressure of the
-  // relaxed states against ln V is followed by the secant through the last
-  // two states, started (and restarted when the secant is not a compression
-  // modulus) with the affine bulk modulus of the contacts,
-  //   K_aff = (1 / 9V) sum_c k_n (l_c . n_c)^2,
-  // an upper bound of the relaxed K, so that the first steps undershoot
-  // rather than overshoot. Without contacts (p = 0 after the relaxation has
-  // unjammed the packing) the step is the largest compression allowed.
+  // Fire: volume steps between fixed-cell relaxations, sized by
+  // fire_volume_step from the secant of p(ln V) through the last two relaxed
+  // states and the affine bulk modulus of the contacts.
   double last_u = NAN, last_p = NAN;
   auto volume_step = [&](Engine& e, double p) {
     const double u = std::log(e.cell().volume());
-    double K = NAN;  // -dp/du, in E*
-    if (std::isfinite(last_p) && u != last_u && p > 0 && last_p > 0) {
-      const double sec = -(p - last_p) / (u - last_u);
-      if (sec > 0) K = sec;
+    double secant = NAN;  // -dp/du, in E*
+    if (std::isfinite(last_p) && u != last_u && p > 0 && last_p > 0) secant = -(p - last_p) / (u - last_u);
+    // The frozen network: affine modulus and overlap scale of fire_volume_step.
+    const ContactNetwork net = e.contact_network();
+    double s2 = 0, sd = 0, sl = 0;
+    for (const ContactPoint& c : net.points) {
+      const double ln = c.branch.dot(c.normal);
+      s2 += c.kn * ln * ln;
+      sd += c.overlap;
+      sl += std::abs(ln);
     }
-    // The frozen network, built at most once per step (affine modulus and expansion bound).
-    std::optional<ContactNetwork> net;
-    auto points = [&]() -> const std::vector<ContactPoint>& {
-      if (!net) net = e.contact_network();
-      return net->points;
-    };
-    if (!(K > 0)) {
-      double s2 = 0;
-      for (const ContactPoint& c : points()) {
-        const double ln = c.branch.dot(c.normal);
-        s2 += c.kn * ln * ln;
-      }
-      K = s2 / (9.0 * e.cell().volume()) / e.estar();
-    }
-    double du = K > 0 && p > 0 ? (p - target) / K : -opt.fire_max_volume_step;
-    du = std::clamp(du, -opt.fire_max_volume_step, opt.fire_max_volume_step);
-    if (du > 0) {
-      // An expansion is affine: every contact point loses (du/3) |l.n| of
-      // overlap at once. If that is a good part of the mean overlap, many
-      // points open together, the network goes floppy, and the packing
-      // rearranges instead of unloading elastically (measured: dodecahedra
-      // decompressed from 1e-3 to 1e-4 in one step lost 4 % of Z_c). So an
-      // expansion takes away at most fire_max_expansion_overlap of the mean
-      // overlap; the next steps follow after the fixed-cell relaxation.
-      double sd = 0, sl = 0;
-      for (const ContactPoint& c : points()) {
-        sd += c.overlap;
-        sl += std::abs(c.branch.dot(c.normal));
-      }
-      if (sl > 0 && sd > 0) du = std::min(du, 3.0 * opt.fire_max_expansion_overlap * sd / sl);
-    }
+    const double k_aff = s2 / (9.0 * e.cell().volume()) / e.estar();
+    const double expansion_scale = sl > 0 && sd > 0 ? 3.0 * sd / sl : 0.0;
+    const double du = fire_volume_step(opt, p, target, secant, k_aff, expansion_scale);
     last_u = u;
     last_p = p;
     e.mix_velocities(0, 0, 0, 0);

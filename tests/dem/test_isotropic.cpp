@@ -369,3 +369,45 @@ TEST(Isotropic, DefaultPreloadApproachesPolyhedraFromAbove) {
     EXPECT_NO_THROW(o.validate()) << p;
   }
 }
+
+// The FIRE hold's volume step (fire_volume_step; docs/relaxation.md, "Holding
+// the pressure"). The case it was changed for: a relaxed, jammed packing whose
+// pressure fell by rearrangement since the last step, so that the secant
+// -dp/d ln V is tiny (measured: N = 200 dodecahedra, p 0.63 of the target, a
+// step of the full 3e-3 that took p to 15 times the target).
+TEST(Isotropic, FireVolumeStepIsBoundedByTheAffineModulusOnceJammed) {
+  using polyelastic::dem::fire_volume_step;
+  IsotropicOptions o;
+  const double target = 1e-4, k_aff = 0.8, scale = 1e-4;  // overlap scale: du that removes the mean overlap
+  // A good secant (0.6 of K_aff) is used as it is: du = (p - p*) / K.
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.8e-4, target, 0.48, k_aff, scale), (0.8e-4 - target) / 0.48);
+  // A spoilt one (1 % of K_aff) at p >= p*/2: K is raised to fire_min_modulus_fraction K_aff, so an
+  // affine (upper-bound) response overshoots the target by at most (1/0.5 - 1) times the deficit.
+  const double p = 0.63e-4;
+  const double du = fire_volume_step(o, p, target, 0.008, k_aff, scale);
+  EXPECT_DOUBLE_EQ(du, (p - target) / (o.fire_min_modulus_fraction * k_aff));
+  EXPECT_LE(p - k_aff * du, target + (1 / o.fire_min_modulus_fraction - 1) * (target - p) + 1e-18);
+  EXPECT_GT(du, -o.fire_max_volume_step / 10);  // before: the whole clamp
+  // Below half the target the step is taken before the relaxation ends and is not floored: an
+  // unjammed packing is compressed by the largest step (spheres: jammed fast, unchanged).
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.3e-4, target, 0.008, k_aff, scale), -o.fire_max_volume_step);
+  // fire_floor_from = 0 floors it there too (quasi-static compaction near the target).
+  IsotropicOptions qs;
+  qs.fire_floor_from = 0;
+  EXPECT_DOUBLE_EQ(fire_volume_step(qs, 0.3e-4, target, 0.008, k_aff, scale),
+                   (0.3e-4 - target) / (qs.fire_min_modulus_fraction * k_aff));
+  // No secant: K_aff; no contacts: the largest compression.
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.8e-4, target, NAN, k_aff, scale), (0.8e-4 - target) / k_aff);
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.0, target, NAN, 0.0, 0.0), -o.fire_max_volume_step);
+  // An expansion removes at most fire_max_expansion_overlap of the mean overlap (the floor on K
+  // applies to it as well: p above the target is a jammed packing).
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 1e-3, target, 0.01, k_aff, scale), o.fire_max_expansion_overlap * scale);
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 1.2e-4, target, 0.6, k_aff, 1.0), (1.2e-4 - target) / 0.6);
+  // The option is checked.
+  o.fire_min_modulus_fraction = 0;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.fire_min_modulus_fraction = 1.5;
+  EXPECT_THROW(o.validate(), ConfigError);
+  qs.fire_floor_from = -0.1;
+  EXPECT_THROW(qs.validate(), ConfigError);
+}

@@ -138,6 +138,31 @@ struct IsotropicOptions {
   /// most this fraction of the mean contact overlap affinely, so that the
   /// packing unloads elastically instead of opening its contacts at once.
   double fire_max_expansion_overlap = 0.2;
+  /// Fire: in a jammed packing (p at least half the target) the modulus that
+  /// sizes a volume step, du = (p - p*) / K, is at least this fraction of the
+  /// affine bulk modulus K_aff of the contacts. K is
+  /// the secant of p(ln V) through the last two relaxed states; when the
+  /// pressure between them fell by rearrangement rather than by the volume
+  /// change, that secant is far too small and the step far too large
+  /// (measured, N = 200 dodecahedra compressed to 1e-4 without preload: one
+  /// step of the full fire_max_volume_step took p from 0.63 to 15 times the
+  /// target). The relaxed bulk
+  /// modulus of a packing is close to the affine one (bulk, unlike shear,
+  /// stays finite at jamming), so this bounds an overshoot past the target by
+  /// (1/fraction - 1) times the deficit, and a true K below it only slows the
+  /// approach (geometrically, by 1 - K / (fraction K_aff) per step).
+  double fire_min_modulus_fraction = 0.5;
+  /// Fire: the floor above applies from p >= fire_floor_from * target. Below
+  /// half the target (the default) a volume step is taken before the
+  /// relaxation has ended and is not floored, so that an unjammed packing is
+  /// compressed by the largest step, which jams spheres fast (with the floor
+  /// everywhere, 0, N = 1000 spheres took 1.6-3.3 times the steps). 0 floors
+  /// every step: the packing is then compacted quasi-statically near the
+  /// target instead of by overshoots (N = 200 dodecahedra, straight to 1e-4:
+  /// static at Phi 0.6827, Z_c 11.70, in 614 500 steps, where the preload and
+  /// decompression of the default gives Phi 0.6709, Z_c 11.62 in 215 000;
+  /// docs/relaxation.md).
+  double fire_floor_from = 0.5;
   /// Start from this scene instead of a random gas (simulate isotropic
   /// --from): the compaction phases are skipped and the run begins with the
   /// hold at the preload (if any) or the target, from the scene's state,
@@ -206,6 +231,18 @@ IsotropicOptions::Relax parse_relax(const std::string& name);
 /// (docs/relaxation.md, "Polyhedra"); spheres and p >= 1e-3: none (0).
 /// `calibrate` and `simulate isotropic --preload auto` both use it.
 double default_preload_pressure(bool polyhedral, double pressure);
+
+/// The FIRE hold's volume step du = d ln V > 0 expands (docs/relaxation.md,
+/// "Holding the pressure"): du = (p - target) / K, clamped to
+/// +-fire_max_volume_step. K is `secant` (-dp/d ln V through the last two
+/// relaxed states; NaN or <= 0 when there is none) or, without one, the affine
+/// bulk modulus of the contacts k_aff = (1 / 9V) sum_c k_n (l_c . n_c)^2 / E*;
+/// for p >= fire_floor_from * target it is at least fire_min_modulus_fraction k_aff. An
+/// expansion is at most fire_max_expansion_overlap * overlap_scale, where
+/// overlap_scale = 3 (mean overlap) / (mean |l_c . n_c|) is the du that would
+/// remove the mean overlap affinely (0: no bound). p and target over E*.
+double fire_volume_step(const IsotropicOptions& opt, double p, double target, double secant, double k_aff,
+                        double overlap_scale);
 
 struct IsotropicSummary {
   RunStatus status = RunStatus::NotConverged;
