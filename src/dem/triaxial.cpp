@@ -418,6 +418,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     row.n_particles = m.n_particles;
     row.n_rattlers = m.n_rattlers;
     row.ac = m.ac;
+    row.af = m.af;
     row.C11 = ti.C11; row.C22 = ti.C22; row.C12 = ti.C12;
     row.C23 = ti.C23; row.C44 = ti.C44; row.C55 = ti.C55;
     row.K = ti.K();

@@ -137,8 +137,8 @@ Microstructure analyze(const ContactNetwork& net, const MicroOptions& opt) {
 
   // Z, Z_c (Eq. 12), fabric with weights 1/2/3 (DESIGN.md), <l^2>.
   int pairs_nr = 0, constraints = 0, constraints_nr = 0;
-  double wsum = 0, l2 = 0;
-  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  double wsum = 0, l2 = 0, fsum = 0;
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero(), Ff = Eigen::Matrix3d::Zero();
   std::map<std::pair<int, int>, Eigen::Vector3d> branch_of;
   for (const auto& c : net.points)
     branch_of.emplace(std::make_pair(std::min(c.i, c.j), std::max(c.i, c.j)),
@@ -157,6 +157,8 @@ Microstructure analyze(const ContactNetwork& net, const MicroOptions& opt) {
     }
     F += w * p.normal * p.normal.transpose();
     wsum += w;
+    Ff += p.normal_force * p.normal * p.normal.transpose();
+    fsum += p.normal_force;
     l2 += branch_of.at({p.i, p.j}).squaredNorm();
   }
   const int np_nr = np - ms.n_rattlers;
@@ -174,6 +176,10 @@ Microstructure analyze(const ContactNetwork& net, const MicroOptions& opt) {
     // mean lateral value; this equals the eigenvalue form under TI symmetry.
     const double f1 = ms.fabric(2, 2), f2 = 0.5 * (ms.fabric(0, 0) + ms.fabric(1, 1));
     ms.ac = 2.5 * (f1 - f2);
+  }
+  if (fsum > 0) {
+    ms.force_fabric = Ff / fsum;
+    ms.af = 2.5 * (ms.force_fabric(2, 2) - 0.5 * (ms.force_fabric(0, 0) + ms.force_fabric(1, 1)));
   }
   return ms;
 }

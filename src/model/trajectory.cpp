@@ -53,7 +53,10 @@ const Column kColumns[] = {
     {"method", Kind::Text},
     // Since 2026-12-14: Eq. 12 over all particles (TrajectoryRow::zc_all).
     late("zc_all", &R::zc_all),
+    // Since 2026-12-15: anisotropy of the normal-force-weighted fabric (TrajectoryRow::af).
+    late("af", &R::af),
 };
+constexpr int kLateColumns = 2;
 
 
 // The shortest of %.15g, %.16g, %.17g that reads back to the same double:
@@ -100,11 +103,13 @@ void check_row(const TrajectoryRow& row) {
   check_text(row.method, "method", false);
 }
 
-// with_late = false: the header of files written before the Late columns.
-std::string header_text(bool with_late = true) {
+// The header with the first n_late of the Late columns (files written before
+// the others existed); the default: all of them.
+std::string header_text(int n_late = kLateColumns) {
   std::string h;
+  int late_seen = 0;
   for (const Column& c : kColumns)
-    if (with_late || c.kind != Kind::Late) h += (h.empty() ? "" : ",") + std::string(c.name);
+    if (c.kind != Kind::Late || late_seen++ < n_late) h += (h.empty() ? "" : ",") + std::string(c.name);
   return h + "\n";
 }
 
@@ -124,10 +129,11 @@ std::string metadata_text(std::map<std::string, std::string> metadata) {
   return s;
 }
 
-std::string row_text(const TrajectoryRow& r, bool with_late = true) {
+std::string row_text(const TrajectoryRow& r, int n_late = kLateColumns) {
   std::string s;
+  int late_seen = 0;
   for (const Column& c : kColumns) {
-    if (!with_late && c.kind == Kind::Late) continue;
+    if (c.kind == Kind::Late && late_seen++ >= n_late) continue;
     if (!s.empty()) s += ',';
     switch (c.kind) {
       case Kind::Real:
@@ -261,7 +267,8 @@ void append_trajectory_row(const std::string& path,
                            const std::map<std::string, std::string>& metadata,
                            const TrajectoryRow& row) {
   check_row(row);
-  bool fresh = true, with_late = true;
+  bool fresh = true;
+  int n_late = kLateColumns;
   {
     std::ifstream in(path, std::ios::binary);
     if (in) {
@@ -275,11 +282,13 @@ void append_trajectory_row(const std::string& path,
         const auto b = raw.find_first_not_of(" \t");
         if (b == std::string::npos || raw[b] == '#') continue;
         fresh = false;
-        // A file begun before the Late columns existed keeps its header: its
+        // A file begun before some Late columns existed keeps its header: its
         // rows go on without them, so a campaign resumed by a newer version
         // stays one readable table.
-        with_late = raw + "\n" == header_text(true);
-        if (!with_late && raw + "\n" != header_text(false))
+        n_late = -1;
+        for (int k = kLateColumns; k >= 0 && n_late < 0; --k)
+          if (raw + "\n" == header_text(k)) n_late = k;
+        if (n_late < 0)
           throw InputError(path, n, "existing file's header is not the trajectory header; not appending");
         break;
       }
@@ -291,7 +300,7 @@ void append_trajectory_row(const std::string& path,
   const std::string head = fresh ? metadata_text(metadata) + header_text() : std::string();
   std::ofstream out(path, std::ios::binary | std::ios::app);
   if (!out) throw InputError(path, 0, "cannot open trajectory file for appending");
-  out << head << row_text(row, with_late);
+  out << head << row_text(row, n_late);
   out.flush();
   if (!out) throw InputError(path, 0, "write failed while appending a trajectory row");
 }

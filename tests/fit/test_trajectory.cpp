@@ -38,16 +38,19 @@ Trajectory sample(int n_pre = 5, int n_post = 3) {
   // rattlers; row 3 leaves it unknown (NaN, an empty cell).
   for (auto& r : t.rows) r.zc_all = r.zc * 0.97;
   t.rows[3].zc_all = std::numeric_limits<double>::quiet_NaN();
+  // The force-weighted fabric's anisotropy: above a_c in a sheared packing; row 4 unknown.
+  for (auto& r : t.rows) r.af = 1.4 * r.ac + 0.01;
+  t.rows[4].af = std::numeric_limits<double>::quiet_NaN();
   return t;
 }
 
 void expect_same_row(const TrajectoryRow& a, const TrajectoryRow& b) {
   const double da[] = {a.eps_q, a.eps_z, a.q_over_p, a.p_over_estar, a.phi, a.z, a.zc, a.ac, a.C11,
                        a.C22, a.C12, a.C23, a.C44, a.C55, a.K, a.sym_residual, a.xi, a.inertial_number,
-                       a.zc_all};
+                       a.zc_all, a.af};
   const double db[] = {b.eps_q, b.eps_z, b.q_over_p, b.p_over_estar, b.phi, b.z, b.zc, b.ac, b.C11,
                        b.C22, b.C12, b.C23, b.C44, b.C55, b.K, b.sym_residual, b.xi, b.inertial_number,
-                       b.zc_all};
+                       b.zc_all, b.af};
   for (std::size_t k = 0; k < std::size(da); ++k) {
     if (std::isnan(da[k])) {
       EXPECT_TRUE(std::isnan(db[k])) << "field " << k;
@@ -183,30 +186,35 @@ TEST(Trajectory, AppendRefusesAForeignFileAndBadRows) {
   EXPECT_FALSE(std::filesystem::exists(fresh));
 }
 
-// The text of a file written before the zc_all column existed: the same
-// file without its last column.
-std::string without_zc_all(const std::string& text) {
+// The text of a file written before its last k columns existed (k = 1: af,
+// k = 2: zc_all and af): the same file without them.
+std::string without_last(const std::string& text, int k) {
   std::istringstream in(text);
   std::string l, out;
   while (std::getline(in, l)) {
-    if (l[0] != '#') l = l.substr(0, l.rfind(','));
+    if (l[0] != '#')
+      for (int c = 0; c < k; ++c) l = l.substr(0, l.rfind(','));
     out += l + "\n";
   }
   return out;
 }
 
-TEST(Trajectory, FileWithoutZcAllReadsItAsUnknown) {
+TEST(Trajectory, FileWithoutTheLateColumnsReadsThemAsUnknown) {
   const Trajectory t = sample();
   const std::string text = trajectory_to_csv(t);
-  ASSERT_NE(text.find(",method,zc_all\n"), std::string::npos);
-  const std::string old = without_zc_all(text);
-  ASSERT_EQ(old.find("zc_all"), std::string::npos);
-  const Trajectory u = parse_trajectory(old, "old.csv");
-  ASSERT_EQ(u.rows.size(), t.rows.size());
-  for (std::size_t i = 0; i < t.rows.size(); ++i) {
-    TrajectoryRow expected = t.rows[i];
-    expected.zc_all = std::numeric_limits<double>::quiet_NaN();
-    expect_same_row(expected, u.rows[i]);
+  ASSERT_NE(text.find(",method,zc_all,af\n"), std::string::npos);
+  for (int k : {1, 2}) {
+    const std::string old = without_last(text, k);
+    ASSERT_EQ(old.find(",af"), std::string::npos);
+    ASSERT_EQ(old.find("zc_all") == std::string::npos, k == 2);
+    const Trajectory u = parse_trajectory(old, "old.csv");
+    ASSERT_EQ(u.rows.size(), t.rows.size());
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+      TrajectoryRow expected = t.rows[i];
+      expected.af = std::numeric_limits<double>::quiet_NaN();
+      if (k == 2) expected.zc_all = std::numeric_limits<double>::quiet_NaN();
+      expect_same_row(expected, u.rows[i]);
+    }
   }
   // A negative zc_all is refused like a negative zc.
   expect_error(with_cell("zc_all", "-1", 2), data_line(text, 2), "must be non-negative");
@@ -214,25 +222,29 @@ TEST(Trajectory, FileWithoutZcAllReadsItAsUnknown) {
 
 // A campaign begun by an older version resumes with a newer one: its rows go
 // on in the file's own header, so the file stays one table.
-TEST(Trajectory, AppendToAFileWithoutZcAllKeepsItsHeader) {
+TEST(Trajectory, AppendToAFileWithoutTheLateColumnsKeepsItsHeader) {
   const Trajectory t = sample();
-  const std::string path = temp_path("old-header.csv");
-  Trajectory first = t;
-  first.rows.resize(2);
-  {
-    std::ofstream f(path, std::ios::binary);
-    f << without_zc_all(trajectory_to_csv(first));
+  for (int k : {1, 2}) {
+    const std::string path = temp_path("old-header-" + std::to_string(k) + ".csv");
+    Trajectory first = t;
+    first.rows.resize(2);
+    {
+      std::ofstream f(path, std::ios::binary);
+      f << without_last(trajectory_to_csv(first), k);
+    }
+    append_trajectory_row(path, t.metadata, t.rows[2]);
+    std::ifstream f(path);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    EXPECT_EQ(ss.str().find(",af"), std::string::npos);
+    EXPECT_EQ(ss.str().find("zc_all") == std::string::npos, k == 2);
+    const Trajectory u = read_trajectory(path);
+    ASSERT_EQ(u.rows.size(), 3u);
+    TrajectoryRow expected = t.rows[2];
+    expected.af = std::numeric_limits<double>::quiet_NaN();
+    if (k == 2) expected.zc_all = std::numeric_limits<double>::quiet_NaN();
+    expect_same_row(expected, u.rows[2]);
   }
-  append_trajectory_row(path, t.metadata, t.rows[2]);
-  std::ifstream f(path);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  EXPECT_EQ(ss.str().find("zc_all"), std::string::npos);
-  const Trajectory u = read_trajectory(path);
-  ASSERT_EQ(u.rows.size(), 3u);
-  TrajectoryRow expected = t.rows[2];
-  expected.zc_all = std::numeric_limits<double>::quiet_NaN();
-  expect_same_row(expected, u.rows[2]);
 }
 
 TEST(Trajectory, MissingColumnNamesFileAndHeaderLine) {

@@ -82,6 +82,22 @@ TEST(Micro, AnisotropyFollowsEq8) {
   const auto ms = analyze(net, opt);
   EXPECT_NEAR(ms.ac, 0.625, 1e-14);
   EXPECT_DOUBLE_EQ(ms.z, 4.0);
+  // Equal forces: the force-weighted fabric is the fabric.
+  EXPECT_NEAR(ms.af, 0.625, 1e-14);
+}
+
+TEST(Micro, ForceWeightedFabricCarriesTheForceAnisotropy) {
+  // Isotropic contacts (a_c = 0) with twice the normal force along z: chi_zz =
+  // 2 / (1 + 1 + 2) = 1/2, chi_xx = chi_yy = 1/4, so a_f = 5/2 (1/2 - 1/4) = 5/8,
+  // which here is all a_n (the stress-force-fabric a_c + a_n).
+  auto net = cubic_lattice(3);
+  for (auto& c : net.points)
+    if (std::abs(c.branch.z()) > 1e-12) c.force *= 2.0;
+  const auto ms = analyze(net);
+  EXPECT_NEAR(ms.ac, 0.0, 1e-14);
+  EXPECT_NEAR(ms.af, 0.625, 1e-14);
+  EXPECT_NEAR(ms.force_fabric.trace(), 1.0, 1e-14);
+  EXPECT_NEAR(ms.force_fabric(0, 1), 0.0, 1e-14);
 }
 
 TEST(Micro, RattlersAreRemovedIteratively) {

@@ -52,6 +52,15 @@ struct Microstructure {
   Eigen::Matrix3d fabric = Eigen::Matrix3d::Zero();  ///< F_ij, weights 1/2/3 (DESIGN.md)
   Eigen::Vector3d fabric_eigenvalues = Eigen::Vector3d::Zero();  ///< ascending
   double ac = 0;                  ///< Eq. 8 with F_1 = F_zz, F_2 = (F_xx + F_yy)/2
+  /// Normal-force-weighted fabric chi = sum f_n n n / sum f_n over the
+  /// force-bearing pairs (pair normal, pair normal force), and its anisotropy
+  /// by the formula of Eq. 8: a_c + a_n to first order, a_n the anisotropy of
+  /// the mean normal force by orientation (stress-force-fabric relation,
+  /// q/p ~ (2/5)(a_c + a_n + ...)). Not in the paper's model: recorded to find
+  /// what carries the friction dependence of the moduli's anisotropy that
+  /// a_c alone does not (docs/calibrate.md, "The friction bias of a_c").
+  Eigen::Matrix3d force_fabric = Eigen::Matrix3d::Zero();
+  double af = 0;
   double mean_l2 = 0;             ///< <l^2> over force-bearing pairs (Eq. 26)
   std::vector<char> rattler;      ///< per particle
   std::vector<ContactPair> pairs; ///< force-bearing pairs

@@ -50,6 +50,11 @@ struct TrajectoryRow {
   /// particles Z_c counts"). NaN when not known: files written before this
   /// column existed, or producers that do not count it.
   double zc_all = std::numeric_limits<double>::quiet_NaN();
+  /// Anisotropy of the normal-force-weighted fabric (Microstructure::af), Eq. 8
+  /// applied to sum f_n n n / sum f_n over force-bearing pairs: a_c + a_n to
+  /// first order (a_n the normal-force anisotropy). NaN when not known (files
+  /// written before this column existed).
+  double af = std::numeric_limits<double>::quiet_NaN();
 
   double phi_zc() const { return phi * zc; }
   /// The six TI moduli C11 C22 C12 C23 C44 C55 in the order of kModulusNames.
@@ -81,9 +86,9 @@ struct Trajectory {
 /// from the header, a non-numeric or non-finite number (NaN, inf), a count
 /// column (n_*) that is not a non-negative integer, n_particles = 0, phi
 /// outside (0, 1), a 'format' tag other than polyelastic.trajectory/1.
-/// Columns xi and inertial_number may be empty (stored as NaN); zc_all may be
-/// empty or absent (files written before it existed; NaN); extra columns are
-/// ignored.
+/// Columns xi and inertial_number may be empty (stored as NaN); zc_all and af
+/// may be empty or absent (files written before they existed; NaN); extra
+/// columns are ignored.
 Trajectory read_trajectory(const std::string& path);
 /// Same from text in memory (path used for messages only).
 Trajectory parse_trajectory(const std::string& text, const std::string& path);
