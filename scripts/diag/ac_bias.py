@@ -43,19 +43,17 @@ true, dz = Z_c estimate - true, and z = error / sigma. It prints, per campaign:
 Python 3 standard library only.
 """
 import csv
-import glob
 import itertools
 import json
 import math
 import os
-import re
 import statistics as st
 import subprocess
 import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from coverage_by_state import MODULI, find_binary  # noqa: E402
+from coverage_by_state import MODULI, find_binary, trajectories_by_friction  # noqa: E402
 from k_vs_ac import ols, solve  # noqa: E402
 
 CANDIDATES = ["q_over_p", "mob", "eps_q", "leps", "f_s", "f_d", "f_t", "f_r", "lxi", "phi", "zc", "phizc", "zc_z",
@@ -68,12 +66,7 @@ Z95 = 1.959964
 
 def load(binary, campaign, tmp):
     cal = json.load(open(os.path.join(campaign, "calibration.json")))
-    by_mu = {}
-    for f in sorted(glob.glob(os.path.join(campaign, "trajectory-mu*-seed*.csv"))):
-        mu = re.search(r"trajectory-mu([0-9.]+)-seed", os.path.basename(f)).group(1)
-        by_mu.setdefault(mu, []).append(f)
-    if not by_mu:
-        sys.exit("ac_bias.py: %s has no trajectory-mu*-seed*.csv" % campaign)
+    by_mu = trajectories_by_friction(campaign, "ac_bias.py")
     zall = cal.get("zc_count") == "all"
     rows = []
     for mu, files in sorted(by_mu.items(), key=lambda kv: float(kv[0])):

@@ -62,14 +62,20 @@ def find_binary(given):
     sys.exit("coverage_by_state.py: no polyelastic binary (build it, or pass --polyelastic BIN)")
 
 
-def load_rows(binary, campaign, tmp):
-    cal_path = os.path.join(campaign, "calibration.json")
+def trajectories_by_friction(campaign, script):
+    """{mu (text): [trajectory-mu<mu>-seed<k>.csv paths]} of a campaign folder, or exit naming it."""
     by_mu = {}
     for f in sorted(glob.glob(os.path.join(campaign, "trajectory-mu*-seed*.csv"))):
         mu = re.search(r"trajectory-mu([0-9.]+)-seed", os.path.basename(f)).group(1)
         by_mu.setdefault(mu, []).append(f)
     if not by_mu:
-        sys.exit("coverage_by_state.py: %s has no trajectory-mu*-seed*.csv" % campaign)
+        sys.exit("%s: %s has no trajectory-mu*-seed*.csv" % (script, campaign))
+    return by_mu
+
+
+def load_rows(binary, campaign, tmp):
+    cal_path = os.path.join(campaign, "calibration.json")
+    by_mu = trajectories_by_friction(campaign, "coverage_by_state.py")
     rows = {}
     for mu, files in sorted(by_mu.items(), key=lambda kv: float(kv[0])):
         out = os.path.join(tmp, "val-mu%s.csv" % mu)
