@@ -21,7 +21,8 @@ true, dz = Z_c estimate - true, and z = error / sigma. It prints, per campaign:
    per-friction mean of the residual (the bias left after x). R^2 of the dummies alone heads each
    block. Candidates: q/p, q/p/mu (mobilized friction; contains mu), eps_q, log10 eps_q, the
    fractions n_simple/n_double/n_triple over contacts, rattler fraction, ln xi, Phi, Z_c, Phi Z_c,
-   Z_c/Z, a_c, Z, mu;
+   Z_c/Z, a_c, Z, mu, and, in trajectories that have the column af (written since 2026-12-15),
+   a_f (anisotropy of the normal-force-weighted fabric, ~ a_c + a_n) and a_n = a_f - a_c;
 3. for da (and z(a_c)), the forms that Eq. 29 suggests if the moduli see an effective anisotropy
    a_c g(x) instead of a_c: da = c0 + c1 a_c + c2 a_c x (+ c3 x), the same statistics, and the best
    pairs of candidates (lowest F of friction given the pair);
@@ -60,7 +61,17 @@ CANDIDATES = ["q_over_p", "mob", "eps_q", "leps", "f_s", "f_d", "f_t", "f_r", "l
               "ac", "z", "mu"]
 LABEL = {"q_over_p": "q/p", "mob": "q/p/mu", "eps_q": "eps_q", "leps": "log10 eps_q", "f_s": "N_s/N_c",
          "f_d": "N_d/N_c", "f_t": "N_t/N_c", "f_r": "N_r/N_p", "lxi": "ln xi", "phi": "Phi", "zc": "Z_c",
-         "phizc": "Phi Z_c", "zc_z": "Z_c/Z", "ac": "a_c", "z": "Z", "mu": "mu"}
+         "phizc": "Phi Z_c", "zc_z": "Z_c/Z", "ac": "a_c", "z": "Z", "mu": "mu",
+         "af": "a_f", "an": "a_f - a_c"}
+# Only in trajectories written since 2026-12-15 (column af): the anisotropy of the normal-force-
+# weighted fabric a_f ~ a_c + a_n, and a_n = a_f - a_c, the normal-force anisotropy.
+FORCE_CANDIDATES = ["af", "an"]
+
+
+def candidates(rows):
+    """CANDIDATES, and the force-fabric ones when every row has them."""
+    have = rows and all(math.isfinite(r["af"]) for r in rows)
+    return CANDIDATES + (FORCE_CANDIDATES if have else [])
 Z95 = 1.959964
 
 
@@ -89,6 +100,8 @@ def load(binary, campaign, tmp):
             for k in ("eps_q", "q_over_p", "phi", "z", "ac", "xi"):
                 r[k] = num(k)
             r["zc"] = num("zc_all") if zall else num("zc")
+            r["af"] = num("af")
+            r["an"] = r["af"] - r["ac"]
             ns, nd, nt = (int(t[k]) for k in ("n_simple", "n_double", "n_triple"))
             nc = max(ns + nd + nt, 1)
             r["f_s"], r["f_d"], r["f_t"] = ns / nc, nd / nc, nt / nc
@@ -265,7 +278,7 @@ def analyse(campaign, cal, rows):
         print("   y = %s: R^2 of the friction dummies alone %.3f" % (y, base[3] if base else float("nan")))
         print("   %-12s %6s %11s %11s %8s %8s %8s   %s" % ("x", "R^2", "slope", "within-mu", "r(y,x|mu)", "r(y,mu|x)",
                                                              "F(mu|x)", "residual mean by friction"))
-        for x in CANDIDATES:
+        for x in candidates(rows):
             s = stats_line(rows, y, [x], mus, dummies)
             if s is None:
                 continue
@@ -277,7 +290,7 @@ def analyse(campaign, cal, rows):
     for y in ("da", "za"):
         print("   y = %s" % y)
         out = []
-        for x in CANDIDATES:
+        for x in candidates(rows):
             if x == "ac":
                 continue
             for xs in (["ac", "ac*" + x], ["ac", x, "ac*" + x]):
@@ -291,7 +304,7 @@ def analyse(campaign, cal, rows):
                   % (" + ".join(LABEL.get(v, "a_c " + LABEL.get(v[3:], v)) for v in xs), s["r2"], s["F"],
                      fmt_means(s["b"][1:], "%+.3g"), fmt_means(s["means"])))
         pairs = []
-        for xs in itertools.combinations([c for c in CANDIDATES if c not in ("mu", "mob")], 2):
+        for xs in itertools.combinations([c for c in candidates(rows) if c not in ("mu", "mob")], 2):
             s = stats_line(rows, y, list(xs), mus, dummies)
             if s is not None and not math.isnan(s["F"]):
                 pairs.append((s, xs))
