@@ -49,6 +49,10 @@ PairType classify(const std::vector<const ContactPoint*>& pts, const ContactNetw
   return PairType::Triple;
 }
 
+// Eq. 8 along the simulation axes: F_1 = F_zz (compression axis), F_2 the
+// mean lateral value; this equals the eigenvalue form under TI symmetry.
+double eq8_anisotropy(const Eigen::Matrix3d& F) { return 2.5 * (F(2, 2) - 0.5 * (F(0, 0) + F(1, 1))); }
+
 }  // namespace
 
 Microstructure analyze(const ContactNetwork& net, const MicroOptions& opt) {
@@ -172,14 +176,11 @@ Microstructure analyze(const ContactNetwork& net, const MicroOptions& opt) {
     ms.fabric = F / wsum;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(ms.fabric);
     ms.fabric_eigenvalues = es.eigenvalues();
-    // Eq. 8 along the simulation axes: F_1 = F_zz (compression axis), F_2 the
-    // mean lateral value; this equals the eigenvalue form under TI symmetry.
-    const double f1 = ms.fabric(2, 2), f2 = 0.5 * (ms.fabric(0, 0) + ms.fabric(1, 1));
-    ms.ac = 2.5 * (f1 - f2);
+    ms.ac = eq8_anisotropy(ms.fabric);
   }
   if (fsum > 0) {
     ms.force_fabric = Ff / fsum;
-    ms.af = 2.5 * (ms.force_fabric(2, 2) - 0.5 * (ms.force_fabric(0, 0) + ms.force_fabric(1, 1)));
+    ms.af = eq8_anisotropy(ms.force_fabric);
   }
   return ms;
 }

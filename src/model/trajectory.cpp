@@ -56,7 +56,12 @@ const Column kColumns[] = {
     // Since 2026-12-15: anisotropy of the normal-force-weighted fabric (TrajectoryRow::af).
     late("af", &R::af),
 };
-constexpr int kLateColumns = 2;
+constexpr int count_late() {
+  int n = 0;
+  for (const Column& c : kColumns) n += c.kind == Kind::Late;
+  return n;
+}
+constexpr int kLateColumns = count_late();
 
 
 // The shortest of %.15g, %.16g, %.17g that reads back to the same double:
