@@ -43,6 +43,7 @@ struct CalibrateArgs {
   std::string zc_count = to_string(FitOptions{}.zc_count);
   std::string s_K = "free";
   std::string weights = "independent";
+  bool friction_slope = false;
   long long packing_max_steps = 0;
   std::string out;
   std::vector<std::string> from_packings;
@@ -77,6 +78,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.zc_count != CalibrateArgs{}.zc_count) s << " --zc-count " << a.zc_count;
   if (a.s_K != CalibrateArgs{}.s_K) s << " --s-K " << a.s_K;
   if (a.weights != CalibrateArgs{}.weights) s << " --weights " << a.weights;
+  if (a.friction_slope) s << " --friction-slope";
   if (!a.from_packings.empty()) {
     s << " --from-packings";
     for (const auto& f : a.from_packings) s << " " << f;
@@ -166,6 +168,7 @@ void run_calibrate(const CalibrateArgs& a) {
   o.fit.zc_count = zc_count_from_string(a.zc_count);
   o.fit.s_K_zero = a.s_K == "zero";
   o.fit.weights = fit_weights_from_string(a.weights);
+  o.fit.friction_slope = a.friction_slope;
   o.packing_max_steps = a.packing_max_steps;
   o.skip_failed_runs = a.skip_failed;
   o.jobs = a.jobs;
@@ -332,6 +335,7 @@ void add_calibrate(CLI::App& app) {
       ->check(CLI::IsMember(zc_count_names()))
       ->capture_default_str();
   add_joint_fit_choices(cmd, &a->s_K, &a->weights);
+  cmd->add_flag("--friction-slope", a->friction_slope, kFrictionSlopeHelp);
   cmd->add_option("--jobs", a->jobs,
                   "Runs in parallel per process, one single-threaded engine each (default 0 = hardware threads; "
                   "under mpirun/srun with R > 1 ranks: 1 per rank)")

@@ -23,6 +23,7 @@ struct FitArgs {
   std::string out;
   std::string method = "joint";
   bool constraints = false;
+  bool friction_slope = false;
   std::string s_K = "free";
   std::string weights = "independent";
   std::string loss = "none";
@@ -45,6 +46,7 @@ std::string command_line(const FitArgs& a) {
   for (const auto& t : a.trajectories) s << ' ' << t;
   s << " --out " << a.out << " --method " << a.method;
   if (a.constraints) s << " --constraints";
+  if (a.friction_slope) s << " --friction-slope";
   if (a.s_K != "free") s << " --s-K " << a.s_K;
   if (a.weights != "independent") s << " --weights " << a.weights;
   if (a.loss != "none") s << " --loss " << a.loss;
@@ -66,6 +68,7 @@ void run_fit(const FitArgs& a) {
   FitOptions o;
   o.method = fit_method_from_string(a.method);
   o.constraints = a.constraints;
+  o.friction_slope = a.friction_slope;
   o.s_K_zero = a.s_K == "zero";
   o.weights = fit_weights_from_string(a.weights);
   o.loss = fit_loss_from_string(a.loss);
@@ -113,10 +116,11 @@ void run_fit(const FitArgs& a) {
 
   std::printf("polyelastic fit: %zu trajectories, shape %s, alpha_t %g\n", trajs.size(), cal.shape.c_str(),
               cal.alpha_t);
-  std::printf("method %s, weights %s, s_K %s, Eq. 6 %s, loss %s\n",
+  std::printf("method %s, weights %s, s_K %s, Eq. 6 %s, loss %s, friction slope %s\n",
               o.method == FitMethod::Joint ? "joint (Ceres)" : "two-stage (paper Sect. 6.2, linear)",
               o.method == FitMethod::Joint ? to_string(o.weights) : "-", cal.fit.s_K_zero ? "0 (Eq. 27)" : "free",
-              o.constraints ? "imposed" : "free", to_string(o.loss));
+              o.constraints ? "imposed" : "free", to_string(o.loss),
+              o.friction_slope ? "fitted (Eq. 29')" : "none (Eq. 29)");
   const char* rule = o.selection == RowSelection::PrePeak
                          ? pre_peak_rule(o.peak_tolerance)
                          : o.selection == RowSelection::MaxStrain ? "rows with eps_q <= --max-strain"
@@ -224,6 +228,7 @@ void add_fit(CLI::App& app) {
   cmd->add_flag("--constraints", a->constraints,
                 "Impose Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44) exactly, with s_K = 0 (joint only)");
   add_joint_fit_choices(cmd, &a->s_K, &a->weights);
+  cmd->add_flag("--friction-slope", a->friction_slope, kFrictionSlopeHelp);
   cmd->add_option("--loss", a->loss, "Robust loss on the normalized residuals (joint only)")
       ->check(CLI::IsMember({"none", "huber", "cauchy"}))
       ->capture_default_str();

@@ -23,6 +23,7 @@ struct InvertArgs {
   std::array<double, 4> sigma_velocity = {kNotGiven, kNotGiven, kNotGiven, kNotGiven};
   double rho = kNotGiven, sigma_rho = kNotGiven, void_ratio = kNotGiven, sigma_void_ratio = kNotGiven;
   double p = kNotGiven, sigma_p = kNotGiven;
+  double friction = kNotGiven;
   std::string unit;
   double kn = kNotGiven, d = kNotGiven, sigma_estar_rel = 0.0;
   bool hertz = false;
@@ -46,7 +47,7 @@ void add_invert(CLI::App& app) {
       ->required()->check(CLI::ExistingFile);
   cmd->add_option("--measurements", a->measurements,
                                "Measured moduli CSV: id, any of C11 C22 C12 C23 C44 C55 K, optional "
-                               "sigma_<modulus>, phi, sigma_phi (docs/formats.md)");
+                               "sigma_<modulus>, phi, sigma_phi, mu (docs/formats.md)");
   std::vector<CLI::Option*> single;
   for (std::size_t i = 0; i < kNumModuli; ++i) {
     const std::string nm = kModulusNames[i];
@@ -93,6 +94,10 @@ void add_invert(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--p", a->p, "Confining pressure (in --unit) for rows without a p column value");
   cmd->add_option("--sigma-p", a->sigma_p, "Standard error of --p (in --unit; default 0)");
+  cmd->add_option("--friction", a->friction,
+                  "Interparticle friction mu for rows without a mu column value. Needed only by a "
+                  "calibration with a friction slope (fit --friction-slope: s_ij + t_ij mu, Eq. 29')")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--estar", a->estar,
                   "E* in the unit of the moduli: moduli, their sigmas and --sigma-abs are divided by it "
                   "(default 1: moduli already over E*)");
@@ -149,6 +154,7 @@ void add_invert(CLI::App& app) {
     if (a->d == a->d) req.d = a->d;
     req.default_pressure = a->p;
     req.default_sigma_pressure = a->sigma_p;
+    req.default_friction = a->friction;
     req.options.sigma_estar_rel = a->sigma_estar_rel;
     req.options.hertz.enabled = a->hertz;
     req.options.hertz.E = a->E;

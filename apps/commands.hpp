@@ -71,6 +71,14 @@ inline void add_joint_fit_choices(CLI::App* cmd, std::string* s_K, std::string* 
       ->capture_default_str();
 }
 
+/// --friction-slope of fit and calibrate (FitOptions::friction_slope).
+inline constexpr const char* kFrictionSlopeHelp =
+    "Fit a friction slope of the anisotropic part, C_ij = E*(n + m Phi Z_c)(r_ij + (s_ij + t_ij mu) a_c) "
+    "(Eq. 29', not in the paper, whose parameters are friction-independent): six more parameters t_ij from "
+    "the trajectories' friction mu (joint fit; rows of >= 2 frictions, >= 3 with --model-error lofo). The "
+    "calibration then needs the friction of every state it predicts or inverts (invert --friction or a mu "
+    "column; validate reads each trajectory's mu). docs/calibrate.md, 'A friction slope of the anisotropy'";
+
 /// --zc-count of fit and calibrate (FitOptions::zc_count): its accepted names
 /// are those of to_string(ZcCount), so that the CLI and the calibration key agree.
 inline std::vector<std::string> zc_count_names() {

@@ -18,7 +18,7 @@ namespace polyelastic::app {
 
 struct Table1Row {
   const char* label;
-  double v[kNumModelParameters];
+  double v[kNumEq29Parameters];  ///< the paper's Eq. 29 has no friction slope (t = 0)
 };
 
 inline constexpr Table1Row kTable1[] = {
@@ -63,8 +63,8 @@ inline void print_model_error_growth(const FitSummary& s, const char* indent) {
 
 /// A Table 1 row as printed, scaled to the gauge of our fits (sum_w r = 1).
 inline ParameterVector table1_gauged(const Table1Row& t) {
-  ParameterVector v;
-  for (int k = 0; k < kNumModelParameters; ++k) v[k] = t.v[k];
+  ParameterVector v = ParameterVector::Zero();  // t = 0: the paper's Eq. 29
+  for (int k = 0; k < kNumEq29Parameters; ++k) v[k] = t.v[k];
   return canonical_gauge(ModelParameters::from_vector(v)).to_vector();
 }
 
@@ -85,16 +85,26 @@ inline void print_parameter_table(const Calibration& cal, const FitSummary& fit)
     std::printf("\nParameters of Eq. 29 (no paper Table 1 row for shape '%s'):\n", cal.shape.c_str());
     if (jk) std::printf("  %-6s %10s %9s  se packings\n", "", "this fit", "sigma");
   }
-  for (int k = 0; k < kNumModelParameters; ++k) {
+  // The friction slope t (Eq. 29') is listed only when the fit has one.
+  bool slope = cal.params.friction_dependent();
+  if (cal.covariance)
+    for (int k = kNumEq29Parameters; k < kNumModelParameters; ++k) slope = slope || (*cal.covariance)(k, k) > 0;
+  const int np = slope ? kNumModelParameters : kNumEq29Parameters;
+  for (int k = 0; k < np; ++k) {
     const double s = cal.covariance ? std::sqrt(std::max(0.0, (*cal.covariance)(k, k))) : NAN;
     std::printf("  %-6s %10.4f %9.4f", parameter_names()[k].c_str(), p[k], s);
     if (jk) std::printf("  %11.4f", (*fit.packing_se)[k]);
     // With the spread between packings known, the difference is counted in
     // the larger of the two uncertainties.
     const double u = jk ? std::max(s, (*fit.packing_se)[k]) : s;
-    if (t1) std::printf(" | %9.3f %14.4f %10.1f", t1->v[k], t1g[k], u > 0 ? (p[k] - t1g[k]) / u : NAN);
+    if (t1 && k < kNumEq29Parameters)
+      std::printf(" | %9.3f %14.4f %10.1f", t1->v[k], t1g[k], u > 0 ? (p[k] - t1g[k]) / u : NAN);
+    else if (t1)
+      std::printf(" | %9s %14s %10s", "-", "-", "-");  // Table 1 has no friction slope
     std::printf("\n");
   }
+  if (slope)
+    std::printf("  t_*: the friction slope of Eq. 29' (s_ij + t_ij mu, --friction-slope; not in the paper).\n");
   if (t1)
     std::printf("  'Table 1 gauged': the printed row scaled to this gauge ((n, m) x c, (r, s) / c, c = its "
                 "sum_w r); Eq. 29's predictions are the same.\n");

@@ -45,7 +45,7 @@ std::vector<Measurement> synthetic(const ModelParameters& p) {
     m.id = "m" + std::to_string(j);
     for (std::size_t i = 0; i < kNumTIModuli; ++i) {
       const auto id = static_cast<Modulus>(i);
-      m.set(id, p.modulus(id, x, a) * (1 + 0.01 * gsl_ran_gaussian(rng.get(), 1.0)));
+      m.set(id, p.modulus(id, x, a, 0.0) * (1 + 0.01 * gsl_ran_gaussian(rng.get(), 1.0)));
     }
     m.phi = gsl_ran_flat(rng.get(), 0.55, 0.65);
     m.sigma_phi = 0.005;

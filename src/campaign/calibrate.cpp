@@ -1024,6 +1024,7 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
     two.s_K_zero = true;  // by construction of the two-stage fit
     two.constraints = false;
     two.weights = FitWeights::Independent;  // the joint fit's options that it does not take
+    two.friction_slope = false;             // the paper's Eq. 29
     try {
       Calibration c2 = fit_calibration(train, two, &sum.paper_procedure_fit);
       if (sum.paper_procedure_fit.status == FitStatus::Converged)

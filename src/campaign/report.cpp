@@ -132,12 +132,14 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
     std::size_t n = 0;
     for (const auto& t : common) {
       const FileSelection fsel = select_rows(t, sel);
+      const auto t_mu = t.meta_number("mu");
+      const double mu = t_mu ? *t_mu : kNotGiven;  // Eq. 29' of a friction-slope calibration needs it
       for (std::size_t i = 0; i < t.rows.size(); ++i) {
         if (!fsel.used[i]) continue;
         const TrajectoryRow& row = t.rows[i];
         for (std::size_t j = 0; j < kNumTIModuli; ++j) {
           const Modulus id = static_cast<Modulus>(j);
-          const double c = p.modulus(id, row.phi_zc(), row.ac), c0 = pr.modulus(id, row.phi_zc(), row.ac);
+          const double c = p.modulus(id, row.phi_zc(), row.ac, mu), c0 = pr.modulus(id, row.phi_zc(), row.ac, mu);
           ss += (c - c0) * (c - c0) / (c0 * c0);
           ++n;
         }

@@ -164,6 +164,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   FitOptions sel_opt;  // the fit's own pre-peak rule, so both sides agree on "pre-peak"
   sel_opt.selection = RowSelection::PrePeak;
   sel_opt.peak_tolerance = o.peak_tolerance ? *o.peak_tolerance : recorded_peak_tolerance(prov);
+  std::vector<double> file_mu;  // interparticle friction of each file (NaN = not recorded)
   for (std::size_t f = 0; f < trajs.size(); ++f) {
     const Trajectory& t = trajs[f];
     S.files.push_back(t.path);
@@ -177,6 +178,13 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
       throw InputError(t.path, 0,
                        "trajectory has alpha_t = " + std::to_string(*at) + ", the calibration is for " +
                            std::to_string(cal.alpha_t));
+    // The friction of the run: Eq. 29' of a friction-slope calibration needs it.
+    const auto t_mu = t.meta_number("mu");
+    const double mu = t_mu && std::isfinite(*t_mu) ? *t_mu : kNotGiven;
+    if (cal.params.friction_dependent() && !(mu == mu))
+      throw InputError(t.path, 0, "no 'mu' metadata: the calibration has a friction slope (t_ij, Eq. 29'), "
+                                  "whose moduli depend on the run's interparticle friction");
+    file_mu.push_back(mu);
     const FileSelection sel = select_rows(t, sel_opt);
     S.peak_rows.push_back(sel.peak_row);
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
@@ -203,7 +211,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
       // s_K = sum_w s = 0 (the paper's two-stage fit, --constraints); a joint
       // fit's s_K is free, and Eq. 27 alone then misses K by s_K a_c, which is
       // kept apart (eq27_*) as a check of Eq. 27.
-      const TIModuli pred = cal.params.moduli(tr.phi_zc(), tr.ac);
+      const TIModuli pred = cal.params.moduli(tr.phi_zc(), tr.ac, mu);
       for (std::size_t j = 0; j < kNumModuli; ++j) {
         const auto id = static_cast<Modulus>(j);
         r.predicted[j] = j < kNumTIModuli ? pred.get(id) : pred.K();
@@ -301,6 +309,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
     m.id = trajs[r.file].path + ":" + std::to_string(r.line);
     m.line = r.line;
     m.phi = tr.phi;
+    m.friction = file_mu[r.file];
     const auto y = tr.moduli();
     for (std::size_t j = 0; j < kNumTIModuli; ++j)
       m.set(static_cast<Modulus>(j), y[j], S.sigma_rel[j] * y[j]);

@@ -123,6 +123,9 @@ void FitOptions::validate() const {
     if (loss != FitLoss::None) throw ConfigError("a robust loss applies to the joint fit only");
     for (bool u : use_modulus)
       if (!u) throw ConfigError("the two-stage fit uses all six moduli");
+    if (friction_slope)
+      throw ConfigError("the friction slope (Eq. 29') is fitted by the joint fit only: the paper's two-stage "
+                        "fit regresses C_ij / K on a_c alone");
   }
   const Modulus required[] = {Modulus::C11, Modulus::C22, Modulus::C12, Modulus::C23, Modulus::C55};
   for (Modulus m : required)
@@ -216,7 +219,12 @@ bool s_K_imposed(const FitOptions& o) {
 void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
   const auto& w = bulk_weights();
   const bool s_K = s_K_imposed(o);
-  const int k = 1 + (s_K ? 1 : 0) + (o.constraints ? 2 : 0);
+  const bool slope = o.friction_slope;
+  // Without a friction slope t = 0 exactly (Eq. 29): six relations t_j = 0.
+  // With one, the relations on s hold for t too, so that they hold at every mu.
+  const int per_aniso = slope ? 2 : 1;
+  const int k = 1 + (s_K ? per_aniso : 0) + (o.constraints ? 1 + per_aniso : 0) +
+                (slope ? 0 : static_cast<int>(kNumTIModuli));
   C->setZero(k, kNumModelParameters);
   d->setZero(k);
   // Gauge: sum_w r = 1, i.e. K at a_c = 0 is n + m Phi Z_c (Eqs. 23, 27).
@@ -224,19 +232,28 @@ void relations(const FitOptions& o, Eigen::MatrixXd* C, Eigen::VectorXd* d) {
   (*d)(0) = 1.0;
   int row = 1;
   if (s_K) {
-    // sum_w s = 0: K independent of a_c at every state (Eq. 27).
+    // sum_w s = 0: K independent of a_c at every state (Eq. 27); sum_w t = 0 likewise at every mu.
     for (int j = 0; j < 6; ++j) (*C)(row, s_index(static_cast<Modulus>(j))) = w[j];
     ++row;
+    if (slope) {
+      for (int j = 0; j < 6; ++j) (*C)(row, t_index(static_cast<Modulus>(j))) = w[j];
+      ++row;
+    }
   }
   if (o.constraints) {
-    // Eq. 6 for every a_c: r22 - r23 - 2 r44 = 0 and s22 - s23 - 2 s44 = 0.
-    (*C)(row, r_index(Modulus::C22)) = 1;
-    (*C)(row, r_index(Modulus::C23)) = -1;
-    (*C)(row, r_index(Modulus::C44)) = -2;
-    (*C)(row + 1, s_index(Modulus::C22)) = 1;
-    (*C)(row + 1, s_index(Modulus::C23)) = -1;
-    (*C)(row + 1, s_index(Modulus::C44)) = -2;
+    // Eq. 6 for every a_c: r22 - r23 - 2 r44 = 0 and s22 - s23 - 2 s44 = 0 (and t, for every mu).
+    using IndexOf = int (*)(Modulus);
+    std::vector<IndexOf> params = {r_index, s_index};
+    if (slope) params.push_back(t_index);
+    for (IndexOf idx : params) {
+      (*C)(row, idx(Modulus::C22)) = 1;
+      (*C)(row, idx(Modulus::C23)) = -1;
+      (*C)(row, idx(Modulus::C44)) = -2;
+      ++row;
+    }
   }
+  if (!slope)
+    for (std::size_t j = 0; j < kNumTIModuli; ++j) (*C)(row++, t_index(static_cast<Modulus>(j))) = 1;
 }
 
 std::array<double, 6> estimate_sigma(const FitData& data, const ParameterVector& p,
@@ -249,7 +266,7 @@ std::array<double, 6> estimate_sigma(const FitData& data, const ParameterVector&
     if (!data.use[j]) continue;
     double rss = 0;
     for (std::size_t i = 0; i < N; ++i) {
-      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]);
       e[i] = (data.y[i][j] - mu) / mu;
       rss += e[i] * e[i];
     }
@@ -289,10 +306,10 @@ double linear_sigma(const fit_detail::Matrix14& cov, const ParameterVector& c) {
 }
 
 
-// Relative gradient of modulus j at (x, a): d ln C_j / d p.
-ParameterVector relative_gradient(const ModelParameters& mp, int j, double x, double a) {
+// Relative gradient of modulus j at (x, a) and friction mu: d ln C_j / d p.
+ParameterVector relative_gradient(const ModelParameters& mp, int j, double x, double a, double mu) {
   const auto id = static_cast<Modulus>(j);
-  return mp.gradient_parameters(id, x, a) / mp.modulus(id, x, a);
+  return mp.gradient_parameters(id, x, a, mu) / mp.modulus(id, x, a, mu);
 }
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
@@ -480,7 +497,7 @@ std::vector<Vec6> training_residuals(const FitData& data, const ModelParameters&
   for (std::size_t i = 0; i < data.rows(); ++i)
     for (int j = 0; j < 6; ++j) {
       if (!data.use[j]) continue;
-      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]);
       out[i][j] = (data.y[i][j] - mu) / mu;
     }
   return out;
@@ -624,7 +641,11 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
                                         " differs from the requested alpha_t = " + std::to_string(*o.alpha_t));
       alphas.insert(*a);
     }
-    if (const auto mu = t.meta_number("mu")) frictions.insert(*mu);
+    const auto friction = t.meta_number("mu");
+    if (friction) frictions.insert(*friction);
+    if (o.friction_slope && !(friction && std::isfinite(*friction)))
+      throw InputError(t.path, 0, "no 'mu' metadata: the friction slope (--friction-slope) needs every "
+                                  "trajectory's interparticle friction");
 
     FileSelection sel = select_rows(t, o);
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
@@ -642,6 +663,8 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       sum.k_column_max_rel_dev = std::max(sum.k_column_max_rel_dev, std::abs(r.K - keq) / std::abs(keq));
       data.x.push_back(r.phi_zc());
       data.a.push_back(r.ac);
+      // Without a friction slope t = 0 and mu has no effect; an unknown mu is then 0.
+      data.friction.push_back(friction && std::isfinite(*friction) ? *friction : 0.0);
       data.y.push_back(y);
       data.where.push_back(t.where(i));
       data.packing.push_back(packing_key(t));
@@ -661,6 +684,17 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   else
     throw InputError(trajectories.front().path, 0,
                      "alpha_t is unknown: no 'alpha_t' metadata in the files and none given (--alpha-t)");
+
+  if (o.friction_slope) {
+    std::set<double> used_frictions(data.friction.begin(), data.friction.end());
+    const std::size_t need = o.model_error == ModelErrorMethod::LeaveOneFrictionOut ? 3 : 2;
+    if (used_frictions.size() < need)
+      throw InputError(trajectories.front().path, 0,
+                       "the friction slope (--friction-slope) needs rows of at least " + std::to_string(need) +
+                           " frictions" +
+                           (need == 3 ? " with --model-error lofo (each fold fits it to the others)" : "") +
+                           "; the selected rows have " + std::to_string(used_frictions.size()));
+  }
 
   Eigen::MatrixXd Crel;
   Eigen::VectorXd drel;
@@ -713,7 +747,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
   for (std::size_t i = 0; i < data.rows(); ++i)
     for (std::size_t j = 0; j < 6; ++j) {
       if (!data.use[j]) continue;
-      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+      const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]);
       const double e = (data.y[i][j] - mu) / mu;
       ss += e * e;
       ssj[j] += e * e;
@@ -860,6 +894,8 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       int n_fold = 0;
       for (const Trajectory* t : test) {
         const FileSelection sel = select_rows(*t, o);
+        const auto t_mu = t->meta_number("mu");
+        const double mu_t = t_mu && std::isfinite(*t_mu) ? *t_mu : 0.0;  // as the rows of FitData
         for (std::size_t i = 0; i < t->rows.size(); ++i) {
           if (!sel.used[i]) continue;
           const TrajectoryRow& r = t->rows[i];
@@ -868,9 +904,9 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
           Eigen::Matrix<double, 6, kNumModelParameters> G = Eigen::Matrix<double, 6, kNumModelParameters>::Zero();
           for (int j = 0; j < 6; ++j) {
             if (!data.use[static_cast<std::size_t>(j)]) continue;
-            const double muj = cf.params.modulus(static_cast<Modulus>(j), r.phi_zc(), r.ac);
+            const double muj = cf.params.modulus(static_cast<Modulus>(j), r.phi_zc(), r.ac, mu_t);
             e[j] = (y[static_cast<std::size_t>(j)] - muj) / muj;
-            G.row(j) = relative_gradient(cf.params, j, r.phi_zc(), r.ac).transpose();
+            G.row(j) = relative_gradient(cf.params, j, r.phi_zc(), r.ac, mu_t).transpose();
             mean[static_cast<std::size_t>(j)] += e[j];
           }
           errs.push_back(e);

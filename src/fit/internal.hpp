@@ -17,6 +17,7 @@ using Matrix14 = Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>
 struct FitData {
   std::vector<double> x;                    ///< Phi Z_c per row
   std::vector<double> a;                    ///< a_c per row
+  std::vector<double> friction;             ///< interparticle friction mu per row (the file's mu)
   std::vector<std::array<double, 6>> y;     ///< C11..C55 / E* per row
   std::vector<std::string> where;           ///< "file:line" per row, for messages
   std::vector<std::string> packing;         ///< packing_key of the row's trajectory

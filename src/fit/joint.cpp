@@ -1,10 +1,10 @@
 // Joint Ceres fit of Eq. 29 to all used moduli of all selected rows.
 //
-// One parameter block holds the 14 parameters in parameter_names() order, on
+// One parameter block holds the 20 parameters in parameter_names() order, on
 // an affine manifold {p : C p = d} (the gauge and, with constraints, the
 // consistency relations; see fit.hpp): Ceres then moves only within the
 // relations, which hold exactly at every iterate, and ceres::Covariance
-// returns the ambient 14 x 14 covariance, singular along the normals of the
+// returns the ambient 20 x 20 covariance, singular along the normals of the
 // relations, in the order the calibration file stores.
 //
 // Outer loop: the weights 1 / (sigma_j C_model) are frozen during a solve and
@@ -58,13 +58,23 @@ class AffineManifold final : public ceres::Manifold {
 
 // One modulus of one row, Eq. 29, weighted by 1 / (sigma_j C_model) read
 // through a pointer so the outer loop can update it without rebuilding.
+// s_ij + t_ij mu of Eq. 29' in the parameter block. Without a friction slope
+// the block is Eq. 29's 14 parameters alone (kSlope false; t = 0 is then not
+// a parameter of the problem at all, see fit_joint).
+template <bool kSlope, typename T>
+T slope_at(const T* p, int j, double mu) {
+  if constexpr (kSlope) return p[2 + 6 + j] + p[2 + 12 + j] * T(mu);
+  else return p[2 + 6 + j];
+}
+
+template <bool kSlope>
 struct ModulusResidual {
-  double x, a, y;
+  double x, a, mu, y;
   int j;
   const double* weight;
   template <typename T>
   bool operator()(const T* p, T* residual) const {
-    const T model = eq29(p[kIndexN], p[kIndexM], p[2 + j], p[2 + 6 + j], T(x), T(a));
+    const T model = eq29(p[kIndexN], p[kIndexM], p[2 + j], slope_at<kSlope>(p, j, mu), T(x), T(a));
     residual[0] = (model - T(y)) * (*weight);
     return true;
   }
@@ -74,8 +84,9 @@ struct ModulusResidual {
 // (model - y) / C_model (C_model from the previous iterate, through inv_mu)
 // whitened by W = L^-1, R = L L^T the rows' residual covariance (rows and
 // columns of unused moduli zero): the squared norm is e^T R^-1 e.
+template <bool kSlope>
 struct RowResidual {
-  double x, a;
+  double x, a, mu;
   std::array<double, 6> y;
   const double* inv_mu;  // 6 per row
   const Eigen::Matrix<double, 6, 6>* W;
@@ -83,7 +94,7 @@ struct RowResidual {
   bool operator()(const T* p, T* residual) const {
     T e[6];
     for (int j = 0; j < 6; ++j)
-      e[j] = (eq29(p[kIndexN], p[kIndexM], p[2 + j], p[2 + 6 + j], T(x), T(a)) - T(y[j])) * inv_mu[j];
+      e[j] = (eq29(p[kIndexN], p[kIndexM], p[2 + j], slope_at<kSlope>(p, j, mu), T(x), T(a)) - T(y[j])) * inv_mu[j];
     for (int r = 0; r < 6; ++r) {
       residual[r] = T(0);
       for (int j = 0; j <= r; ++j) residual[r] += (*W)(r, j) * e[j];  // W is lower triangular
@@ -92,7 +103,7 @@ struct RowResidual {
   }
 };
 
-ParameterVector project(const ParameterVector& p, const Eigen::MatrixXd& C, const Eigen::VectorXd& d) {
+Eigen::VectorXd project(const Eigen::VectorXd& p, const Eigen::MatrixXd& C, const Eigen::VectorXd& d) {
   // Closest point of {C p = d}: p - C^T (C C^T)^-1 (C p - d).
   const Eigen::MatrixXd CCt = C * C.transpose();
   const Eigen::VectorXd lambda = CCt.ldlt().solve(C * p - d);
@@ -106,14 +117,23 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   Eigen::VectorXd d;
   relations(o, &C, &d);
   const int k = static_cast<int>(C.rows());
-  // Null-space basis from a full QR of C^T: its last 14 - k columns.
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(C.transpose());
-  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(kNumModelParameters, kNumModelParameters);
-  const Eigen::MatrixXd basis = Q.rightCols(kNumModelParameters - k);
+  // Without a friction slope the last six relations hold t = 0 (relations()):
+  // Ceres then sees a block of Eq. 29's 14 parameters alone (the first 14 of
+  // p; t stays 0), exactly the problem of before the slope existed, so that
+  // no existing fit changed by a bit.
+  const bool slope = o.friction_slope;
+  const int np = slope ? kNumModelParameters : kNumEq29Parameters;
+  const int kr = slope ? k : k - static_cast<int>(kNumTIModuli);
+  const Eigen::MatrixXd Cr = C.topLeftCorner(kr, np);
+  // Null-space basis from a full QR of Cr^T: its last np - kr columns.
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(Cr.transpose());
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(np, np);
+  const Eigen::MatrixXd basis = Q.rightCols(np - kr);
 
   FitResult res;
-  res.n_free = kNumModelParameters - k;
-  ParameterVector p = project(start, C, d);
+  res.n_free = np - kr;
+  ParameterVector p = ParameterVector::Zero();
+  p.head(np) = project(Eigen::VectorXd(start.head(np)), Cr, d.head(kr));
 
   const std::size_t N = data.rows();
   std::vector<double> weight(N * 6, 0.0);
@@ -141,15 +161,25 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   if (o.loss == FitLoss::Cauchy) loss = std::make_unique<ceres::CauchyLoss>(scale);
   for (std::size_t i = 0; i < N; ++i) {
     if (correlated) {
-      auto* cost = new ceres::AutoDiffCostFunction<RowResidual, 6, kNumModelParameters>(
-          new RowResidual{data.x[i], data.a[i], data.y[i], &weight[i * 6], &W});
+      ceres::CostFunction* cost;
+      if (slope)
+        cost = new ceres::AutoDiffCostFunction<RowResidual<true>, 6, kNumModelParameters>(
+            new RowResidual<true>{data.x[i], data.a[i], data.friction[i], data.y[i], &weight[i * 6], &W});
+      else
+        cost = new ceres::AutoDiffCostFunction<RowResidual<false>, 6, kNumEq29Parameters>(
+            new RowResidual<false>{data.x[i], data.a[i], data.friction[i], data.y[i], &weight[i * 6], &W});
       problem.AddResidualBlock(cost, nullptr, p.data());
     }
     for (int j = 0; j < 6; ++j) {
       if (!data.use[j]) continue;
       if (!correlated) {
-        auto* cost = new ceres::AutoDiffCostFunction<ModulusResidual, 1, kNumModelParameters>(
-            new ModulusResidual{data.x[i], data.a[i], data.y[i][j], j, &weight[i * 6 + j]});
+        ceres::CostFunction* cost;
+        if (slope)
+          cost = new ceres::AutoDiffCostFunction<ModulusResidual<true>, 1, kNumModelParameters>(
+              new ModulusResidual<true>{data.x[i], data.a[i], data.friction[i], data.y[i][j], j, &weight[i * 6 + j]});
+        else
+          cost = new ceres::AutoDiffCostFunction<ModulusResidual<false>, 1, kNumEq29Parameters>(
+              new ModulusResidual<false>{data.x[i], data.a[i], data.friction[i], data.y[i][j], j, &weight[i * 6 + j]});
         problem.AddResidualBlock(cost, loss.get(), p.data());
       }
       blocks.push_back({i, j});
@@ -209,7 +239,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
   auto set_weights = [&](const ParameterVector& q) {
     const ModelParameters mp = ModelParameters::from_vector(q);
     for (const auto& b : blocks) {
-      const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+      const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i], data.friction[b.i]);
       if (!(mu > 0))
         throw NumericalError(data.where[b.i] + ": the model gives " + name(static_cast<Modulus>(b.j)) +
                              " <= 0 during the fit; the relative-error model needs positive moduli");
@@ -226,7 +256,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     if (!correlated) {
       for (const auto& b : blocks) {
         const ParameterVector g =
-            mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+            mp.gradient_parameters(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i], data.friction[b.i]);
         const double wgt = weight[b.i * 6 + b.j];
         lev[b.j] += wgt * wgt * g.dot(c * g);
       }
@@ -234,7 +264,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     }
     Eigen::Matrix<double, 6, kNumModelParameters> G = Eigen::Matrix<double, 6, kNumModelParameters>::Zero();
     for (std::size_t i = 0; i < N; ++i) {
-      for (int j : used) G.row(j) = weight[i * 6 + j] * mp.gradient_parameters(static_cast<Modulus>(j), data.x[i], data.a[i]).transpose();
+      for (int j : used) G.row(j) = weight[i * 6 + j] * mp.gradient_parameters(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]).transpose();
       const Eigen::Matrix<double, 6, 6> A = G * c * G.transpose();  // relative units: D^-1 G Cov G^T D^-1
       const Eigen::Matrix<double, 6, 6> H = A * Rinv;
       for (int j : used) lev[j] += H(j, j);
@@ -248,7 +278,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     std::array<double, 6> e{};
     for (std::size_t i = 0; i < N; ++i) {
       for (int j : used) {
-        const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+        const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]);
         e[j] = (data.y[i][j] - mu) / mu;
       }
       for (int a : used)
@@ -271,9 +301,11 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
     if (!cov.Compute(pairs, &problem))
       throw NumericalError("joint fit: the parameters are not identifiable from the selected rows "
                            "(singular Jacobian: too few rows, or no spread in Phi Z_c or a_c)");
-    Eigen::Matrix<double, kNumModelParameters, kNumModelParameters, Eigen::RowMajor> m;
+    // The block's covariance (np x np); t's rows stay zero without a slope.
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m(np, np);
     cov.GetCovarianceBlock(p.data(), p.data(), m.data());
-    *out = 0.5 * (m + m.transpose());
+    out->setZero();
+    out->topLeftCorner(np, np) = 0.5 * (m + m.transpose());
   };
 
   Matrix14 cov = Matrix14::Zero();
@@ -339,7 +371,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
       Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
       for (std::size_t i = 0; i < N; ++i) {
         for (int j : used) {
-          const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i]);
+          const double mu = mp.modulus(static_cast<Modulus>(j), data.x[i], data.a[i], data.friction[i]);
           e[j] = (data.y[i][j] - mu) / mu;
         }
         res.chi2 += e.dot(Rinv * e);
@@ -347,7 +379,7 @@ FitResult fit_joint(const FitData& data, const FitOptions& o, const ParameterVec
       res.correlation = R;
     } else {
       for (const auto& b : blocks) {
-        const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i]);
+        const double mu = mp.modulus(static_cast<Modulus>(b.j), data.x[b.i], data.a[b.i], data.friction[b.i]);
         res.chi2 += std::pow((data.y[b.i][b.j] - mu) / (sigma[b.j] * mu), 2);
       }
     }

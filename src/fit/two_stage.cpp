@@ -72,7 +72,8 @@ FitResult fit_two_stage(const FitData& data, const FitOptions& o) {
   }
 
   // Noise per modulus. Each modulus takes two parameters (r, s) of the twelve
-  // that are free (fourteen less the two identities above) - the leverage sum.
+  // that are free (fourteen less the two identities above; t = 0, the
+  // friction slope, is not fitted here) - the leverage sum.
   if (o.sigma_rel) {
     res.sigma_rel = *o.sigma_rel;
   } else {
@@ -80,7 +81,7 @@ FitResult fit_two_stage(const FitData& data, const FitOptions& o) {
     lev.fill(2.0);
     res.sigma_rel = estimate_sigma(data, res.p, lev, false);
   }
-  res.n_free = kNumModelParameters - 2;
+  res.n_free = kNumEq29Parameters - 2;
   res.leverage.fill(2.0);
 
   // Linear propagation: d theta / d y_ik for every datum, weighted by its
@@ -92,7 +93,7 @@ FitResult fit_two_stage(const FitData& data, const FitOptions& o) {
   for (std::size_t i = 0; i < N; ++i) {
     const auto ii = static_cast<Eigen::Index>(i);
     for (int k = 0; k < 6; ++k) {
-      const double mu = mp.modulus(static_cast<Modulus>(k), data.x[i], data.a[i]);
+      const double mu = mp.modulus(static_cast<Modulus>(k), data.x[i], data.a[i], data.friction[i]);
       const double var = std::pow(res.sigma_rel[k] * mu, 2);
       g.setZero();
       g[kIndexN] = L1(0, ii) * w[k];

@@ -63,6 +63,8 @@ void validate_measurement(const Measurement& m, const std::string& source) {
   }
   if (m.pressure == m.pressure && (!std::isfinite(m.pressure) || m.pressure <= 0))
     fail("pressure p must be positive");
+  if (m.friction == m.friction && (!std::isfinite(m.friction) || m.friction < 0))
+    fail("friction mu must be a finite number >= 0");
   if (m.sigma_pressure == m.sigma_pressure) {
     if (m.pressure != m.pressure) fail("sigma_p given without p");
     if (!std::isfinite(m.sigma_pressure) || m.sigma_pressure < 0) fail("sigma_p must be a non-negative finite number");
@@ -174,6 +176,7 @@ const char* flag_name(InverseFlag f) {
     case kFlagNotConverged: return "not_converged";
     case kFlagMonteCarloFailures: return "monte_carlo_failures";
     case kFlagDiagonalWeights: return "diagonal_weights";
+    case kFlagFrictionOutsideCalibration: return "friction_outside_calibration";
   }
   return "unknown";
 }
@@ -227,6 +230,9 @@ struct Problem {
   std::array<Modulus, kMaxK> id{};
   std::array<double, kMaxK> y{}, sigma{}, r{}, s{}, rho_mask{};
   double n = 0, m = 0;
+  // Interparticle friction of the state (Eq. 29': s_ij + t_ij mu); 0 when
+  // unknown and the calibration has no friction slope (then it has no effect).
+  double mu = 0;
   bool fit_ac = true;  // false when no given modulus depends on a_c
   bool hertz = false;
   double sigma_lnc = 0, sigma_lnrho = 0;
@@ -257,7 +263,7 @@ void set_model(Problem& P, const ModelParameters& mp) {
       P.s[i] = 0.0;
     } else {
       P.r[i] = mp.r.get(P.id[i]);
-      P.s[i] = mp.s.get(P.id[i]);
+      P.s[i] = mp.anisotropy_slope(P.id[i], P.mu);
     }
   }
   bool any_s = false;
@@ -516,7 +522,7 @@ MatKF covariance_factor(const Problem& P, const ModelParameters& mp,
   int col = 0;
   if (cov_sqrt) {
     MatKP Jp(P.k, kNumModelParameters);
-    for (int i = 0; i < P.k; ++i) Jp.row(i) = h * mp.gradient_parameters(P.id[i], x, a).transpose();
+    for (int i = 0; i < P.k; ++i) Jp.row(i) = h * mp.gradient_parameters(P.id[i], x, a, P.mu).transpose();
     F.leftCols(kNumModelParameters) = Jp * (*cov_sqrt);
     col = kNumModelParameters;
   }
@@ -536,7 +542,7 @@ MatKF covariance_factor(const Problem& P, const ModelParameters& mp,
 MatK base_covariance(const Problem& P, const ModelParameters& mp, double x, double a) {
   Eigen::Matrix<double, 6, 1> f;
   const double h = scale_h(P, x);
-  for (int j = 0; j < 6; ++j) f[j] = h * mp.modulus(static_cast<Modulus>(j), x, a);
+  for (int j = 0; j < 6; ++j) f[j] = h * mp.modulus(static_cast<Modulus>(j), x, a, P.mu);
   const Eigen::Matrix<double, 6, 6> Ra = f.asDiagonal() * P.growth.covariance_at(a, P.k_n + P.k_m * x) * f.asDiagonal();
   MatK B = P.T * Ra * P.T.transpose();
   for (int i = 0; i < P.k; ++i) B(i, i) += P.sigma[i] * P.sigma[i];
@@ -676,9 +682,21 @@ Inverter::Inverter(const Calibration& calibration, const InverseOptions& options
   }
   if (use_cov_) {
     cov_ = *cal_.covariance;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> es(cov_);
-    const auto lam = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-    cov_sqrt_ = es.eigenvectors() * lam.asDiagonal();
+    n_varied_ = cov_.bottomRows(kNumModelParameters - kNumEq29Parameters).cwiseAbs().maxCoeff() > 0
+                    ? kNumModelParameters
+                    : kNumEq29Parameters;
+    // The factor of the parameters that vary, in the first n_varied_ columns
+    // (without a friction slope: Eq. 29's 14, the factor of before t existed).
+    if (n_varied_ == kNumModelParameters) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>> es(cov_);
+      const auto lam = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+      cov_sqrt_ = es.eigenvectors() * lam.asDiagonal();
+    } else {
+      using Cov14 = Eigen::Matrix<double, kNumEq29Parameters, kNumEq29Parameters>;
+      Eigen::SelfAdjointEigenSolver<Cov14> es(Cov14(cov_.topLeftCorner(kNumEq29Parameters, kNumEq29Parameters)));
+      const auto lam = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+      cov_sqrt_.topLeftCorner(kNumEq29Parameters, kNumEq29Parameters) = es.eigenvectors() * lam.asDiagonal();
+    }
   }
 }
 
@@ -720,6 +738,20 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
   res.n_moduli = P.k;
   P.a_lo = opt_.ac_lower;
   P.a_hi = opt_.ac_upper;
+  if (cal_.params.friction_dependent()) {
+    // Eq. 29': the state's moduli depend on its friction at fixed (Phi Z_c, a_c).
+    if (!std::isfinite(meas.friction)) {
+      res.status = InverseStatus::kFailed;
+      res.message = "the calibration has a friction slope (t_ij, Eq. 29'): give the interparticle friction "
+                    "of the state (column mu, or --friction)";
+      return res;
+    }
+    P.mu = meas.friction;
+    const auto& fr = cal_.fit.frictions;
+    if (!fr.empty() && (P.mu < *std::min_element(fr.begin(), fr.end()) - 1e-12 ||
+                        P.mu > *std::max_element(fr.begin(), fr.end()) + 1e-12))
+      res.flags |= kFlagFrictionOutsideCalibration;
+  }
   set_model(P, cal_.params);
   P.has_R = use_model_error_;
   if (P.has_R) {
@@ -859,7 +891,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
     gsl_rng_set(rng.get(), static_cast<unsigned long>(opt_.seed + index));
     std::array<double, kMaxK> fhat{};
     for (int i = 0; i < P.k; ++i)
-      fhat[i] = scale_h(P, F.x) * cal_.params.modulus(P.id[i], F.x, P.fit_ac ? F.a : 0.0);
+      fhat[i] = scale_h(P, F.x) * cal_.params.modulus(P.id[i], F.x, P.fit_ac ? F.a : 0.0, P.mu);
     std::vector<double> xs, as, zs;
     xs.reserve(N);
     as.reserve(N);
@@ -870,8 +902,11 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
       Problem Q = P;
       ModelParameters mp = cal_.params;
       if (use_cov_) {
-        ParameterVector xi;
-        for (int j = 0; j < kNumModelParameters; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
+        // Draws only for the parameters the calibration varies: without a
+        // friction slope (t and its covariance 0) the 14 of Eq. 29, so that the
+        // stream of a calibration without one is what it was before t existed.
+        ParameterVector xi = ParameterVector::Zero();
+        for (int j = 0; j < n_varied_; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
         mp = ModelParameters::from_vector(p0 + cov_sqrt_ * xi);
       }
       // Common relative errors (stress scale, density) as one draw per row.
@@ -884,7 +919,7 @@ InverseResult Inverter::invert(const Measurement& meas, std::uint64_t index) con
         Eigen::Matrix<double, 6, 1> xi, f6;
         for (int j = 0; j < 6; ++j) {
           xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
-          f6[j] = scale_h(P, F.x) * cal_.params.modulus(static_cast<Modulus>(j), F.x, P.fit_ac ? F.a : 0.0);
+          f6[j] = scale_h(P, F.x) * cal_.params.modulus(static_cast<Modulus>(j), F.x, P.fit_ac ? F.a : 0.0, P.mu);
         }
         const double a_draw = P.fit_ac ? F.a : 0.0;
         const Eigen::Matrix<double, 6, 6> S = cal_.model_error->growth(a_draw, cal_.params.n + cal_.params.m * F.x);

@@ -17,6 +17,7 @@ const std::vector<std::string>& measurement_columns() {
     for (const char* m : kModulusNames) c.push_back(std::string("sigma_") + m);
     c.emplace_back("phi");
     c.emplace_back("sigma_phi");
+    c.emplace_back("mu");  // interparticle friction, for a friction-slope calibration (Eq. 29')
     // Laboratory columns (issue 8): docs/lab-data.md.
     for (const char* k : {"specimen", "p", "sigma_p", "rho", "sigma_rho", "void_ratio", "sigma_void_ratio"})
       c.emplace_back(k);
@@ -90,6 +91,7 @@ std::vector<Measurement> parse_measurements(const std::string& text, const std::
     }
     if (const auto v = t.optional_number(r, "phi")) m.phi = *v;
     if (const auto v = t.optional_number(r, "sigma_phi")) m.sigma_phi = *v;
+    if (const auto v = t.optional_number(r, "mu")) m.friction = *v;
     m.specimen = t.cell(r, "specimen");
     auto opt = [&](const char* col, double& dst) {
       if (const auto v = t.optional_number(r, col)) dst = *v;

@@ -52,6 +52,8 @@ std::string uncertainty_note(const Inverter& inv) {
          ", correlated across moduli" + inv.calibration().model_error->growth_text() + ") added";
   else if (inv.calibration().model_error)
     s += "; model-error covariance NOT added (asked)";
+  if (inv.calibration().params.friction_dependent())
+    s += "; friction slope of the anisotropy (Eq. 29': s_ij + t_ij mu) at each row's mu";
   return s;
 }
 

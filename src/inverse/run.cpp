@@ -1,5 +1,7 @@
 #include "polyelastic/inverse/run.hpp"
 
+#include <cmath>
+
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/inverse/measurements.hpp"
 #include "polyelastic/model/calibration.hpp"
@@ -51,7 +53,16 @@ InvertRun run_invert(const InvertRequest& req) {
   }
   const bool default_p = req.default_pressure == req.default_pressure;
   if (default_p && !(req.default_pressure > 0)) throw ConfigError("the confining pressure p must be positive");
+  const bool default_mu = req.default_friction == req.default_friction;
+  if (default_mu && !(std::isfinite(req.default_friction) && req.default_friction >= 0))
+    throw ConfigError("the interparticle friction mu must be a finite number >= 0");
   for (auto& m : ms) {
+    if (default_mu && !(m.friction == m.friction)) m.friction = req.default_friction;
+    if (cal.params.friction_dependent() && !(m.friction == m.friction))
+      throw InputError(source, m.line,
+                       "'" + m.id + "': the calibration " + req.calibration_path +
+                           " has a friction slope (t_ij, Eq. 29': s_ij + t_ij mu): give the interparticle "
+                           "friction of the state (column mu, or --friction)");
     if (default_p && !(m.pressure == m.pressure)) {
       m.pressure = req.default_pressure;
       m.sigma_pressure = req.default_sigma_pressure;

@@ -376,7 +376,7 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   Reader rd{path};
   if (!guard.duplicate.empty()) rd.fail(guard.duplicate, "appears twice");
   if (!j.is_object()) rd.fail("(top level)", "expected a JSON object");
-  rd.only_keys(j, "", {"schema", "shape", "alpha_t", "estar_definition", "n", "m", "r", "s",
+  rd.only_keys(j, "", {"schema", "shape", "alpha_t", "estar_definition", "n", "m", "r", "s", "t",
                        "covariance", "model_error", "fit", "published", "provenance", "zc_count"});
   const std::string schema = rd.string(j, "schema");
   if (schema != kCalibrationSchema)
@@ -393,39 +393,50 @@ Calibration parse_calibration(const std::string& text, const std::string& path) 
   c.params.r = rd.moduli(j, "r");
   c.params.s = rd.moduli(j, "s");
 
+  // "t" (optional): the friction slope of Eq. 29' (model/model.hpp). Absent = t = 0,
+  // Eq. 29 proper, and then the covariance holds the 14 parameters of Eq. 29 only.
+  const bool has_t = j.contains("t");
+  if (has_t) c.params.t = rd.moduli(j, "t");
+  const int n_par = has_t ? kNumModelParameters : kNumEq29Parameters;
+
   const json& cov = rd.member(j, "covariance", "");
   if (!cov.is_null()) {
     // {"order": [names...], "matrix": [[...], ...]}; the order may be any
-    // permutation of parameter_names(), stored back in canonical order.
+    // permutation of the parameter names (the first 14 of parameter_names(),
+    // all 20 with "t"), stored back in canonical order; without "t" the
+    // friction-slope rows and columns are zero.
     if (!cov.is_object()) rd.fail("covariance", "expected null or an object {order, matrix}");
     rd.only_keys(cov, "covariance", {"order", "matrix"});
     const json& order = rd.member(cov, "order", "covariance");
     const json& mat = rd.member(cov, "matrix", "covariance");
-    if (!order.is_array() || order.size() != kNumModelParameters)
-      rd.fail("covariance.order", "expected an array of the " +
-                                      std::to_string(kNumModelParameters) + " parameter names");
+    const std::string n14 = std::to_string(n_par);
+    if (!order.is_array() || static_cast<int>(order.size()) != n_par)
+      rd.fail("covariance.order", "expected an array of the " + n14 + " parameter names" +
+                                      (has_t ? " (with t_C11..t_C55: the file has \"t\")"
+                                             : " (n, m, r_*, s_*: the file has no \"t\")"));
     std::array<int, kNumModelParameters> idx{};
     const auto& names = parameter_names();
-    for (int i = 0; i < kNumModelParameters; ++i) {
+    for (int i = 0; i < n_par; ++i) {
       if (!order[i].is_string()) rd.fail("covariance.order", "entries must be strings");
       const std::string nm = order[i].get<std::string>();
       int k = -1;
       for (int q = 0; q < kNumModelParameters; ++q)
         if (names[q] == nm) k = q;
       if (k < 0) rd.fail("covariance.order", "unknown parameter '" + nm + "'");
+      if (k >= n_par)
+        rd.fail("covariance.order", "parameter '" + nm + "' without \"t\" in the file (a friction slope)");
       for (int q = 0; q < i; ++q)
         if (idx[q] == k) rd.fail("covariance.order", "parameter '" + nm + "' twice");
       idx[i] = k;
     }
-    const std::string n14 = std::to_string(kNumModelParameters);
-    if (!mat.is_array() || mat.size() != kNumModelParameters)
+    if (!mat.is_array() || static_cast<int>(mat.size()) != n_par)
       rd.fail("covariance.matrix", "expected a " + n14 + " x " + n14 + " array, found " +
                                        (mat.is_array() ? std::to_string(mat.size()) + " rows" : std::string(mat.type_name())));
-    CovMatrix M;
-    for (int i = 0; i < kNumModelParameters; ++i) {
-      if (!mat[i].is_array() || mat[i].size() != kNumModelParameters)
+    CovMatrix M = CovMatrix::Zero();
+    for (int i = 0; i < n_par; ++i) {
+      if (!mat[i].is_array() || static_cast<int>(mat[i].size()) != n_par)
         rd.fail("covariance.matrix", "row " + std::to_string(i) + " is not an array of " + n14 + " numbers");
-      for (int k = 0; k < kNumModelParameters; ++k)
+      for (int k = 0; k < n_par; ++k)
         M(idx[i], idx[k]) = rd.as_number(mat[i][k], "covariance.matrix[" + std::to_string(i) + "][" +
                                                         std::to_string(k) + "]");
     }
@@ -499,20 +510,31 @@ std::string calibration_to_json(const Calibration& c) {
   j["estar_definition"] = c.estar_definition;
   j["n"] = c.params.n;
   j["m"] = c.params.m;
-  json r = json::object(), s = json::object();
+  json r = json::object(), s = json::object(), t = json::object();
   for (std::size_t i = 0; i < kNumTIModuli; ++i) {
     r[kModulusNames[i]] = c.params.r.get(static_cast<Modulus>(i));
     s[kModulusNames[i]] = c.params.s.get(static_cast<Modulus>(i));
+    t[kModulusNames[i]] = c.params.t.get(static_cast<Modulus>(i));
   }
   j["r"] = r;
   j["s"] = s;
+  // A calibration without a friction slope is written as Eq. 29's 14
+  // parameters, as before the slope existed; with one (t != 0, or a fitted t
+  // whose covariance is non-zero) "t" and the 20 x 20 covariance.
+  bool has_t = c.params.friction_dependent();
+  if (c.covariance)
+    for (int i = kNumEq29Parameters; i < kNumModelParameters; ++i)
+      if ((*c.covariance).row(i).cwiseAbs().maxCoeff() != 0) has_t = true;
+  if (has_t) j["t"] = t;
+  const int n_par = has_t ? kNumModelParameters : kNumEq29Parameters;
   if (c.covariance) {
     json cov;
-    cov["order"] = parameter_names();
+    const auto& names = parameter_names();
+    cov["order"] = std::vector<std::string>(names.begin(), names.begin() + n_par);
     json mat = json::array();
-    for (int i = 0; i < kNumModelParameters; ++i) {
+    for (int i = 0; i < n_par; ++i) {
       json row = json::array();
-      for (int k = 0; k < kNumModelParameters; ++k) row.push_back((*c.covariance)(i, k));
+      for (int k = 0; k < n_par; ++k) row.push_back((*c.covariance)(i, k));
       mat.push_back(row);
     }
     cov["matrix"] = mat;

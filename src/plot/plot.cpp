@@ -109,13 +109,17 @@ std::vector<Curve> load(const PlotOptions& opt) {
 // Datablock $T<k>: eps_q q/p phi zc ac C11..C55 K phizc pred_C11..pred_C55 pred_K.
 std::string trajectory_block(int k, const Curve& c, const Calibration* cal, bool log_strain) {
   std::string s = "$T" + std::to_string(k) + " << EOD\n";
+  // The run's friction, for a friction-slope calibration (Eq. 29'); without
+  // one (NaN) such a calibration predicts nothing.
+  const auto t_mu = c.t.meta_number("mu");
+  const double mu = t_mu ? *t_mu : NAN;
   for (const TrajectoryRow& r : c.t.rows) {
     if (log_strain && !(r.eps_q > 0)) continue;
     const double vals[] = {r.eps_q, r.q_over_p, r.phi, r.zc, r.ac, r.C11, r.C22, r.C12,
                            r.C23, r.C44, r.C55, r.K, r.phi_zc()};
     for (double v : vals) s += num(v) + " ";
     for (int m = 0; m < 6; ++m)
-      s += num(cal ? cal->params.modulus(kModulusIds[m], r.phi_zc(), r.ac) : NAN) + " ";
+      s += num(cal ? cal->params.modulus(kModulusIds[m], r.phi_zc(), r.ac, mu) : NAN) + " ";
     s += num(cal ? cal->params.bulk(r.phi_zc()) : NAN) + "\n";
   }
   return s + "EOD\n";

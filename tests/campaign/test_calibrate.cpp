@@ -598,7 +598,7 @@ TEST(Report, TwoTinyCampaignsAgainstTheLargerOne) {
       const double x = row.phi * row.zc_all;
       for (std::size_t j = 0; j < kNumTIModuli; ++j) {
         const Modulus id = static_cast<Modulus>(j);
-        const double c = a3.params.modulus(id, x, row.ac), c0 = b3.params.modulus(id, x, row.ac);
+        const double c = a3.params.modulus(id, x, row.ac, 0.0), c0 = b3.params.modulus(id, x, row.ac, 0.0);
         ss += (c - c0) * (c - c0) / (c0 * c0);
         ++nn;
       }

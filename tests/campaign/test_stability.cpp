@@ -99,7 +99,7 @@ Measurement measure(const ModelParameters& p, double x, double a, double noise, 
   m.id = "s";
   m.phi = 0.6;
   for (std::size_t j = 0; j < kNumTIModuli; ++j) {
-    const double c = p.modulus(static_cast<Modulus>(j), x, a);
+    const double c = p.modulus(static_cast<Modulus>(j), x, a, 0.0);
     m.set(static_cast<Modulus>(j), estar * c * (1 + noise * rng.gauss()), estar * std::max(noise, 1e-3) * std::abs(c));
   }
   return m;
@@ -211,7 +211,7 @@ TEST(Stability, NearUnjammingWithCalibrationCovariance) {
     m.id = "near-unjamming";
     m.phi = 0.6;
     for (std::size_t j = 0; j < kNumTIModuli; ++j) {
-      const double c = cal.params.modulus(static_cast<Modulus>(j), xu * (1 + 1e-8), a);
+      const double c = cal.params.modulus(static_cast<Modulus>(j), xu * (1 + 1e-8), a, 0.0);
       m.set(static_cast<Modulus>(j), c, 1e-3 * c);
     }
     const InverseResult r = inv.invert(m);
@@ -300,7 +300,7 @@ TEST(Stability, SingleModulusEachOfSeven) {
     const Inverter inv(nc.cal, InverseOptions{});
     for (std::size_t j = 0; j < kNumModuli; ++j) {
       const auto id = static_cast<Modulus>(j);
-      const double c = p.modulus(id, 6.0, 0.2);
+      const double c = p.modulus(id, 6.0, 0.2, 0.0);
       const std::string where = nc.name + " " + kModulusNames[j] + " alone";
       if (!(c > 0)) {
         // EMT at alpha_t = 1: C12 = C23 = 0 for every state.
@@ -341,7 +341,7 @@ TEST(Stability, ModulusPredictedZeroEverywhereIsRejected) {
   m.id = "c12";
   m.phi = 0.6;
   for (Modulus id : {Modulus::C11, Modulus::C22, Modulus::C44, Modulus::C55})
-    m.set(id, cal.params.modulus(id, 6.0, 0.2));
+    m.set(id, cal.params.modulus(id, 6.0, 0.2, 0.0));
   const InverseResult ok = inv.invert(m);
   ASSERT_EQ(ok.status, InverseStatus::kConverged) << ok.message;
   EXPECT_NEAR(ok.phi_zc.value, 6.0, 1e-8);
@@ -417,7 +417,7 @@ TEST(Stability, FitOnEmtRowsAndExtremeNoise) {
     EXPECT_EQ(sum.status, FitStatus::Converged) << where << ": " << sum.message;
     ASSERT_TRUE(c.covariance.has_value());
     const ParameterVector truth = canonical_gauge(emt.params).to_vector(), got = c.params.to_vector();
-    for (int k = 0; k < kNumModelParameters; ++k) {
+    for (int k = 0; k < kNumEq29Parameters; ++k) {  // t = 0 is held, not fitted
       const double sd = std::sqrt((*c.covariance)(k, k));
       ASSERT_TRUE(std::isfinite(got[k]) && std::isfinite(sd)) << where << " " << parameter_names()[k];
       EXPECT_LT(std::abs(got[k] - truth[k]), 5 * sd + 1e-9) << where << " " << parameter_names()[k];
@@ -435,7 +435,7 @@ TEST(Stability, FitOnEmtRowsAndExtremeNoise) {
     ASSERT_TRUE(c.covariance.has_value());
     const ParameterVector truth = canonical_gauge(synthetic::paper_dodecahedra()).to_vector();
     const ParameterVector got = c.params.to_vector();
-    for (int k = 0; k < kNumModelParameters; ++k) {
+    for (int k = 0; k < kNumEq29Parameters; ++k) {  // t = 0 is held, not fitted
       const double sd = std::sqrt((*c.covariance)(k, k));
       ASSERT_TRUE(std::isfinite(got[k]) && std::isfinite(sd)) << where << " " << parameter_names()[k];
       EXPECT_LT(std::abs(got[k] - truth[k]), 5 * sd) << where << " " << parameter_names()[k];

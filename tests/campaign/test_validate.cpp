@@ -239,6 +239,41 @@ TEST(Validate, PublishedCalibrationSigmaFromResiduals) {
   EXPECT_LT(g.pre_peak.mean_chi2_over_dof, 0.3);
 }
 
+// Eq. 29' (model.hpp): a friction-slope calibration predicts and inverts each
+// trajectory at that trajectory's mu, and refuses one that does not say it.
+TEST(Validate, FrictionSlopeCalibrationUsesEachTrajectorysFriction) {
+  ModelParameters truth = canonical_gauge(synthetic::paper_dodecahedra());
+  truth.t = TIModuli{2.0, -1.8, 0.8, -0.03, -0.8, -0.5};
+  const auto tr = synthetic::make_campaign(truth, synthetic::campaign_paths(30, 0, 0.0),
+                                           synthetic::default_sigma_rel(), 5);
+  Calibration cal;
+  cal.shape = "dodecahedron";
+  cal.alpha_t = 0.8;
+  cal.params = truth;
+  cal.published = true;  // no covariance: the noise is estimated from the residuals
+  const ValidateSummary s = validate(cal, tr, ValidateOptions{});
+  const auto sig = synthetic::default_sigma_rel();
+  for (std::size_t j = 0; j < 6; ++j) {
+    EXPECT_NEAR(s.pre_peak_error[j].mean, 0.0, 4 * sig[j] / std::sqrt(120.0)) << kModulusNames[j];
+    EXPECT_NEAR(s.sigma_rel[j] / sig[j], 1.0, 0.25) << kModulusNames[j];  // the noise, not a friction misfit
+  }
+  EXPECT_NEAR(s.pre_peak.ac_coverage, 0.95, 0.06);
+  EXPECT_NEAR(s.pre_peak.zc_coverage, 0.95, 0.06);
+  // The same calibration without its slope misfits the same rows by far more than their noise.
+  Calibration eq29 = cal;
+  eq29.params.t = TIModuli{};
+  const ValidateSummary w = validate(eq29, tr, ValidateOptions{});
+  EXPECT_GT(w.sigma_rel[0], 3 * s.sigma_rel[0]);
+  std::vector<Trajectory> no_mu = tr;
+  no_mu[1].metadata.erase("mu");
+  try {
+    (void)validate(cal, no_mu, ValidateOptions{});
+    ADD_FAILURE() << "a trajectory without mu accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("friction slope"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Validate, RejectsMismatchedInput) {
   const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
   Trajectory t = read_trajectory(example("0.1"));
@@ -537,7 +572,7 @@ TEST(ValidateForward, KIsEq23OfThePredictedModuliAndEq27IsReportedApart) {
   for (const ValidateRow& r : v.rows) {
     const double x = r.phi * r.zc;
     const TrajectoryRow& row = trajs[3].rows[r.row];
-    EXPECT_DOUBLE_EQ(r.predicted[k], cal.params.moduli(x, r.ac).K());
+    EXPECT_DOUBLE_EQ(r.predicted[k], cal.params.moduli(x, r.ac, 0.0).K());
     EXPECT_NEAR(r.predicted[k], cal.params.bulk(x) * (1 + cal.params.s.K() * r.ac), 1e-12);
     EXPECT_DOUBLE_EQ(r.eq27_rel_error, (cal.params.bulk(x) - row.K) / row.K);
   }

@@ -137,7 +137,7 @@ Trajectory make_trajectory(const ModelParameters& p, const PathSpec& path,
     TIModuli c;
     for (std::size_t j = 0; j < kNumTIModuli; ++j) {
       const auto id = static_cast<Modulus>(j);
-      c.set(id, p.modulus(id, x, a) * excess * (1 + sigma_rel[j] * rng.gauss()));
+      c.set(id, p.modulus(id, x, a, path.mu) * excess * (1 + sigma_rel[j] * rng.gauss()));
     }
     r.C11 = c.C11;
     r.C22 = c.C22;

@@ -40,7 +40,7 @@ ModelParameters consistent_dodecahedra();
 /// One triaxial path: pre-peak rows from the isotropic state (a_c = 0) to the
 /// q/p peak (strictly rising q/p), then post-peak rows (strictly falling q/p).
 struct PathSpec {
-  double mu = 0.1;          ///< friction, written as metadata only
+  double mu = 0.1;          ///< friction: the 'mu' metadata, and Eq. 29's mu when p has a friction slope t
   double phi_zc0 = 7.3;     ///< Phi Z_c at the isotropic start
   double phi_zc_peak = 5.6;  ///< at the peak
   double ac_peak = 0.22;    ///< a_c at the peak

@@ -29,11 +29,12 @@ std::vector<Trajectory> campaign(const ModelParameters& p, std::uint64_t seed, d
 
 double sigma_of(const Calibration& c, int k) { return std::sqrt((*c.covariance)(k, k)); }
 
-// Largest |estimate - truth| / sigma over the 14 parameters.
+// Largest |estimate - truth| / sigma over the 14 parameters of Eq. 29.
 double max_pull(const Calibration& c, const ModelParameters& truth) {
   const ParameterVector p = c.params.to_vector(), t = truth.to_vector();
   double z = 0;
-  for (int k = 0; k < kNumModelParameters; ++k) z = std::max(z, std::abs(p[k] - t[k]) / sigma_of(c, k));
+  // Eq. 29's parameters (the friction slope t is held at 0 in these fits: zero variance).
+  for (int k = 0; k < kNumEq29Parameters; ++k) z = std::max(z, std::abs(p[k] - t[k]) / sigma_of(c, k));
   return z;
 }
 
@@ -91,6 +92,97 @@ Trajectory small_trajectory(const std::vector<double>& qp, const std::vector<dou
 }
 
 }  // namespace
+
+// Eq. 29' (model.hpp): the paper's dodecahedra row with an anisotropic part
+// that grows with the friction, t of the size the N = 150 dodecahedra give
+// (docs/calibrate.md, "A friction slope of the anisotropy").
+ModelParameters with_friction_slope() {
+  ModelParameters p = canonical_gauge(synthetic::paper_dodecahedra());
+  p.t = TIModuli{2.0, -1.8, 0.8, -0.03, -0.8, -0.5};
+  return p;
+}
+
+TEST(FitFrictionSlope, RecoversTheSlopeThatEq29WithoutItMisfits) {
+  const ModelParameters truth = with_friction_slope();
+  FitOptions o;
+  o.friction_slope = true;
+  // Noiseless rows: exact.
+  EXPECT_LT(max_abs_diff(fit_calibration(campaign(truth, 5, 0.0), o).params, truth), 1e-9);
+  // One noisy draw (the seed of FitRecovery.SingleDrawWithinThreeSigma): within
+  // its covariance, with the six t among the free parameters.
+  FitSummary sum;
+  const Calibration c = fit_calibration(campaign(truth, 1000, 1.0, 40, 0), o, &sum);
+  ASSERT_EQ(sum.status, FitStatus::Converged) << sum.message;
+  EXPECT_EQ(sum.n_free, 13 + 6);
+  expect_recovered(c, truth, 19, "joint with friction slope, seed 1000");
+  EXPECT_TRUE(c.params.friction_dependent());
+  for (std::size_t j = 0; j < kNumTIModuli; ++j) EXPECT_GT(sigma_of(c, t_index(static_cast<Modulus>(j))), 0.0);
+  // Eq. 29 on the same rows: t = 0 exactly, and the misfit is far above the 1-2 % noise.
+  FitSummary plain;
+  const Calibration p = fit_calibration(campaign(truth, 1000, 1.0, 40, 0), FitOptions{}, &plain);
+  EXPECT_FALSE(p.params.friction_dependent());
+  EXPECT_GT(plain.rms, 2 * sum.rms);
+  // The file keeps t and its covariance (20 x 20) bit for bit.
+  const Calibration back = parse_calibration(calibration_to_json(c), "x.json");
+  EXPECT_EQ(back.params.to_vector(), c.params.to_vector());
+  EXPECT_EQ(*back.covariance, *c.covariance);
+  // A calibration without t is written as Eq. 29's 14 parameters, as before the slope existed.
+  const std::string j14 = calibration_to_json(p);
+  EXPECT_EQ(j14.find("t_C11"), std::string::npos);
+  EXPECT_EQ(j14.find("\"t\""), std::string::npos);
+}
+
+TEST(FitFrictionSlope, ImposedRelationsHoldForTheSlopeToo) {
+  ModelParameters truth = synthetic::consistent_dodecahedra();
+  truth.t = TIModuli{0.4, -0.4, 0.05, 0.1, -0.25, 0.3};  // sum_w t = 0 and Eq. 6 hold
+  const auto& w = bulk_weights();
+  const auto ta = truth.t.as_array();
+  double sw = 0;
+  for (int j = 0; j < 6; ++j) sw += w[j] * ta[j];
+  ASSERT_NEAR(sw, 0.0, 1e-12);
+  ASSERT_NEAR(truth.t.C22 - truth.t.C23 - 2 * truth.t.C44, 0.0, 1e-12);
+  FitOptions o;
+  o.friction_slope = true;
+  o.constraints = true;
+  FitSummary sum;
+  const Calibration c = fit_calibration(campaign(truth, 1000, 1.0, 40, 0), o, &sum);
+  ASSERT_EQ(sum.status, FitStatus::Converged) << sum.message;
+  EXPECT_EQ(sum.n_free, 10 + 4);  // t: six less sum_w t = 0 and Eq. 6
+  const auto& t = c.params.t;
+  double swt = 0;
+  for (int j = 0; j < 6; ++j) swt += w[j] * t.as_array()[j];
+  EXPECT_NEAR(swt, 0.0, 1e-12);
+  EXPECT_NEAR(t.C22 - t.C23 - 2 * t.C44, 0.0, 1e-12);
+  expect_recovered(c, truth, 14, "joint+constraints with friction slope, seed 1000");
+}
+
+TEST(FitFrictionSlope, NeedsTheJointFitAndRowsOfTwoFrictions) {
+  FitOptions o;
+  o.friction_slope = true;
+  o.method = FitMethod::TwoStage;
+  EXPECT_THROW(o.validate(), ConfigError);
+  o.method = FitMethod::Joint;
+  auto trajs = campaign(with_friction_slope(), 7, 1.0, 20, 0);
+  const std::vector<Trajectory> one = {trajs[0]};
+  try {
+    fit_calibration(one, o);
+    ADD_FAILURE() << "one friction accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("at least 2 frictions"), std::string::npos) << e.what();
+  }
+  o.model_error = ModelErrorMethod::LeaveOneFrictionOut;
+  const std::vector<Trajectory> two = {trajs[0], trajs[1]};
+  EXPECT_THROW(fit_calibration(two, o), InputError);
+  Trajectory no_mu = trajs[0];
+  no_mu.metadata.erase("mu");
+  o.model_error = ModelErrorMethod::TrainingResiduals;
+  try {
+    fit_calibration({no_mu, trajs[1]}, o);
+    ADD_FAILURE() << "a trajectory without mu accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'mu'"), std::string::npos) << e.what();
+  }
+}
 
 TEST(FitOptions, ValidateRejectsBadCombinations) {
   FitOptions o;
@@ -217,7 +309,7 @@ TEST(FitGauge, CanonicalGaugeKeepsPredictions) {
     for (double a : {0.0, 0.2, 0.4})
       for (std::size_t j = 0; j < kNumTIModuli; ++j) {
         const auto id = static_cast<Modulus>(j);
-        EXPECT_NEAR(g.modulus(id, x, a), p.modulus(id, x, a), 1e-13);
+        EXPECT_NEAR(g.modulus(id, x, a, 0.0), p.modulus(id, x, a, 0.0), 1e-13);
       }
 }
 
@@ -320,7 +412,8 @@ TEST(FitConstraints, HoldExactlyWhenImposedAndCovarianceRespectsThem) {
   int null_dims = 0;
   for (int k = 0; k < kNumModelParameters; ++k)
     if (es.eigenvalues()[k] < 1e-10 * es.eigenvalues().maxCoeff()) ++null_dims;
-  EXPECT_EQ(null_dims, 4);
+  // The four relations, and the six t_ij = 0 of a fit without a friction slope.
+  EXPECT_EQ(null_dims, 4 + static_cast<int>(kNumTIModuli));
 }
 
 TEST(FitRecovery, SingleDrawWithinThreeSigma) {
@@ -407,7 +500,7 @@ TEST(FitRobust, HuberAndCauchyResistOutliers) {
   const Calibration ref = fit_calibration(clean, FitOptions{});
   auto max_dev = [&](const Calibration& c) {
     double z = 0;
-    for (int q = 0; q < kNumModelParameters; ++q)
+    for (int q = 0; q < kNumEq29Parameters; ++q)
       z = std::max(z, std::abs(c.params.to_vector()[q] - ref.params.to_vector()[q]) / sigma_of(ref, q));
     return z;
   };

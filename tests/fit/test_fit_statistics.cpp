@@ -56,7 +56,8 @@ void check_spread(const ModelParameters& truth, const FitOptions& o, int n_free,
       sum_d2 += d2;
       max_d2 = std::max(max_d2, d2);
     }
-    for (int k = 0; k < kNumModelParameters; ++k)
+    // Eq. 29's 14 parameters: these fits hold the friction slope t at 0 (exact, zero variance).
+    for (int k = 0; k < kNumEq29Parameters; ++k)
       if (std::abs(dev[k]) > 3 * std::sqrt((*c.covariance)(k, k))) ++beyond3[k];
   }
   std::printf("[%s] %d draws: parameter, truth, mean - truth, empirical sd, mean reported sigma, ratio, "
@@ -71,7 +72,7 @@ void check_spread(const ModelParameters& truth, const FitOptions& o, int n_free,
               mean_d2, n_free, n_free, std::sqrt(2.0 * n_free / kDraws), max_d2, q);
   EXPECT_NEAR(mean_d2, n_free, 4 * std::sqrt(2.0 * n_free / kDraws)) << label;
   EXPECT_LT(max_d2, q) << label;
-  for (int k = 0; k < kNumModelParameters; ++k) {
+  for (int k = 0; k < kNumEq29Parameters; ++k) {
     const double mean = sum[k] / kDraws;
     const double sd = std::sqrt((sum2[k] - kDraws * mean * mean) / (kDraws - 1));
     const double reported = sum_sigma[k] / kDraws;

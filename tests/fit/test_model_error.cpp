@@ -54,12 +54,12 @@ std::vector<Trajectory> campaign(const Mat6& R, int n_pre, std::uint64_t seed, d
       if (independent) {
         r.zc = (4.2 + 2.8 * rng.uniform()) / r.phi;
         r.ac = 0.4 * rng.uniform();
-        r.C11 = p.modulus(Modulus::C11, r.phi_zc(), r.ac);
-        r.C22 = p.modulus(Modulus::C22, r.phi_zc(), r.ac);
-        r.C12 = p.modulus(Modulus::C12, r.phi_zc(), r.ac);
-        r.C23 = p.modulus(Modulus::C23, r.phi_zc(), r.ac);
-        r.C44 = p.modulus(Modulus::C44, r.phi_zc(), r.ac);
-        r.C55 = p.modulus(Modulus::C55, r.phi_zc(), r.ac);
+        r.C11 = p.modulus(Modulus::C11, r.phi_zc(), r.ac, 0.0);
+        r.C22 = p.modulus(Modulus::C22, r.phi_zc(), r.ac, 0.0);
+        r.C12 = p.modulus(Modulus::C12, r.phi_zc(), r.ac, 0.0);
+        r.C23 = p.modulus(Modulus::C23, r.phi_zc(), r.ac, 0.0);
+        r.C44 = p.modulus(Modulus::C44, r.phi_zc(), r.ac, 0.0);
+        r.C55 = p.modulus(Modulus::C55, r.phi_zc(), r.ac, 0.0);
       }
       Eigen::Matrix<double, 6, 1> xi;
       for (int j = 0; j < 6; ++j) xi[j] = rng.gauss();

@@ -33,7 +33,7 @@ bool covers(const Estimate& e, double truth) { return e.available && e.lower <= 
 // r_ij and 3 % on s_ij (absolute floor 0.01).
 Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> plausible_covariance(const ModelParameters& p) {
   const ParameterVector v = p.to_vector();
-  ParameterVector sd;
+  ParameterVector sd = ParameterVector::Zero();  // no friction slope: t held at 0, zero variance
   sd[kIndexN] = 0.02 * std::abs(v[kIndexN]);
   sd[kIndexM] = 0.01 * v[kIndexM];
   for (int i = 2; i < 8; ++i) sd[i] = 0.01 * std::abs(v[i]);
@@ -85,6 +85,54 @@ TEST(Inverter, RecoversExactStateFromAllModuli) {
     }
 }
 
+// Eq. 29' (model.hpp): a calibration whose anisotropic part grows with the
+// friction, s_ij + t_ij mu, inverts a state only with its friction, and then
+// exactly; the friction it was not fitted for is flagged.
+TEST(Inverter, FrictionSlopeCalibrationNeedsTheStatesFrictionAndUsesIt) {
+  Calibration cal = test::dodecahedra_calibration();
+  cal.published = false;
+  cal.params.t = TIModuli{4.4, -3.7, 1.7, -0.03, -1.7, -1.1};  // the N = 150 dodecahedra fit's, docs/calibrate.md
+  cal.fit.frictions = {0.1, 0.3, 0.4};
+  cal.fit.phi_zc_min = 3.5;
+  cal.fit.phi_zc_max = 8.0;
+  cal.fit.ac_min = -0.1;
+  cal.fit.ac_max = 0.7;
+  const Inverter inv(cal, InverseOptions{});
+  const double x = 6.0, a = 0.25, mu = 0.2;
+  Measurement m = test::exact_measurement(cal.params, x, a, false, mu);
+  m.friction = mu;
+  const InverseResult r = inv.invert(m);
+  ASSERT_EQ(r.status, InverseStatus::kConverged) << r.message;
+  EXPECT_NEAR(r.phi_zc.value, x, 1e-8);
+  EXPECT_NEAR(r.ac.value, a, 1e-8);
+  EXPECT_FALSE(r.has(kFlagFrictionOutsideCalibration));
+  // Without the friction the state's moduli are not defined: a failure that says why.
+  Measurement none = m;
+  none.friction = kNotGiven;
+  const InverseResult f = inv.invert(none);
+  EXPECT_EQ(f.status, InverseStatus::kFailed);
+  EXPECT_NE(f.message.find("friction"), std::string::npos) << f.message;
+  // Another friction reads the same moduli as another anisotropy.
+  Measurement other = m;
+  other.friction = 0.4;
+  const InverseResult o = inv.invert(other);
+  ASSERT_EQ(o.status, InverseStatus::kConverged) << o.message;
+  EXPECT_GT(std::abs(o.ac.value - a), 0.02);
+  // Outside the fitted frictions [0.1, 0.4]: inverted, and flagged.
+  Measurement far = m;
+  far.friction = 0.8;
+  EXPECT_TRUE(inv.invert(far).has(kFlagFrictionOutsideCalibration));
+  // A calibration without a slope ignores the friction, also an unknown one.
+  const Inverter plain(test::dodecahedra_calibration(), InverseOptions{});
+  Measurement pm = test::exact_measurement(plain.calibration().params, x, a);
+  const InverseResult p0 = plain.invert(pm);
+  pm.friction = 0.3;
+  const InverseResult p1 = plain.invert(pm);
+  ASSERT_EQ(p0.status, InverseStatus::kConverged);
+  EXPECT_EQ(p0.ac.value, p1.ac.value);
+  EXPECT_EQ(p0.phi_zc.sigma, p1.phi_zc.sigma);
+}
+
 TEST(Inverter, EstimateIsTheWeightedLeastSquaresMinimum) {
   // Noisy data: chi2 at the estimate must not exceed chi2 at nearby points.
   const Calibration cal = dodecahedra_calibration();
@@ -99,7 +147,7 @@ TEST(Inverter, EstimateIsTheWeightedLeastSquaresMinimum) {
     double c = 0;
     for (std::size_t i = 0; i < kNumModuli; ++i) {
       const double s = opt.sigma_rel * m.value[i];
-      const double d = (m.value[i] - cal.params.modulus(static_cast<Modulus>(i), x, a)) / s;
+      const double d = (m.value[i] - cal.params.modulus(static_cast<Modulus>(i), x, a, 0.0)) / s;
       c += d * d;
     }
     return c;
@@ -155,8 +203,8 @@ TEST(Inverter, ModuliWithoutFabricDependenceLeaveAcUnidentified) {
   const Inverter inv(cal, InverseOptions{});
   Measurement m;
   m.id = "s0";
-  m.set(Modulus::C11, cal.params.modulus(Modulus::C11, 6.0, 0.3) * 1.01);
-  m.set(Modulus::C22, cal.params.modulus(Modulus::C22, 6.0, 0.3) * 0.99);
+  m.set(Modulus::C11, cal.params.modulus(Modulus::C11, 6.0, 0.3, 0.0) * 1.01);
+  m.set(Modulus::C22, cal.params.modulus(Modulus::C22, 6.0, 0.3, 0.0) * 0.99);
   const InverseResult r = inv.invert(m);
   ASSERT_EQ(r.status, InverseStatus::kConverged);
   EXPECT_TRUE(r.has(kFlagAcNotIdentifiable));
@@ -174,8 +222,8 @@ TEST(Inverter, ParallelRowsIdentifyOnlyACombination) {
   const Inverter inv(cal, InverseOptions{});
   Measurement m;
   m.id = "parallel";
-  m.set(Modulus::C11, cal.params.modulus(Modulus::C11, 6.0, 0.2));
-  m.set(Modulus::C22, cal.params.modulus(Modulus::C22, 6.0, 0.2) * 1.005);
+  m.set(Modulus::C11, cal.params.modulus(Modulus::C11, 6.0, 0.2, 0.0));
+  m.set(Modulus::C22, cal.params.modulus(Modulus::C22, 6.0, 0.2, 0.0) * 1.005);
   const InverseResult r = inv.invert(m);
   EXPECT_EQ(r.status, InverseStatus::kNotIdentifiable);
   EXPECT_TRUE(r.has(kFlagAcNotIdentifiable));
@@ -189,7 +237,7 @@ TEST(Inverter, KAndOneModulusAreExactlyDetermined) {
   Measurement m;
   m.id = "k+c55";
   m.set(Modulus::K, cal.params.bulk(5.0));
-  m.set(Modulus::C55, cal.params.modulus(Modulus::C55, 5.0, 0.25));
+  m.set(Modulus::C55, cal.params.modulus(Modulus::C55, 5.0, 0.25, 0.0));
   const InverseResult r = inv.invert(m);
   ASSERT_EQ(r.status, InverseStatus::kConverged);
   EXPECT_NEAR(r.phi_zc.value, 5.0, 1e-9);
@@ -204,7 +252,7 @@ TEST(Inverter, AcLowerBoundIsEnforcedAndFlagged) {
   const Inverter inv(cal, InverseOptions{});
   Measurement m;
   m.id = "low";
-  for (Modulus id : {Modulus::C11, Modulus::C22, Modulus::C55}) m.set(id, cal.params.modulus(id, 6.0, -0.6));
+  for (Modulus id : {Modulus::C11, Modulus::C22, Modulus::C55}) m.set(id, cal.params.modulus(id, 6.0, -0.6, 0.0));
   const InverseResult r = inv.invert(m);
   ASSERT_EQ(r.status, InverseStatus::kConverged);
   EXPECT_DOUBLE_EQ(r.ac.value, -0.5);
@@ -364,7 +412,11 @@ TEST(RoundTrip, CalibrationCovarianceIsPropagated) {
   const Inverter without(cal, off);
   ASSERT_TRUE(with.propagates_calibration());
   ASSERT_FALSE(without.propagates_calibration());
-  const Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> L = cal.covariance->llt().matrixL();
+  // Cholesky factor of Eq. 29's 14 parameters (t has zero variance here).
+  Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> L =
+      Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>::Zero();
+  L.topLeftCorner(kNumEq29Parameters, kNumEq29Parameters) =
+      cal.covariance->topLeftCorner(kNumEq29Parameters, kNumEq29Parameters).llt().matrixL();
   auto rng = make_rng(20260002);
   const int N = 1000;
   int cz = 0, ca = 0, cz0 = 0, ca0 = 0, wider = 0;
@@ -372,8 +424,8 @@ TEST(RoundTrip, CalibrationCovarianceIsPropagated) {
     const double x = gsl_ran_flat(rng.get(), 4.0, 8.0);
     const double a = gsl_ran_flat(rng.get(), 0.0, 0.4);
     const double phi = gsl_ran_flat(rng.get(), 0.55, 0.65);
-    ParameterVector xi;
-    for (int j = 0; j < kNumModelParameters; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
+    ParameterVector xi = ParameterVector::Zero();
+    for (int j = 0; j < kNumEq29Parameters; ++j) xi[j] = gsl_ran_gaussian(rng.get(), 1.0);
     const ModelParameters truth = ModelParameters::from_vector(cal.params.to_vector() + L * xi);
     Measurement m = exact_measurement(truth, x, a);
     m.id = "c" + std::to_string(t);

@@ -106,7 +106,7 @@ TEST(Lab, DensityErrorIsCommonToTheSpeedModuli) {
   Measurement m;
   m.id = "rho";
   for (Modulus id : {Modulus::C11, Modulus::C22, Modulus::C55, Modulus::C44}) {
-    m.set(id, cal.params.modulus(id, 6.0, 0.2));
+    m.set(id, cal.params.modulus(id, 6.0, 0.2, 0.0));
     m.from_velocity[static_cast<int>(id)] = true;
   }
   const Inverter inv(cal, InverseOptions{});
@@ -190,7 +190,7 @@ TEST(Lab, PhysicalRoundTripCoversAtNominalRate) {
     Measurement m;
     m.id = "g" + std::to_string(t);
     for (std::size_t j = 0; j < 4; ++j) {
-      const double V = std::sqrt(es * cal.params.modulus(kVelocityModulus[j], x, a) / rho);
+      const double V = std::sqrt(es * cal.params.modulus(kVelocityModulus[j], x, a, 0.0) / rho);
       m.velocity[j] = V * (1 + 0.01 * gsl_ran_gaussian(rng.get(), 1.0));
       m.sigma_velocity[j] = 0.01 * m.velocity[j];
     }
@@ -356,7 +356,7 @@ TEST(Lab, MonteCarloAgreesWithLinearizedForHertzAndDensity) {
   m.id = "mc";
   for (std::size_t j = 0; j < 4; ++j) {
     const auto i = static_cast<std::size_t>(kVelocityModulus[j]);
-    m.value[i] = es * cal.params.modulus(kVelocityModulus[j], x, a) * (1 + 0.004 * (double(j) - 1.5));
+    m.value[i] = es * cal.params.modulus(kVelocityModulus[j], x, a, 0.0) * (1 + 0.004 * (double(j) - 1.5));
     m.sigma[i] = 0.02 * m.value[i];
     m.from_velocity[i] = true;
   }

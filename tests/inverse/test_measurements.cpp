@@ -52,6 +52,15 @@ TEST(Measurements, ReadsAnySubsetWithSigmasAndPhi) {
   EXPECT_TRUE(std::isnan(ms[1].phi));
 }
 
+// The friction a friction-slope calibration (Eq. 29') needs: column mu.
+TEST(Measurements, FrictionColumnIsReadAndChecked) {
+  const auto ms = parse_measurements("id,C11,C22,mu\na,2.0,1.6,0.3\nb,2.1,1.7,\n", "m.csv");
+  ASSERT_EQ(ms.size(), 2u);
+  EXPECT_EQ(ms[0].friction, 0.3);
+  EXPECT_TRUE(std::isnan(ms[1].friction));  // empty cell: not given
+  expect_error("id,C11,C22,mu\na,2.0,1.6,-0.1\n", 2, "friction mu must be a finite number >= 0");
+}
+
 TEST(Measurements, ShippedExampleIsValid) {
   const auto ms = read_measurements(std::string(POLYELASTIC_SOURCE_DIR) + "/data/examples/measured-dodecahedra.csv");
   EXPECT_EQ(ms.size(), 8u);

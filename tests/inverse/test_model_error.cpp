@@ -83,7 +83,7 @@ Coverage run_states(const Calibration& truth_cal, const ModelErrorCovariance& tr
     m.phi = phi;
     for (int j = 0; j < 6; ++j) {
       const auto id = static_cast<Modulus>(j);
-      m.set(id, cal.params.modulus(id, x, a) * (1 + e[j]), 0.0);  // no error beyond the model's
+      m.set(id, cal.params.modulus(id, x, a, 0.0) * (1 + e[j]), 0.0);  // no error beyond the model's
     }
     const InverseResult r = inv.invert(m, static_cast<std::uint64_t>(t));
     if (r.status != InverseStatus::kConverged) {

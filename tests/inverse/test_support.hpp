@@ -17,13 +17,15 @@ inline Calibration dodecahedra_calibration() {
   return c;
 }
 
-/// Exact model moduli at (x, a_c) for the six TI moduli (and K if asked).
-inline Measurement exact_measurement(const ModelParameters& p, double x, double a, bool with_k = false) {
+/// Exact model moduli at (x, a_c) for the six TI moduli (and K if asked), at
+/// friction mu (Eq. 29'; no effect without a friction slope).
+inline Measurement exact_measurement(const ModelParameters& p, double x, double a, bool with_k = false,
+                                     double mu = 0.0) {
   Measurement m;
   m.id = "exact";
   for (std::size_t i = 0; i < kNumTIModuli; ++i) {
     const auto id = static_cast<Modulus>(i);
-    m.set(id, p.modulus(id, x, a));
+    m.set(id, p.modulus(id, x, a, mu));
   }
   if (with_k) m.set(Modulus::K, p.bulk(x));
   return m;

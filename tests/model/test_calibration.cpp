@@ -23,24 +23,33 @@ using nlohmann::json;
 namespace {
 
 using CovMatrix = Eigen::Matrix<double, kNumModelParameters, kNumModelParameters>;
+using Cov14 = Eigen::Matrix<double, kNumEq29Parameters, kNumEq29Parameters>;
+constexpr int kN14 = kNumEq29Parameters;
 
-// A positive definite covariance with very different scales per parameter
-// (as a real fit has) and non-trivial correlations.
-CovMatrix full_covariance() {
-  CovMatrix A;
-  for (int i = 0; i < kNumModelParameters; ++i)
-    for (int k = 0; k < kNumModelParameters; ++k)
+// A covariance of Eq. 29's 14 parameters (no friction slope: the t rows and
+// columns are zero), positive definite on them, with very different scales
+// per parameter (as a real fit has) and non-trivial correlations.
+CovMatrix embed14(const Cov14& c) {
+  CovMatrix C = CovMatrix::Zero();
+  C.topLeftCorner(kN14, kN14) = c;
+  return C;
+}
+Cov14 covariance14() {
+  Cov14 A;
+  for (int i = 0; i < kN14; ++i)
+    for (int k = 0; k < kN14; ++k)
       A(i, k) = std::sin(1.0 + 3.7 * i + 1.3 * k * k) * (i == k ? 3.0 : 1.0);
-  CovMatrix C = A * A.transpose() * 1e-4;
-  for (int i = 0; i < kNumModelParameters; ++i) {
+  Cov14 C = A * A.transpose() * 1e-4;
+  for (int i = 0; i < kN14; ++i) {
     const double scale = 1.0 + 0.5 * i;  // s entries vary more than n, m
     C.row(i) *= scale;
     C.col(i) *= scale;
   }
   // Exactly symmetric (the product above may differ in the last bit across
   // the diagonal; the reader symmetrizes, which would change such bits).
-  return CovMatrix(0.5 * (C + C.transpose()));
+  return Cov14(0.5 * (C + C.transpose()));
 }
+CovMatrix full_covariance() { return embed14(covariance14()); }
 
 Calibration full_calibration() {
   Calibration c;
@@ -154,10 +163,10 @@ TEST(Calibration, CovarianceInAnyOrderIsStoredInParameterNamesOrder) {
   const auto& names = parameter_names();
   // reverse the order
   json order = json::array(), mat = json::array();
-  for (int i = kNumModelParameters - 1; i >= 0; --i) {
+  for (int i = kN14 - 1; i >= 0; --i) {
     order.push_back(names[i]);
     json row = json::array();
-    for (int k = kNumModelParameters - 1; k >= 0; --k) row.push_back(C(i, k));
+    for (int k = kN14 - 1; k >= 0; --k) row.push_back(C(i, k));
     mat.push_back(row);
   }
   j["covariance"] = {{"order", order}, {"matrix", mat}};
@@ -168,22 +177,22 @@ TEST(Calibration, CovarianceInAnyOrderIsStoredInParameterNamesOrder) {
 // Semi-definite is accepted: a constrained fit (here the Eq. 23 gauge sum_w s
 // = 0 projected out) and a parameter held fixed (zero row) are valid.
 TEST(Calibration, SingularCovarianceOfConstrainedFitIsAccepted) {
-  const CovMatrix C = full_covariance();
-  Eigen::Matrix<double, kNumModelParameters, 1> g = Eigen::Matrix<double, kNumModelParameters, 1>::Zero();
+  const Cov14 C = covariance14();
+  Eigen::Matrix<double, kN14, 1> g = Eigen::Matrix<double, kN14, 1>::Zero();
   g[8] = 1.0 / 9;   // s_C11
   g[9] = 2.0 / 9;   // s_C22
   g[10] = 4.0 / 9;  // s_C12
   g[11] = 2.0 / 9;  // s_C23
-  const CovMatrix P = CovMatrix::Identity() - g * g.transpose() / g.squaredNorm();
-  CovMatrix S = P * C * P;
+  const Cov14 P = Cov14::Identity() - g * g.transpose() / g.squaredNorm();
+  Cov14 S = P * C * P;
   S = 0.5 * (S + S.transpose());
-  Eigen::SelfAdjointEigenSolver<CovMatrix> es(S);
+  Eigen::SelfAdjointEigenSolver<Cov14> es(S);
   EXPECT_LT(std::abs(es.eigenvalues()[0]), 1e-15);  // genuinely singular
   Calibration c = full_calibration();
-  c.covariance = S;
+  c.covariance = embed14(S);
   EXPECT_NO_THROW((void)parse_calibration(calibration_to_json(c), "x.json"));
 
-  CovMatrix F = C;  // parameter n held fixed
+  CovMatrix F = embed14(C);  // parameter n held fixed
   F.row(0).setZero();
   F.col(0).setZero();
   c.covariance = F;
@@ -392,6 +401,40 @@ TEST(Calibration, CovarianceShapeErrors) {
   expect_input_error(j, "key 'covariance.order': expected an array of the 14 parameter names");
 }
 
+// A friction slope (Eq. 29'): "t" and a 20 x 20 covariance over all of
+// parameter_names(); without "t" the covariance is Eq. 29's 14 x 14, and the
+// two cannot be mixed.
+TEST(Calibration, FrictionSlopeRoundTripsWithItsCovariance) {
+  Calibration c = full_calibration();
+  c.params.t = TIModuli{4.4, -3.7, 1.7, -0.03, -1.7, -1.1};
+  // Positive definite on all 20, with t correlated to the rest (as a fit's t and s are).
+  CovMatrix A;
+  for (int i = 0; i < kNumModelParameters; ++i)
+    for (int k = 0; k < kNumModelParameters; ++k)
+      A(i, k) = std::sin(1.0 + 3.7 * i + 1.3 * k * k) * (i == k ? 3.0 : 1.0);
+  CovMatrix C = A * A.transpose() * 1e-4;
+  C = CovMatrix(0.5 * (C + C.transpose()));
+  c.covariance = C;
+  const std::string text = calibration_to_json(c);
+  const Calibration b = parse_calibration(text, "x.json");
+  EXPECT_EQ(b.params.to_vector(), c.params.to_vector());
+  EXPECT_EQ(*b.covariance, C);
+  json j = json::parse(text);
+  EXPECT_EQ(j["covariance"]["order"].size(), static_cast<std::size_t>(kNumModelParameters));
+  // "t" removed, its covariance kept: refused, naming the parameter.
+  json no_t = j;
+  no_t.erase("t");
+  expect_input_error(no_t, "expected an array of the 14 parameter names");
+  // "t" added to a file whose covariance has 14 parameters: refused.
+  json j14 = valid_json();
+  j14["t"] = j["t"];
+  expect_input_error(j14, "expected an array of the 20 parameter names");
+  // A t_* name in a 14-parameter covariance without "t": refused.
+  json swapped = valid_json();
+  swapped["covariance"]["order"][13] = "t_C55";
+  expect_input_error(swapped, "parameter 't_C55' without \"t\" in the file");
+}
+
 TEST(Calibration, CovarianceNotSymmetric) {
   json j = valid_json();
   const double v = j["covariance"]["matrix"][2][7].get<double>();
@@ -410,25 +453,25 @@ TEST(Calibration, CovarianceNotPositiveSemiDefinite) {
   expect_input_error(j, "key 'covariance.matrix': negative variance of m");
   // All variances positive, but a correlation > 1 between n and m: indefinite.
   j = valid_json();
-  for (int i = 0; i < kNumModelParameters; ++i)
-    for (int k = 0; k < kNumModelParameters; ++k) j["covariance"]["matrix"][i][k] = (i == k) ? 1.0 : 0.0;
+  for (int i = 0; i < kN14; ++i)
+    for (int k = 0; k < kN14; ++k) j["covariance"]["matrix"][i][k] = (i == k) ? 1.0 : 0.0;
   j["covariance"]["matrix"][0][1] = 1.5;
   j["covariance"]["matrix"][1][0] = 1.5;
   expect_input_error(j, "key 'covariance.matrix': not positive semi-definite");
   expect_input_error(j, "direction mostly along");
   // A covariance that is definite on a 13-dim subspace and slightly negative
   // on the last: eigenvalue -1e-3 of the correlation matrix.
-  CovMatrix C = full_covariance();
-  Eigen::SelfAdjointEigenSolver<CovMatrix> es(C);
+  Cov14 C = covariance14();
+  Eigen::SelfAdjointEigenSolver<Cov14> es(C);
   auto vals = es.eigenvalues();
   vals[0] = -1e-3 * vals.maxCoeff();
-  const CovMatrix Bad = es.eigenvectors() * vals.asDiagonal() * es.eigenvectors().transpose();
+  const Cov14 Bad = es.eigenvectors() * vals.asDiagonal() * es.eigenvectors().transpose();
   Calibration c = full_calibration();
-  c.covariance = Bad;
+  c.covariance = embed14(Bad);
   EXPECT_THROW((void)calibration_to_json(c), NumericalError);  // refused on write as well
   // A zero variance with a non-zero covariance entry.
   j = valid_json();
-  for (int k = 0; k < kNumModelParameters; ++k) {
+  for (int k = 0; k < kN14; ++k) {
     j["covariance"]["matrix"][4][k] = 0.0;
     j["covariance"]["matrix"][k][4] = 0.0;
   }

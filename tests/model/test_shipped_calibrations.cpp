@@ -166,7 +166,7 @@ TEST(ShippedCalibrations, DocsModelWorkedExample) {
   const double phi_zc = 7.0, a_c = 5.0 * (0.40 - 0.30) / 2.0;
   EXPECT_NEAR(a_c, 0.25, 1e-15);
   EXPECT_NEAR(c.params.bulk(phi_zc), 0.637, 1e-12);
-  const TIModuli m = c.params.moduli(phi_zc, a_c);
+  const TIModuli m = c.params.moduli(phi_zc, a_c, 0.0);
   EXPECT_NEAR(m.C11, 2.3281, 5e-5);
   EXPECT_NEAR(m.C22, 1.1004, 5e-5);
   EXPECT_NEAR(m.C12, 0.2050, 5e-5);
@@ -178,6 +178,6 @@ TEST(ShippedCalibrations, DocsModelWorkedExample) {
   EXPECT_NEAR((m.C11 / c.params.bulk(phi_zc) - c.params.r.C11) / c.params.s.C11, 0.25, 1e-12);
   const Calibration e = read_calibration(kDir + "emt-alpha0.8.json");
   EXPECT_NEAR(e.params.bulk(phi_zc), 0.735, 1e-12);
-  EXPECT_NEAR(e.params.modulus(Modulus::C11, phi_zc, a_c), 2.457, 5e-4);
-  EXPECT_NEAR(e.params.modulus(Modulus::C44, phi_zc, a_c), 0.869, 5e-4);
+  EXPECT_NEAR(e.params.modulus(Modulus::C11, phi_zc, a_c, 0.0), 2.457, 5e-4);
+  EXPECT_NEAR(e.params.modulus(Modulus::C44, phi_zc, a_c, 0.0), 0.869, 5e-4);
 }

@@ -150,7 +150,7 @@ TEST(Plot, AllParticleCalibrationReadsTheZcAllColumn) {
   const TrajectoryRow& r0 = t.rows[0];
   EXPECT_NEAR(v[3], r0.zc_all, 1e-9 * r0.zc_all);
   EXPECT_NEAR(v[12], r0.phi * r0.zc_all, 1e-9 * r0.zc_all);
-  EXPECT_NEAR(v[13], cal.params.modulus(Modulus::C11, r0.phi * r0.zc_all, r0.ac), 1e-9);
+  EXPECT_NEAR(v[13], cal.params.modulus(Modulus::C11, r0.phi * r0.zc_all, r0.ac, 0.0), 1e-9);
 
   // A trajectory without zc_all (written before 2026-12-14) cannot be drawn
   // in that count: a clear error.

@@ -160,6 +160,12 @@ struct FitOptions {
   /// Impose Eq. 6 (r22 - r23 = 2 r44, s22 - s23 = 2 s44) exactly, together
   /// with sum_w s = 0 (joint only).
   bool constraints = false;
+  /// Fit the friction slope t_ij of the anisotropic part, Eq. 29' (model.hpp):
+  /// s_ij + t_ij mu, mu the files' friction (joint only; needs rows of at
+  /// least two frictions, three with leave-one-friction-out). Off (default) =
+  /// the paper's Eq. 29, t = 0 exactly. With s_K_zero or constraints the
+  /// relations on s are imposed on t too, so that they hold at every mu.
+  bool friction_slope = false;
   /// Weights of the joint fit: independent per modulus, or correlated within
   /// a row (estimated; needs sigma estimated and no robust loss).
   FitWeights weights = FitWeights::Independent;
@@ -254,7 +260,7 @@ struct FitSummary {
   std::vector<FileSelection> files;
   int n_instances = 0;    ///< rows used
   int n_points = 0;       ///< moduli values used
-  int n_free = 0;         ///< free parameters (14 minus imposed relations)
+  int n_free = 0;         ///< free parameters (20 minus imposed relations; t = 0 is six of them)
   double chi2 = 0;        ///< sum of squared normalized residuals
   int dof = 0;            ///< n_points - n_free
   double rms = 0;         ///< RMS relative residual (C_obs - C_model) / C_model

@@ -35,6 +35,9 @@ struct Measurement {
   /// Standard error of each modulus, same unit; NaN = use the options' default.
   std::array<double, kNumModuli> sigma = filled(kNotGiven);
   double phi = kNotGiven;        ///< packing fraction Phi; NaN = not given
+  /// Interparticle friction mu of the state; needed only by a calibration
+  /// with a friction slope (Eq. 29', model/model.hpp), ignored otherwise.
+  double friction = kNotGiven;
   double sigma_phi = kNotGiven;  ///< standard error of Phi; NaN = 0 (exact)
   /// Confining pressure p and its standard error, in the unit of the moduli;
   /// used by Hertz-Mindlin contacts (E* depends on p), NaN = not given.
@@ -160,8 +163,11 @@ enum InverseFlag : unsigned {
   kFlagMonteCarloFailures = 1u << 8,       ///< "monte_carlo_failures": some resamples had no solution
   kFlagDiagonalWeights = 1u << 9,          ///< "diagonal_weights": the effective-variance iteration did not
                                            ///< settle; diagonal-weight estimate, sandwich covariance with V
+  /// "friction_outside_calibration": the state's mu lies outside the frictions
+  /// a friction-slope calibration was fitted to (Eq. 29' extrapolated in mu)
+  kFlagFrictionOutsideCalibration = 1u << 10,
 };
-inline constexpr int kNumInverseFlags = 10;
+inline constexpr int kNumInverseFlags = 11;
 /// Name of a single flag bit.
 const char* flag_name(InverseFlag f);
 
@@ -238,6 +244,8 @@ class Inverter {
   /// cov_ = cov_sqrt_ cov_sqrt_^T (eigen-decomposition; the covariance may be
   /// only semi-definite when some parameters were held fixed in the fit).
   Eigen::Matrix<double, kNumModelParameters, kNumModelParameters> cov_sqrt_;
+  /// Parameters with variance: 14 (Eq. 29) unless the covariance has a friction slope's.
+  int n_varied_ = kNumEq29Parameters;
 };
 
 /// Throws InputError(calibration_path, 0, ...) when the calibration holds for

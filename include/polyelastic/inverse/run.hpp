@@ -32,6 +32,9 @@ struct InvertRequest {
   std::optional<double> kn, d;
   /// Confining pressure (and sigma) in `unit` for rows that give none.
   double default_pressure = kNotGiven, default_sigma_pressure = kNotGiven;
+  /// Interparticle friction mu for rows that give none (column mu); needed
+  /// only by a calibration with a friction slope (Eq. 29').
+  double default_friction = kNotGiven;
 };
 
 struct InvertRun {
@@ -45,7 +48,8 @@ struct InvertRun {
 /// Throws InputError (file and line) for bad files or values, ConfigError for
 /// inconsistent options (wave speeds or Hertz without a unit, moduli in a unit
 /// without a way to E*, Hertz without E or nu, Hertz together with estar or
-/// k_n/d), InputError for a Hertz row without p, NumericalError when a row
+/// k_n/d), InputError for a Hertz row without p or, with a friction-slope
+/// calibration, a row without mu, NumericalError when a row
 /// could not be inverted (so that no output is written for a partly failed
 /// run). Rows whose unknowns are not identifiable are results, not errors.
 InvertRun run_invert(const InvertRequest& request);
