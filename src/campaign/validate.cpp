@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <map>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -138,6 +139,47 @@ InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
   }
   if (nchi > 0) st.mean_chi2_over_dof = chi / static_cast<double>(nchi);
   return st;
+}
+
+// Leave-one-packing-out jackknife of the coverages of the rows in `st`
+// (pre- or post-peak): se^2 = (G - 1)/G sum_g (c_(g) - mean)^2, c_(g) the
+// coverage without packing g's rows. The rows of one packing are correlated
+// (its offset from Eq. 29 is common to them), so this, not the binomial
+// sqrt(c (1 - c) / n), is the uncertainty of a coverage from few packings.
+void coverage_jackknife(const std::vector<ValidateRow>& rows, bool pre, const std::vector<std::string>& group_of,
+                        InversionStats& st) {
+  struct Count { double n = 0, zc = 0, ac = 0; };
+  std::map<std::string, Count> by;
+  Count all;
+  for (const ValidateRow& r : rows) {
+    if (r.pre_peak != pre) continue;
+    const InverseResult& inv = r.inversion;
+    if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
+    Count& c = by[group_of[r.file]];
+    c.n += 1;
+    c.zc += r.zc_covered ? 1 : 0;
+    c.ac += r.ac_covered ? 1 : 0;
+    all.n += 1;
+    all.zc += r.zc_covered ? 1 : 0;
+    all.ac += r.ac_covered ? 1 : 0;
+  }
+  st.coverage_groups = static_cast<int>(by.size());
+  if (by.size() < 2) return;
+  std::vector<double> zc, ac;
+  for (const auto& [key, c] : by) {
+    if (!(all.n - c.n > 0)) return;
+    zc.push_back((all.zc - c.zc) / (all.n - c.n));
+    ac.push_back((all.ac - c.ac) / (all.n - c.n));
+  }
+  auto se = [](const std::vector<double>& v) {
+    const double G = static_cast<double>(v.size());
+    double mean = 0, ss = 0;
+    for (double x : v) mean += x / G;
+    for (double x : v) ss += (x - mean) * (x - mean);
+    return std::sqrt((G - 1) / G * ss);
+  };
+  st.zc_coverage_se = se(zc);
+  st.ac_coverage_se = se(ac);
 }
 
 }  // namespace
@@ -322,6 +364,16 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
   }
   S.pre_peak = inversion_stats(S.rows, true);
   S.post_peak = inversion_stats(S.rows, false);
+  {
+    // The coverages' standard error over packings (InversionStats::zc_coverage_se).
+    std::vector<std::string> group_of(trajs.size());
+    for (std::size_t f = 0; f < trajs.size(); ++f) {
+      group_of[f] = packing_key(trajs[f]);
+      if (group_of[f].empty()) group_of[f] = "file:" + trajs[f].path;
+    }
+    coverage_jackknife(S.rows, true, group_of, S.pre_peak);
+    coverage_jackknife(S.rows, false, group_of, S.post_peak);
+  }
   for (std::size_t f = 0; f < S.files.size(); ++f)
     S.pre_peak_by_file.push_back(inversion_stats(S.rows, true, [f](std::size_t g) { return g == f; }));
 
@@ -590,6 +642,13 @@ std::string validate_summary_table(const ValidateSummary& S) {
     o << b;
   };
   cov("pre-peak", S.pre_peak);
+  if (std::isfinite(S.pre_peak.zc_coverage_se)) {
+    std::snprintf(b, sizeof b,
+                  "  their standard error over the %d packings of these rows (leave-one-packing-out jackknife; the "
+                  "rows of one packing are correlated): Z_c %.1f%%, a_c %.1f%%\n",
+                  S.pre_peak.coverage_groups, 100 * S.pre_peak.zc_coverage_se, 100 * S.pre_peak.ac_coverage_se);
+    o << b;
+  }
   if (S.post_peak.n_rows > 0) cov("post-peak", S.post_peak);
   if (S.files.size() > 1) {
     o << "pre-peak coverage per trajectory:\n";
@@ -618,6 +677,9 @@ std::string validate_summary_json(const ValidateSummary& S) {
                 {"ac_error", err(s.ac)},
                 {"zc_coverage", s.zc_coverage},
                 {"ac_coverage", s.ac_coverage},
+                {"coverage_groups", s.coverage_groups},
+                {"zc_coverage_se", std::isfinite(s.zc_coverage_se) ? json(s.zc_coverage_se) : json(nullptr)},
+                {"ac_coverage_se", std::isfinite(s.ac_coverage_se) ? json(s.ac_coverage_se) : json(nullptr)},
                 {"mean_chi2_over_dof", s.mean_chi2_over_dof}};
   };
   json j;

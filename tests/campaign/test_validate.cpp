@@ -274,6 +274,43 @@ TEST(Validate, FrictionSlopeCalibrationUsesEachTrajectorysFriction) {
   }
 }
 
+// The coverage's standard error over packings: a jackknife that leaves one
+// packing's rows out at a time; with one packing there is none.
+TEST(Validate, CoverageStandardErrorIsAJackknifeOverPackings) {
+  const ModelParameters truth = canonical_gauge(synthetic::paper_dodecahedra());
+  std::vector<Trajectory> tr;
+  for (std::uint64_t seed : {11, 12, 13})  // three packings ("seed" metadata), four frictions each
+    for (auto& t : synthetic::make_campaign(truth, synthetic::campaign_paths(20, 0, 0.0),
+                                            synthetic::default_sigma_rel(), seed))
+      tr.push_back(t);
+  Calibration cal;
+  cal.shape = "dodecahedron";
+  cal.alpha_t = 0.8;
+  cal.params = truth;
+  cal.published = true;
+  const ValidateSummary s = validate(cal, tr, ValidateOptions{});
+  EXPECT_EQ(s.pre_peak.coverage_groups, 3);
+  // The jackknife by hand from the rows.
+  double n[3] = {0, 0, 0}, c[3] = {0, 0, 0};
+  for (const ValidateRow& r : s.rows) {
+    if (!r.pre_peak || r.inversion.status != InverseStatus::kConverged) continue;
+    n[r.file / 4] += 1;
+    c[r.file / 4] += r.zc_covered ? 1 : 0;
+  }
+  double loo[3], mean = 0;
+  for (int g = 0; g < 3; ++g) {
+    loo[g] = (c[0] + c[1] + c[2] - c[g]) / (n[0] + n[1] + n[2] - n[g]);
+    mean += loo[g] / 3;
+  }
+  double ss = 0;
+  for (double v : loo) ss += (v - mean) * (v - mean);
+  EXPECT_NEAR(s.pre_peak.zc_coverage_se, std::sqrt(2.0 / 3.0 * ss), 1e-12);
+  const std::vector<Trajectory> one(tr.begin(), tr.begin() + 4);
+  const ValidateSummary o = validate(cal, one, ValidateOptions{});
+  EXPECT_EQ(o.pre_peak.coverage_groups, 1);
+  EXPECT_TRUE(std::isnan(o.pre_peak.zc_coverage_se));
+}
+
 TEST(Validate, RejectsMismatchedInput) {
   const Calibration cal = read_calibration(kSrc + "/data/calibrations/paper-table1-dodecahedra.json");
   Trajectory t = read_trajectory(example("0.1"));

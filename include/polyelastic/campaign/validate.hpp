@@ -9,6 +9,7 @@
 // separately: Eq. 29 is calibrated and expected to hold before the peak only
 // (Sect. 6.2). See docs/validate.md.
 #include <array>
+#include <limits>
 #include <cstddef>
 #include <functional>
 #include <optional>
@@ -78,6 +79,14 @@ struct InversionStats {
   std::size_t ac_covered = 0;
   double zc_coverage = 0;       ///< zc_covered / n_inverted (0 when none)
   double ac_coverage = 0;
+  /// Standard error of the coverages over packings: the rows of one packing
+  /// share its offset from Eq. 29 and are not independent, so the binomial
+  /// error of n rows understates it. Leave-one-packing-out jackknife over the
+  /// `coverage_groups` packings of the rows (trajectory "source", else "seed",
+  /// else the file); NaN with fewer than 2.
+  double zc_coverage_se = std::numeric_limits<double>::quiet_NaN();
+  double ac_coverage_se = std::numeric_limits<double>::quiet_NaN();
+  int coverage_groups = 0;
   double mean_chi2_over_dof = 0;  ///< mean chi2/dof of the inverted rows with dof > 0
 };
 
