@@ -351,6 +351,29 @@ TEST(Calibrate, MoreSeedsOnAFinishedCampaignRunOnlyTheNewOnes) {
   fs::remove_all(d);
 }
 
+// --friction-slope on a finished campaign: nothing is simulated again, the
+// refit carries t (Eq. 29'), and the held-out friction is validated at its mu.
+TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaign) {
+  const std::string d = temp_dir("slope");
+  const CalibrateSummary plain = calibrate(tiny(d));
+  ASSERT_EQ(plain.status, CampaignStatus::kCompleted) << plain.message;
+  ASSERT_TRUE(plain.calibration.has_value());
+  EXPECT_FALSE(plain.calibration->params.friction_dependent());
+  CalibrateOptions o = tiny(d);
+  o.fit.friction_slope = true;
+  const CalibrateSummary slope = calibrate(o);
+  ASSERT_EQ(slope.status, CampaignStatus::kCompleted) << slope.message;
+  for (const auto& r : slope.runs) EXPECT_EQ(r.status, "reused") << r.label;
+  ASSERT_TRUE(slope.calibration.has_value());
+  EXPECT_TRUE(slope.calibration->params.friction_dependent());
+  const Calibration back = read_calibration(d + "/calibration.json");
+  EXPECT_EQ(back.params.to_vector(), slope.calibration->params.to_vector());
+  // The held-out mu = 0.3 rows were inverted with their friction.
+  ASSERT_TRUE(slope.holdout_validation.has_value());
+  EXPECT_GT(slope.holdout_validation->pre_peak.n_inverted, 0u);
+  fs::remove_all(d);
+}
+
 TEST(Calibrate, SkipFailedFitsWithoutARunThatFailsOnEveryRerun) {
   // A run whose loading fails (here: a checkpoint edited so that two spheres
   // overlap by 0.7 d, beyond the engine's overlap guard) fails again on every
