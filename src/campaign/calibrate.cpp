@@ -717,6 +717,26 @@ CalibrateSummary calibrate(const CalibrateOptions& options,
                   "packing seed " + std::to_string(seeds[k]) + ": reused " + snap);
         return;
       }
+      // Every run of this packing finished before (a complete trajectory,
+      // the test its run makes below): the packing is not needed, e.g. in a
+      // campaign folder shipped or copied without its work/ folder, which a
+      // call with other fit options (--friction-slope, ...) only refits.
+      {
+        int runs_of_seed = 0, finished = 0;
+        for (const RunRecord& r : sum.runs) {
+          if (r.seed != seeds[k]) continue;
+          ++runs_of_seed;
+          if (fs::exists(r.trajectory) &&
+              static_cast<int>(read_trajectory(r.trajectory).rows.size()) == opt.scene.instances)
+            ++finished;
+        }
+        if (runs_of_seed > 0 && finished == runs_of_seed) {
+          mon.event(CampaignProgress::Event::kPacking,
+                    "packing seed " + std::to_string(seeds[k]) + ": not needed, its " + std::to_string(runs_of_seed) +
+                        " runs finished before");
+          return;
+        }
+      }
       const std::int64_t max_steps = packing_options(opt, seeds[k], "").max_steps;
       if (ranks == 1) {
         const std::string before = packing_failed_before(snap, opt, seeds[k], max_steps);

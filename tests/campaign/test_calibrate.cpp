@@ -351,11 +351,14 @@ TEST(Calibrate, MoreSeedsOnAFinishedCampaignRunOnlyTheNewOnes) {
   fs::remove_all(d);
 }
 
-// --friction-slope on a finished campaign: nothing is simulated again, the
-// refit carries t (Eq. 29'), and the held-out friction is validated at its mu.
-TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaign) {
+// --friction-slope on a finished campaign shipped without its packings
+// (work/ removed, as data/campaigns): nothing is simulated again, the refit
+// carries t (Eq. 29'), and the held-out friction is validated at its mu.
+TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaignWithoutItsPackings) {
   const std::string d = temp_dir("slope");
   const CalibrateSummary plain = calibrate(tiny(d));
+  ASSERT_TRUE(fs::exists(d + "/work"));
+  fs::remove_all(d + "/work");
   ASSERT_EQ(plain.status, CampaignStatus::kCompleted) << plain.message;
   ASSERT_TRUE(plain.calibration.has_value());
   EXPECT_FALSE(plain.calibration->params.friction_dependent());
@@ -364,6 +367,7 @@ TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaign) {
   const CalibrateSummary slope = calibrate(o);
   ASSERT_EQ(slope.status, CampaignStatus::kCompleted) << slope.message;
   for (const auto& r : slope.runs) EXPECT_EQ(r.status, "reused") << r.label;
+  EXPECT_FALSE(fs::exists(d + "/work/packing-seed1/snapshot.txt"));  // no packing was made again
   ASSERT_TRUE(slope.calibration.has_value());
   EXPECT_TRUE(slope.calibration->params.friction_dependent());
   const Calibration back = read_calibration(d + "/calibration.json");
