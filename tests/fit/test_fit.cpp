@@ -691,3 +691,28 @@ TEST(FitWeights, CorrelatedNeedsTenRowsPerModulus) {
   }
   EXPECT_NE(c.provenance_json.find("\"weights\":\"correlated\""), std::string::npos);
 }
+
+// The shipped friction-slope calibrations (data/calibrations/*-friction-slope.json)
+// are the default joint fit with --friction-slope of their campaign's training
+// frictions (data/campaigns; calibrate on a copy of the folder made them): the
+// same parameters from the shipped trajectories, bit for bit.
+TEST(FitFrictionSlope, ShippedCalibrationsRefitFromTheirCampaigns) {
+  const std::string root = std::string(POLYELASTIC_SOURCE_DIR) + "/data/";
+  const std::pair<const char*, int> campaigns[] = {{"dodecahedra-N150x8", 8}, {"spheres-N8000-paper", 1}};
+  for (const auto& [name, seeds] : campaigns) {
+    SCOPED_TRACE(name);
+    std::vector<Trajectory> train;
+    for (const char* mu : {"0.1", "0.3", "0.4"})  // mu = 0.2 is held out
+      for (int k = 1; k <= seeds; ++k)
+        train.push_back(read_trajectory(root + "campaigns/" + name + "/trajectory-mu" + mu + "-seed" +
+                                        std::to_string(k) + ".csv"));
+    FitOptions o;
+    o.friction_slope = true;
+    o.packing_jackknife = false;  // the parameters do not depend on it
+    const Calibration c = fit_calibration(train, o);
+    const Calibration shipped =
+        read_calibration(root + "calibrations/polyelastic-" + name + "-friction-slope.json");
+    EXPECT_TRUE(shipped.params.friction_dependent());
+    EXPECT_EQ(c.params.to_vector(), shipped.params.to_vector());
+  }
+}
