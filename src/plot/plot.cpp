@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -217,8 +218,22 @@ std::string body_bulk(const std::vector<Curve>& cs, const PlotOptions& opt, cons
 std::string body_fabric(const std::vector<Curve>& cs, const Calibration* cal) {
   // One block per modulus over all trajectories: a_c, C_ij/K.
   std::string blocks;
+  // Frictions of the calibration's lines: one (any) without a friction
+  // slope, else each friction of the trajectories (dash types 1, 2, ...).
+  std::vector<double> slope_frictions;
+  const bool slope = cal && cal->params.friction_dependent();
+  if (cal && !slope) slope_frictions.push_back(0.0);
+  if (slope)
+    for (const Curve& c : cs)
+      if (const auto mu = c.t.meta_number("mu");
+          mu && std::find(slope_frictions.begin(), slope_frictions.end(), *mu) == slope_frictions.end())
+        slope_frictions.push_back(*mu);
+  std::string mus;
+  for (double mu : slope_frictions) mus += (mus.empty() ? "" : ", ") + short_num(mu);
   std::string s = "set title 'C_{ij}/K vs a_c (paper Fig. 10); lines: " +
-                  std::string(cal ? "r_{ij} + s_{ij} a_c of the calibration" : "least squares per modulus") +
+                  std::string(!cal     ? "least squares per modulus"
+                              : !slope ? "r_{ij} + s_{ij} a_c of the calibration"
+                                       : "r_{ij} + (s_{ij} + t_{ij} μ) a_c of the calibration, μ = " + mus) +
                   "'\nunset logscale x\nset format x '%g'\nset xlabel 'a_c'\nset ylabel 'C_{ij}/K'\n";
   s += "set key outside right\nplot ";
   for (int m = 0; m < 6; ++m) {
@@ -232,19 +247,27 @@ std::string body_fabric(const std::vector<Curve>& cs, const Calibration* cal) {
         y.push_back(v);
       }
     blocks += "EOD\n";
-    Line l;
+    // The calibration's line r + s a_c (Eq. 28); with a friction slope
+    // (Eq. 29') one line r + (s + t mu) a_c per friction of the trajectories.
+    std::vector<Line> lines;
     if (cal) {
-      l.a = cal->params.r.get(kModulusIds[m]);
-      l.b = cal->params.s.get(kModulusIds[m]);
-      l.ok = true;
+      for (double mu : slope_frictions) {
+        Line l;
+        l.a = cal->params.r.get(kModulusIds[m]);
+        l.b = cal->params.anisotropy_slope(kModulusIds[m], mu);
+        l.ok = true;
+        lines.push_back(l);
+      }
     } else {
-      l = least_squares(x, y);
+      lines.push_back(least_squares(x, y));
     }
     if (m) s += ", ";
     s += "$F" + std::to_string(m) + " using 1:2 with points lc " + std::to_string(m + 1) + " pt " +
          std::to_string(m + 1) + " title '" + std::string(kModuli[m]).insert(1, "_{") + "}'";
-    if (l.ok)
-      s += ", " + num(l.a) + " + " + num(l.b) + "*x with lines lc " + std::to_string(m + 1) + " notitle";
+    for (std::size_t q = 0; q < lines.size(); ++q)
+      if (lines[q].ok)
+        s += ", " + num(lines[q].a) + " + " + num(lines[q].b) + "*x with lines lc " + std::to_string(m + 1) +
+             " dt " + std::to_string(q + 1) + " notitle";
   }
   return blocks + s + "\n";
 }

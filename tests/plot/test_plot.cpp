@@ -2,6 +2,7 @@
 // gnuplot is installed; without it the command says so and fails.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -120,6 +121,26 @@ TEST(Plot, ScriptCarriesModelPrediction) {
   EXPECT_NE(s.find("calibration (Eq. 27): "), std::string::npos);
   EXPECT_NE(s.find("EMT (Eq. 26)"), std::string::npos);
   EXPECT_THROW(plot::figures_from_name("nope", false), ConfigError);
+}
+
+// A friction-slope calibration (Eq. 29') draws Fig. 10's line per friction of
+// the trajectories, r + (s + t mu) a_c, and predicts each trajectory at its mu.
+TEST(Plot, FrictionSlopeCalibrationDrawsALinePerFriction) {
+  plot::PlotOptions o;
+  o.trajectories = {kData + "campaigns/dodecahedra-N150x8/trajectory-mu0.1-seed1.csv",
+                    kData + "campaigns/dodecahedra-N150x8/trajectory-mu0.4-seed1.csv"};
+  o.calibration = kData + "calibrations/polyelastic-dodecahedra-N150x8-friction-slope.json";
+  o.out_prefix = "unused";
+  const Calibration cal = read_calibration(o.calibration);
+  ASSERT_TRUE(cal.params.friction_dependent());
+  const std::string s = plot::figure_script(plot::Figure::Fabric, o, "base");
+  EXPECT_NE(s.find("t_{ij} μ) a_c of the calibration, μ = 0.1, 0.4"), std::string::npos);
+  char line[160];
+  for (double mu : {0.1, 0.4}) {
+    std::snprintf(line, sizeof line, "%.10g + %.10g*x", cal.params.r.C11,
+                  cal.params.anisotropy_slope(Modulus::C11, mu));
+    EXPECT_NE(s.find(line), std::string::npos) << line;
+  }
 }
 
 // With a calibration fitted over all particles (fit --zc-count all) the rows
