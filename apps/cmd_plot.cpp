@@ -17,7 +17,7 @@ void add_plot(CLI::App& app) {
       "nothing else needs it). Each figure also leaves PREFIX-FIGURE.gp, a self-contained gnuplot script.\n"
       "FIGURE: stress (Fig. 3: q/p, Phi vs eps_q), moduli (Figs. 4-6: C_ij/E*, K/E* vs eps_q; Eq. 29 lines\n"
       "with --calibration), micro (Fig. 7: Z_c, a_c vs eps_q), bulk (Fig. 9: K/E* vs Phi Z_c, fitted line and\n"
-      "EMT), fabric (Fig. 10: C_ij/K vs a_c with r_ij + s_ij a_c), validation (validate --out CSV: predicted\n"
+      "EMT), fabric (Fig. 10: C_ij/K vs a_c with r_ij + s_ij a_c; a line per friction, r_ij + (s_ij + t_ij mu) a_c, for a friction-slope calibration), validation (validate --out CSV: predicted\n"
       "vs measured, inverted vs true Z_c and a_c with error bars), all (every figure the inputs allow).");
   auto fig = std::make_shared<std::string>("all");
   auto opt = std::make_shared<plot::PlotOptions>();
