@@ -132,8 +132,7 @@ ReportSummary error_vs_runtime(const ReportOptions& opt) {
     std::size_t n = 0;
     for (const auto& t : common) {
       const FileSelection fsel = select_rows(t, sel);
-      const auto t_mu = t.meta_number("mu");
-      const double mu = t_mu ? *t_mu : kNotGiven;  // Eq. 29' of a friction-slope calibration needs it
+      const double mu = t.friction();  // Eq. 29' of a friction-slope calibration needs it
       for (std::size_t i = 0; i < t.rows.size(); ++i) {
         if (!fsel.used[i]) continue;
         const TrajectoryRow& row = t.rows[i];

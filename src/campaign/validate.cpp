@@ -221,8 +221,7 @@ ValidateSummary validate(const Calibration& cal, const std::vector<Trajectory>& 
                        "trajectory has alpha_t = " + std::to_string(*at) + ", the calibration is for " +
                            std::to_string(cal.alpha_t));
     // The friction of the run: Eq. 29' of a friction-slope calibration needs it.
-    const auto t_mu = t.meta_number("mu");
-    const double mu = t_mu && std::isfinite(*t_mu) ? *t_mu : kNotGiven;
+    const double mu = t.friction();
     if (cal.params.friction_dependent() && !(mu == mu))
       throw InputError(t.path, 0, "no 'mu' metadata: the calibration has a friction slope (t_ij, Eq. 29'), "
                                   "whose moduli depend on the run's interparticle friction");

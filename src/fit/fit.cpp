@@ -641,9 +641,9 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
                                         " differs from the requested alpha_t = " + std::to_string(*o.alpha_t));
       alphas.insert(*a);
     }
-    const auto friction = t.meta_number("mu");
-    if (friction) frictions.insert(*friction);
-    if (o.friction_slope && !(friction && std::isfinite(*friction)))
+    const double friction = t.friction();
+    if (std::isfinite(friction)) frictions.insert(friction);
+    if (o.friction_slope && !std::isfinite(friction))
       throw InputError(t.path, 0, "no 'mu' metadata: the friction slope (--friction-slope) needs every "
                                   "trajectory's interparticle friction");
 
@@ -664,7 +664,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       data.x.push_back(r.phi_zc());
       data.a.push_back(r.ac);
       // Without a friction slope t = 0 and mu has no effect; an unknown mu is then 0.
-      data.friction.push_back(friction && std::isfinite(*friction) ? *friction : 0.0);
+      data.friction.push_back(std::isfinite(friction) ? friction : 0.0);
       data.y.push_back(y);
       data.where.push_back(t.where(i));
       data.packing.push_back(packing_key(t));
@@ -894,8 +894,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       int n_fold = 0;
       for (const Trajectory* t : test) {
         const FileSelection sel = select_rows(*t, o);
-        const auto t_mu = t->meta_number("mu");
-        const double mu_t = t_mu && std::isfinite(*t_mu) ? *t_mu : 0.0;  // as the rows of FitData
+        const double mu_t = std::isfinite(t->friction()) ? t->friction() : 0.0;  // as the rows of FitData
         for (std::size_t i = 0; i < t->rows.size(); ++i) {
           if (!sel.used[i]) continue;
           const TrajectoryRow& r = t->rows[i];

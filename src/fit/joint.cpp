@@ -1,10 +1,11 @@
 // Joint Ceres fit of Eq. 29 to all used moduli of all selected rows.
 //
-// One parameter block holds the 20 parameters in parameter_names() order, on
+// One parameter block holds the 14 parameters of Eq. 29 (the 20 of Eq. 29'
+// with the friction slope) in parameter_names() order, on
 // an affine manifold {p : C p = d} (the gauge and, with constraints, the
 // consistency relations; see fit.hpp): Ceres then moves only within the
 // relations, which hold exactly at every iterate, and ceres::Covariance
-// returns the ambient 20 x 20 covariance, singular along the normals of the
+// returns the ambient covariance, singular along the normals of the
 // relations, in the order the calibration file stores.
 //
 // Outer loop: the weights 1 / (sigma_j C_model) are frozen during a solve and
@@ -56,8 +57,6 @@ class AffineManifold final : public ceres::Manifold {
   Eigen::MatrixXd A_;
 };
 
-// One modulus of one row, Eq. 29, weighted by 1 / (sigma_j C_model) read
-// through a pointer so the outer loop can update it without rebuilding.
 // s_ij + t_ij mu of Eq. 29' in the parameter block. Without a friction slope
 // the block is Eq. 29's 14 parameters alone (kSlope false; t = 0 is then not
 // a parameter of the problem at all, see fit_joint).
@@ -67,6 +66,8 @@ T slope_at(const T* p, int j, double mu) {
   else return p[2 + 6 + j];
 }
 
+// One modulus of one row, Eq. 29 (29'), weighted by 1 / (sigma_j C_model) read
+// through a pointer so the outer loop can update it without rebuilding.
 template <bool kSlope>
 struct ModulusResidual {
   double x, a, mu, y;

@@ -168,6 +168,10 @@ std::optional<std::string> Trajectory::meta(const std::string& key) const {
   return it->second;
 }
 
+double Trajectory::friction() const {
+  return meta_number("mu").value_or(std::numeric_limits<double>::quiet_NaN());
+}
+
 std::optional<double> Trajectory::meta_number(const std::string& key) const {
   const auto v = meta(key);
   if (!v) return std::nullopt;

@@ -112,8 +112,7 @@ std::string trajectory_block(int k, const Curve& c, const Calibration* cal, bool
   std::string s = "$T" + std::to_string(k) + " << EOD\n";
   // The run's friction, for a friction-slope calibration (Eq. 29'); without
   // one (NaN) such a calibration predicts nothing.
-  const auto t_mu = c.t.meta_number("mu");
-  const double mu = t_mu ? *t_mu : NAN;
+  const double mu = c.t.friction();
   for (const TrajectoryRow& r : c.t.rows) {
     if (log_strain && !(r.eps_q > 0)) continue;
     const double vals[] = {r.eps_q, r.q_over_p, r.phi, r.zc, r.ac, r.C11, r.C22, r.C12,
@@ -225,9 +224,9 @@ std::string body_fabric(const std::vector<Curve>& cs, const Calibration* cal) {
   if (cal && !slope) slope_frictions.push_back(0.0);
   if (slope)
     for (const Curve& c : cs)
-      if (const auto mu = c.t.meta_number("mu");
-          mu && std::find(slope_frictions.begin(), slope_frictions.end(), *mu) == slope_frictions.end())
-        slope_frictions.push_back(*mu);
+      if (const double mu = c.t.friction();
+          std::isfinite(mu) && std::find(slope_frictions.begin(), slope_frictions.end(), mu) == slope_frictions.end())
+        slope_frictions.push_back(mu);
   std::string mus;
   for (double mu : slope_frictions) mus += (mus.empty() ? "" : ", ") + short_num(mu);
   std::string s = "set title 'C_{ij}/K vs a_c (paper Fig. 10); lines: " +

@@ -77,6 +77,9 @@ struct Trajectory {
   /// Metadata value parsed as a finite number, nullopt if absent; InputError
   /// (naming the file and the key) if present but not a number.
   std::optional<double> meta_number(const std::string& key) const;
+  /// The interparticle friction of the run ('mu' metadata), NaN when absent:
+  /// what a friction-slope calibration (Eq. 29', model.hpp) evaluates the run at.
+  double friction() const;
   /// "path:line" of row i, for messages.
   std::string where(std::size_t i) const;
 };
