@@ -86,9 +86,7 @@ inline void print_parameter_table(const Calibration& cal, const FitSummary& fit)
     if (jk) std::printf("  %-6s %10s %9s  se packings\n", "", "this fit", "sigma");
   }
   // The friction slope t (Eq. 29') is listed only when the fit has one.
-  bool slope = cal.params.friction_dependent();
-  if (cal.covariance)
-    for (int k = kNumEq29Parameters; k < kNumModelParameters; ++k) slope = slope || (*cal.covariance)(k, k) > 0;
+  const bool slope = has_friction_slope(cal);
   const int np = slope ? kNumModelParameters : kNumEq29Parameters;
   for (int k = 0; k < np; ++k) {
     const double s = cal.covariance ? std::sqrt(std::max(0.0, (*cal.covariance)(k, k))) : NAN;

@@ -109,6 +109,12 @@ std::optional<long> recorded_min_particles(const nlohmann::json& prov) {
 }
 
 // Over the pre- or post-peak rows of the files keep(file) accepts (all when empty).
+// A row whose inversion gave both Z_c and a_c: the rows coverages count.
+bool inverted(const ValidateRow& r) {
+  const InverseResult& inv = r.inversion;
+  return inv.status == InverseStatus::kConverged && inv.zc.available && inv.ac.available;
+}
+
 InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
                                const std::function<bool(std::size_t)>& keep = {}) {
   InversionStats st;
@@ -119,7 +125,7 @@ InversionStats inversion_stats(const std::vector<ValidateRow>& rows, bool pre,
     if (r.pre_peak != pre || (keep && !keep(r.file))) continue;
     ++st.n_rows;
     const InverseResult& inv = r.inversion;
-    if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
+    if (!inverted(r)) continue;
     ++st.n_inverted;
     if (inv.flags != 0) ++st.n_flagged;
     zc.add(inv.zc.value - r.zc);
@@ -152,9 +158,7 @@ void coverage_jackknife(const std::vector<ValidateRow>& rows, bool pre, const st
   std::map<std::string, Count> by;
   Count all;
   for (const ValidateRow& r : rows) {
-    if (r.pre_peak != pre) continue;
-    const InverseResult& inv = r.inversion;
-    if (inv.status != InverseStatus::kConverged || !inv.zc.available || !inv.ac.available) continue;
+    if (r.pre_peak != pre || !inverted(r)) continue;
     Count& c = by[group_of[r.file]];
     c.n += 1;
     c.zc += r.zc_covered ? 1 : 0;

@@ -502,6 +502,16 @@ Calibration read_calibration(const std::string& path) {
   return parse_calibration(ss.str(), path);
 }
 
+bool has_friction_slope(const Calibration& c) {
+  if (c.params.friction_dependent()) return true;
+  // A zero variance has a zero row and column (check_covariance), so the
+  // diagonal tells whether t has any.
+  if (c.covariance)
+    for (int i = kNumEq29Parameters; i < kNumModelParameters; ++i)
+      if ((*c.covariance)(i, i) != 0) return true;
+  return false;
+}
+
 std::string calibration_to_json(const Calibration& c) {
   json j;
   j["schema"] = kCalibrationSchema;
@@ -521,10 +531,7 @@ std::string calibration_to_json(const Calibration& c) {
   // A calibration without a friction slope is written as Eq. 29's 14
   // parameters, as before the slope existed; with one (t != 0, or a fitted t
   // whose covariance is non-zero) "t" and the 20 x 20 covariance.
-  bool has_t = c.params.friction_dependent();
-  if (c.covariance)
-    for (int i = kNumEq29Parameters; i < kNumModelParameters; ++i)
-      if ((*c.covariance).row(i).cwiseAbs().maxCoeff() != 0) has_t = true;
+  const bool has_t = has_friction_slope(c);
   if (has_t) j["t"] = t;
   const int n_par = has_t ? kNumModelParameters : kNumEq29Parameters;
   if (c.covariance) {

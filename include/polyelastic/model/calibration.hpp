@@ -121,6 +121,11 @@ struct Calibration {
   std::string provenance_json = "{}";   ///< free-form JSON object (source, command, date, ...)
 };
 
+/// The calibration has a friction slope (Eq. 29', model.hpp): some t_ij != 0,
+/// or a covariance with variance in t. Such a calibration is written with
+/// "t" and the 20 x 20 covariance, and its parameter tables list t.
+bool has_friction_slope(const Calibration& c);
+
 /// Reads and validates a calibration file (schema in docs/formats.md).
 /// Throws InputError naming the file (and the line, for JSON syntax errors)
 /// and the key path (e.g. "r.C44", "fit.ac_range[1]") for: unreadable file,
