@@ -167,7 +167,8 @@ void add_isotropic(CLI::App& sim) {
                   "FIRE: from p >= this fraction of the target, a volume step is sized with a modulus of at "
                   "least half the contacts' affine bulk modulus, so that it cannot overshoot the target by "
                   "more than the deficit. 0: every step (a quasi-static compaction near the target instead of "
-                  "compressions past it; slower, docs/relaxation.md)")
+                  "compressions past it; slower, docs/relaxation.md). In a decompression (after --preload, or --from a "
+                  "denser state) every step is floored whatever this says")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--threads", o->engine.threads,

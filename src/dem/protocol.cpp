@@ -39,15 +39,17 @@ double default_preload_pressure(bool polyhedral, double pressure) {
 }
 
 double fire_volume_step(const IsotropicOptions& opt, double p, double target, double secant, double k_aff,
-                        double overlap_scale) {
+                        double overlap_scale, bool jammed) {
   // The modulus: the secant where there is one, K_aff where there is none
   // (an upper bound of the relaxed modulus: the first steps undershoot), and
   // in a jammed packing never below fire_min_modulus_fraction K_aff, so that a
   // secant spoilt by rearrangement cannot overshoot either
-  // (IsotropicOptions::fire_floor_from says where the floor starts, and why).
+  // (IsotropicOptions::fire_floor_from says where the floor starts, and why;
+  // in a packing known to be jammed, a dip below it is a rearrangement, and
+  // the floor holds there too).
   double K = secant;
   if (!(K > 0)) K = k_aff;
-  else if (p >= opt.fire_floor_from * target) K = std::max(K, opt.fire_min_modulus_fraction * k_aff);
+  else if (jammed || p >= opt.fire_floor_from * target) K = std::max(K, opt.fire_min_modulus_fraction * k_aff);
   // Without contacts (p = 0 once the relaxation has unjammed the packing) the
   // step is the largest compression allowed.
   double du = K > 0 && p > 0 ? (p - target) / K : -opt.fire_max_volume_step;
@@ -412,6 +414,15 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   // fire_volume_step from the secant of p(ln V) through the last two relaxed
   // states and the affine bulk modulus of the contacts.
   double last_u = NAN, last_p = NAN;
+  // The packing is known to be jammed: the decompression after a static
+  // preload (phase 4), or a hold started from a given scene that has borne
+  // the target. Its volume steps are floored at every p (fire_volume_step):
+  // a dip below fire_floor_from * target is then a rearrangement at fixed
+  // volume, not an unjammed packing, and the unfloored step of a secant spoilt
+  // by it overshot the target 5-15 times (N = 1000 polyhedra decompressed from
+  // 3e-4 to 1e-4, docs/relaxation.md). A hold after the gas's compaction is not:
+  // its p reached the target dynamically.
+  bool jammed = false;
   auto volume_step = [&](Engine& e, double p) {
     const double u = std::log(e.cell().volume());
     double secant = NAN;  // -dp/du, in E*
@@ -427,7 +438,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
     const double k_aff = s2 / (9.0 * e.cell().volume()) / e.estar();
     const double expansion_scale = sl > 0 && sd > 0 ? 3.0 * sd / sl : 0.0;
-    const double du = fire_volume_step(opt, p, target, secant, k_aff, expansion_scale);
+    const double du = fire_volume_step(opt, p, target, secant, k_aff, expansion_scale, jammed);
     last_u = u;
     last_p = p;
     e.mix_velocities(0, 0, 0, 0);
@@ -447,6 +458,8 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     last_p = rnum("iso_last_p");
     last_ke_max = rnum("iso_last_ke_max");
     ke_only = static_cast<int>(rint("iso_ke_only"));
+    // Checkpoints before the key: jammed as far as the phase tells.
+    jammed = rs.count("iso_jammed") ? rint("iso_jammed") != 0 : phase == 4;
     sum.fire_restarts = rint("iso_fire_restarts");
     sum.polish_step = rint("iso_polish_step");
     sum.preload_steps = rint("iso_preload_steps");
@@ -500,6 +513,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                   {"iso_last_p", num(last_p)},
                   {"iso_last_ke_max", num(last_ke_max)},
                   {"iso_ke_only", std::to_string(ke_only)},
+                  {"iso_jammed", jammed ? "1" : "0"},
                   {"iso_fire_restarts", std::to_string(sum.fire_restarts + (fire ? fire->stats().restarts : 0))},
                   {"iso_polish_step", std::to_string(sum.polish_step)},
                   {"iso_polish", polish ? "1" : "0"},
@@ -570,6 +584,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         stable = (nc == last_contacts) ? stable + 1 : 0;
         last_contacts = nc;
         const bool on_target = std::abs(row.p_over_estar / target - 1) < opt.pressure_tol;
+        if ((phase == 4 || from_initial) && row.p_over_estar >= (1 - opt.pressure_tol) * target) jammed = true;
         const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
         done = all_but_ke && ke_max < opt.ke_tol;
         last_ke_max = ke_max;

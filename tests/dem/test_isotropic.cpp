@@ -391,6 +391,11 @@ TEST(Isotropic, FireVolumeStepIsBoundedByTheAffineModulusOnceJammed) {
   // Below half the target the step is taken before the relaxation ends and is not floored: an
   // unjammed packing is compressed by the largest step (spheres: jammed fast, unchanged).
   EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.3e-4, target, 0.008, k_aff, scale), -o.fire_max_volume_step);
+  // In a packing the run knows to be jammed (a decompression) such a dip is a rearrangement at
+  // fixed volume: floored there as well, so the step cannot jump past the target.
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.3e-4, target, 0.008, k_aff, scale, true),
+                   (0.3e-4 - target) / (o.fire_min_modulus_fraction * k_aff));
+  EXPECT_DOUBLE_EQ(fire_volume_step(o, 0.0, target, NAN, 0.0, 0.0, true), -o.fire_max_volume_step);
   // fire_floor_from = 0 floors it there too (quasi-static compaction near the target).
   IsotropicOptions qs;
   qs.fire_floor_from = 0;

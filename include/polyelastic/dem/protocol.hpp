@@ -161,7 +161,11 @@ struct IsotropicOptions {
   /// target instead of by overshoots (N = 200 dodecahedra, straight to 1e-4:
   /// static at Phi 0.6827, Z_c 11.70, in 614 500 steps, where the preload and
   /// decompression of the default gives Phi 0.6709, Z_c 11.62 in 215 000;
-  /// docs/relaxation.md).
+  /// docs/relaxation.md). Where the run knows the packing is jammed (the
+  /// decompression after the preload, or a hold from a given scene once it has
+  /// borne the target) every step is floored whatever this says: a dip below
+  /// it is a rearrangement at fixed volume, and its unfloored step overshot
+  /// the target 5-15 times.
   double fire_floor_from = 0.5;
   /// Start from this scene instead of a random gas (simulate isotropic
   /// --from): the compaction phases are skipped and the run begins with the
@@ -237,12 +241,14 @@ double default_preload_pressure(bool polyhedral, double pressure);
 /// +-fire_max_volume_step. K is `secant` (-dp/d ln V through the last two
 /// relaxed states; NaN or <= 0 when there is none) or, without one, the affine
 /// bulk modulus of the contacts k_aff = (1 / 9V) sum_c k_n (l_c . n_c)^2 / E*;
-/// for p >= fire_floor_from * target it is at least fire_min_modulus_fraction k_aff. An
+/// for p >= fire_floor_from * target, or at any p when `jammed` (the run knows the
+/// packing bears load: a decompression, or a given scene that bore the target), it
+/// is at least fire_min_modulus_fraction k_aff. An
 /// expansion is at most fire_max_expansion_overlap * overlap_scale, where
 /// overlap_scale = 3 (mean overlap) / (mean |l_c . n_c|) is the du that would
 /// remove the mean overlap affinely (0: no bound). p and target over E*.
 double fire_volume_step(const IsotropicOptions& opt, double p, double target, double secant, double k_aff,
-                        double overlap_scale);
+                        double overlap_scale, bool jammed = false);
 
 struct IsotropicSummary {
   RunStatus status = RunStatus::NotConverged;
