@@ -160,7 +160,8 @@ struct IsotropicOptions {
   /// every step: the packing is then compacted quasi-statically near the
   /// target instead of by overshoots (N = 200 dodecahedra, straight to 1e-4:
   /// static at Phi 0.6827, Z_c 11.70, in 614 500 steps, where the preload and
-  /// decompression of the default gives Phi 0.6709, Z_c 11.62 in 215 000;
+  /// decompression of the default gave Phi 0.6709, Z_c 11.62 in 215 000 with
+  /// that build, Phi 0.6775, Z_c 11.57 in 403 000 with the build of session 17;
   /// docs/relaxation.md). Where the run knows the packing is jammed (the
   /// decompression after the preload, or a hold from a given scene once it has
   /// borne the target) every step is floored whatever this says: a dip below
