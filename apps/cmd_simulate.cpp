@@ -450,7 +450,8 @@ void add_triaxial(CLI::App& sim) {
     std::printf("instances     %d of %d (%d present when started)\n", s.instances_done, o->instances,
                 s.resumed_from);
     std::printf("eps_dot_z     %.4e per tau at p/E* = %.4e\n", s.eps_rate, s.p_lateral);
-    std::printf("steps         %lld, %.1f s wall\n", static_cast<long long>(s.steps), s.wall_seconds);
+    std::printf("steps         %lld loading + %lld relaxing the instances (this call), %.1f s wall\n",
+                static_cast<long long>(s.steps), static_cast<long long>(s.relax_steps), s.wall_seconds);
     std::printf("wrote         %s, %s\n", s.trajectory_path.c_str(), s.snapshot_path.c_str());
     if (*json) {
       nlohmann::json j;
@@ -461,6 +462,7 @@ void add_triaxial(CLI::App& sim) {
       j["eps_rate_per_tau"] = s.eps_rate;
       j["p_over_estar"] = s.p_lateral;
       j["steps"] = s.steps;
+      j["relax_steps"] = s.relax_steps;
       j["wall_seconds"] = s.wall_seconds;
       j["trajectory"] = s.trajectory_path;
       j["snapshot"] = s.snapshot_path;

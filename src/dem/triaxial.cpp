@@ -253,6 +253,9 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
   // Rebuilt at every checkpoint (see checkpoint below).
   std::optional<Engine> eng;
   eng.emplace(snap.scene, eo);
+  // The scene's step count goes on from the snapshot (it includes the compaction
+  // that made the packing); the summary reports this call's steps.
+  const std::int64_t steps_at_start = eng->steps();
   const double tau = eng->time_unit(), estar = eng->estar();
   const double d = eo.kn / estar;  // mean diameter
 
@@ -354,6 +357,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     Engine copy(eng->scene(), ro);
     double trelax = 0;
     const bool ok = relax_to_static(copy, p_lat, opt.relax, opt, &trelax);
+    sum.relax_steps += copy.steps() - eng->steps();
     if (!ok && stop_asked()) return false;
     const ContactNetwork net = copy.contact_network();
     const Microstructure m = analyze(net);
@@ -504,7 +508,7 @@ TriaxialSummary run_triaxial(const TriaxialOptions& opt) {
     }
   }
   sum.instances_done = next;
-  sum.steps = eng->steps();
+  sum.steps = eng->steps() - steps_at_start;
   if (interrupted) {
     sum.status = RunStatus::NotConverged;
     const Eigen::Vector3d e = cell_strain(eng->cell(), h0);

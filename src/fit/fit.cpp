@@ -292,6 +292,14 @@ std::array<double, 6> estimate_sigma(const FitData& data, const ParameterVector&
 
 namespace {
 
+// The friction a row of FitData carries (Eq. 29'). Without a friction slope
+// t = 0 and mu has no effect, so a run without 'mu' metadata counts as mu = 0;
+// with one, fit_calibration refuses such runs before this is used.
+double row_friction(const Trajectory& t) {
+  const double mu = t.friction();
+  return std::isfinite(mu) ? mu : 0.0;
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -663,8 +671,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       sum.k_column_max_rel_dev = std::max(sum.k_column_max_rel_dev, std::abs(r.K - keq) / std::abs(keq));
       data.x.push_back(r.phi_zc());
       data.a.push_back(r.ac);
-      // Without a friction slope t = 0 and mu has no effect; an unknown mu is then 0.
-      data.friction.push_back(std::isfinite(friction) ? friction : 0.0);
+      data.friction.push_back(row_friction(t));
       data.y.push_back(y);
       data.where.push_back(t.where(i));
       data.packing.push_back(packing_key(t));
@@ -894,7 +901,7 @@ Calibration fit_calibration(const std::vector<Trajectory>& trajectories, const F
       int n_fold = 0;
       for (const Trajectory* t : test) {
         const FileSelection sel = select_rows(*t, o);
-        const double mu_t = std::isfinite(t->friction()) ? t->friction() : 0.0;  // as the rows of FitData
+        const double mu_t = row_friction(*t);
         for (std::size_t i = 0; i < t->rows.size(); ++i) {
           if (!sel.used[i]) continue;
           const TrajectoryRow& r = t->rows[i];

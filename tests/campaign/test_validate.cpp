@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 #include "../fit/synthetic.hpp"
 #include "polyelastic/campaign/validate.hpp"
@@ -34,9 +35,7 @@ std::string example(const std::string& mu) {
   return kSrc + "/data/examples/synthetic-dodecahedra-mu" + mu + ".csv";
 }
 
-std::string tmp(const std::string& name) {
-  return ::testing::TempDir() + "polyelastic_validate_" + std::to_string(::getpid()) + "_" + name;
-}
+std::string tmp(const std::string& name) { return polyelastic::test::temp_path("polyelastic_validate_", name); }
 
 std::string slurp(const std::string& path) {
   std::ifstream f(path);

@@ -10,12 +10,13 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/common/folder_lock.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 
 namespace {
 std::string temp_dir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "/folder_lock_" + name + "_" + std::to_string(::getpid());
+  const std::string d = polyelastic::test::temp_path("folder_lock_" + name + "_", "dir");
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

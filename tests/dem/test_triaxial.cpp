@@ -338,6 +338,17 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
   o.from.clear();  // resuming needs only the directory
   const TriaxialSummary second = run_triaxial(o);
   EXPECT_EQ(second.resumed_from, 2);
+  // The summary counts this call's steps, not the snapshot's (which include
+  // the compaction of the packing): the loading steps of the uninterrupted run
+  // are those between its source and its last checkpoint, and the stopped and
+  // resumed calls share them, as they share the three relaxations.
+  const std::int64_t source_steps = read_snapshot(tiny_run().from).scene.steps;
+  EXPECT_GT(source_steps, 0);
+  EXPECT_EQ(full.steps, read_snapshot(base + "/a/snapshot.txt").scene.steps - source_steps);
+  EXPECT_GT(full.steps, 0);
+  EXPECT_EQ(first.steps + second.steps, full.steps);
+  EXPECT_GT(full.relax_steps, 0);
+  EXPECT_EQ(first.relax_steps + second.relax_steps, full.relax_steps);
   const Trajectory ta = read_trajectory(base + "/a/trajectory.csv");
   const Trajectory tb = read_trajectory(base + "/b/trajectory.csv");
   ASSERT_EQ(ta.rows.size(), 3u);

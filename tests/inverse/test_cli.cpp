@@ -13,6 +13,7 @@
 
 #include "polyelastic/inverse/output.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 #include "test_support.hpp"
 
 using namespace polyelastic;
@@ -31,11 +32,7 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-// ctest runs each test in its own process, two at a time: temporary names
-// carry the process id so that concurrent tests never share a file.
-std::string tmp(const std::string& name) {
-  return ::testing::TempDir() + "polyelastic_inverse_" + std::to_string(::getpid()) + "_" + name;
-}
+std::string tmp(const std::string& name) { return polyelastic::test::temp_path("polyelastic_inverse_", name); }
 
 struct CmdResult {
   int rc;

@@ -15,6 +15,7 @@
 #include "polyelastic/inverse/run.hpp"
 #include "polyelastic/inverse/trend.hpp"
 #include "polyelastic/model/calibration.hpp"
+#include "support/temp_path.hpp"
 #include "test_support.hpp"
 
 using namespace polyelastic;
@@ -37,7 +38,7 @@ double hertz_estar(double E, double nu, double p, double x) {
 }
 
 std::string tmp_file(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "polyelastic_lab_" + std::to_string(::getpid()) + "_" + name;
+  const std::string path = polyelastic::test::temp_path("polyelastic_lab_", name);
   std::ofstream(path) << text;
   return path;
 }

@@ -139,7 +139,8 @@ struct TriaxialSummary {
   int resumed_from = 0;          ///< rows already present when started (resumed run)
   double eps_rate = 0;           ///< eps_dot_z per tau
   double p_lateral = 0;          ///< in E*
-  std::int64_t steps = 0;
+  std::int64_t steps = 0;        ///< loading steps of this call (not the snapshot's count)
+  std::int64_t relax_steps = 0;  ///< steps of this call's instance relaxations (on copies)
   double wall_seconds = 0;
   std::vector<TrajectoryRow> rows;  ///< rows measured by this call
   std::string trajectory_path, snapshot_path;
