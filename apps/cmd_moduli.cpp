@@ -122,6 +122,7 @@ void print_json(const dem::MeasuredPacking& mp) {
                  {"n_contact_points_used", s.n_contacts_used},
                  {"seconds", s.seconds_assemble + s.seconds_solve}};
   j["prestress"] = "neglected (relative order p/E*)";
+  j["prestress_ratio"] = json_number(s.prestress_ratio);  // LinearResponseSummary::prestress_ratio
   j["source"] = r.source;
   std::cout << j.dump(2) << "\n";
 }
@@ -191,8 +192,14 @@ void print_text(const dem::MeasuredPacking& mp, const ModuliArgs& a) {
       std::printf("  (vs the same Eqs. 4-5 scheme applied to the linear-response matrix: %.3e)\n",
                   ti_max_rel_diff(mp.probe->ti, probe::ti_axial_probes_of(r.voigt).ti));
   }
-  std::printf("\n%s\nprestress (geometric) stiffness neglected: relative order p/E* = %.1e\n",
-              r.response.summary.message.c_str(), r.p_over_estar);
+  std::printf("\n%s\nprestress (geometric) stiffness neglected: relative order p/E* = %.1e; "
+              "in this response's field it would add %.2e of the contact energy (a lower bound for polyhedra)\n",
+              r.response.summary.message.c_str(), r.p_over_estar, r.response.summary.prestress_ratio);
+  if (r.response.summary.prestress_ratio > probe::kPrestressRatioWarning)
+    std::printf("warning: the response runs along modes softer than the prestress stiffness this method "
+                "neglects, so these moduli are not those of the packing (frictionless packings near "
+                "jamming, hypostatic polyhedra). Use --friction MU (every contact sticking) or --method probe, "
+                "whose strain probes include the prestress\n");
 }
 
 }  // namespace

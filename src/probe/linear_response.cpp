@@ -54,11 +54,11 @@ std::string LinearResponseSummary::brief() const {
   std::snprintf(buf, sizeof buf,
                 "%s: solver %s, %d dof (%s), %d contact points used (%d dropped), %d rattlers "
                 "removed, %d local modes deflated, residual %.2e, min pivot ratio %.2e, "
-                "iterations %d, asymmetry %.2e",
+                "iterations %d, asymmetry %.2e, prestress ratio %.2e",
                 status == LinearResponseStatus::Ok ? "ok" : "failed", solver.c_str(), n_dof,
                 rotations ? "translations and rotations" : "translations", n_contacts_used,
                 n_contacts_dropped, n_rattlers, n_local_modes, residual, min_pivot_ratio,
-                iterations, asymmetry);
+                iterations, asymmetry, prestress_ratio);
   return buf;
 }
 
@@ -456,6 +456,42 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   out.ti = ti_entries(out.voigt);
   out.ti_average = ti_rotational_average(out.voigt);
   out.sym_residual = out.ti.sym_residual();
+
+  // The prestress check (LinearResponseSummary::prestress_ratio): the energy the
+  // neglected geometric stiffness would add to each unit strain's field, over
+  // the contact energy of that field (= V C_kk). Delta = G_i q_i + G_j q_j + B e
+  // with q = -X e, as in the assembly.
+  {
+    Eigen::Matrix<double, 6, 1> e_el = Eigen::Matrix<double, 6, 1>::Zero(), e_geo = e_el;
+    auto q_of = [&](int part, int k) {
+      Eigen::Matrix<double, 6, 1> q = Eigen::Matrix<double, 6, 1>::Zero();
+      for (int a = 0; a < ndp; ++a) {
+        const int d = dof[static_cast<std::size_t>(part) * ndp + a];
+        if (d >= 0) q(a) = -X(d, k);
+      }
+      return q;
+    };
+    for (std::size_t c : used) {
+      const ContactPoint& p = net.points[c];
+      const Eigen::Matrix3d nn = p.normal * p.normal.transpose();
+      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - nn;
+      const Eigen::Matrix3d K = p.kn * nn + kt[c] * P;
+      const double len = p.branch.norm();
+      const double kgeo = len > 0 ? p.force.norm() / len : 0.0;
+      const Eigen::Matrix<double, 3, 6> B = affine_operator(p.branch);
+      for (int k = 0; k < 6; ++k) {
+        const Eigen::Matrix<double, 6, 1> qi = q_of(p.i, k), qj = q_of(p.j, k);
+        Eigen::Vector3d delta = -qi.head<3>() + qj.head<3>() + B.col(k);
+        if (rot) delta += p.ri.cross(qi.tail<3>()) - p.rj.cross(qj.tail<3>());
+        e_el(k) += delta.dot(K * delta);
+        e_geo(k) += kgeo * (P * delta).squaredNorm();
+      }
+    }
+    double ratio = 0;
+    for (int k = 0; k < 6; ++k)
+      if (e_el(k) > 0) ratio = std::max(ratio, e_geo(k) / e_el(k));
+    sum.prestress_ratio = ratio;
+  }
 
   // Non-affine fields q = -X e_k, zero mean translation over kept particles.
   const int nkept = np - sum.n_rattlers;

@@ -265,6 +265,30 @@ TEST(LinearResponse, FccWithTangentialSpringsAndRotationsIsAffine) {
   EXPECT_NEAR(r.nonaffinity.mean, std::sqrt(2.0) / 3, 1e-12);
   EXPECT_NEAR(r.nonaffinity.mean_affine, std::sqrt(2.0) / 3, 1e-12);
   EXPECT_NEAR(r.nonaffinity.xi_literal, 1 / std::sqrt(2.0), 1e-12);
+  // The prestress check on an affine field, from the contact sum directly:
+  // Delta = eps l for each unit strain (engineering shears: eps_ab = 1/2).
+  double expected_ratio = 0;
+  for (int k = 0; k < 6; ++k) {
+    Eigen::Matrix3d eps = Eigen::Matrix3d::Zero();
+    if (k < 3) {
+      eps(k, k) = 1;
+    } else {
+      const int row = (k + 1) % 3, col = (k + 2) % 3;  // yz, zx, xy
+      eps(row, col) = eps(col, row) = 0.5;
+    }
+    double el = 0, geo = 0;
+    for (const auto& c : net.points) {
+      const Eigen::Vector3d d = eps * c.branch;
+      const double dn = d.dot(c.normal);
+      el += c.kn * dn * dn + c.kt * (d - dn * c.normal).squaredNorm();
+      geo += c.force.norm() / c.branch.norm() * (d - dn * c.normal).squaredNorm();
+    }
+    expected_ratio = std::max(expected_ratio, geo / el);
+  }
+  EXPECT_GT(expected_ratio, 0);
+  EXPECT_NEAR(r.summary.prestress_ratio, expected_ratio, 1e-12 * expected_ratio);
+  // Of the order of the overlap over the branch (f/l over k_n): an affine field is no warning.
+  EXPECT_LT(r.summary.prestress_ratio, kPrestressRatioWarning);
 }
 
 TEST(LinearResponse, SimpleCubicTranslationsOnly) {

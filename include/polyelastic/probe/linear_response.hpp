@@ -108,6 +108,10 @@ struct LinearResponseOptions {
 
 enum class LinearResponseStatus { Ok, Failed };
 
+/// LinearResponseSummary::prestress_ratio above which the response is
+/// dominated by modes softer than the neglected prestress stiffness.
+inline constexpr double kPrestressRatioWarning = 0.1;
+
 struct LinearResponseSummary {
   LinearResponseStatus status = LinearResponseStatus::Failed;
   std::string message;
@@ -123,6 +127,19 @@ struct LinearResponseSummary {
   int n_local_modes = 0;      ///< local mechanisms deflated
   bool rotations = false;     ///< rotational dof included
   double asymmetry = 0;       ///< of A - Xi^T X before symmetrisation (asymmetry())
+  /// How much the neglected prestress (geometric) stiffness would change the
+  /// response: the largest, over the six unit strains, of
+  ///   sum_c |f_c| / |l_c| |(1 - n_c n_c) Delta_c|^2  /  sum_c Delta_c^T K_c Delta_c,
+  /// Delta_c the relative displacement of contact point c in the solved field,
+  /// f_c its force, l_c its branch vector. |f| / |l| is the geometric stiffness
+  /// of a sphere pair; the rounded corners and edges of a sphero-polyhedron
+  /// (curvature radius r_s < |l|) are stiffer, so for polyhedra this is a lower
+  /// bound. For repulsive contacts the term softens the response. An affine
+  /// field gives ~p/E*; a field that runs along soft modes gives much more
+  /// (measured, docs/moduli.md: sticking contacts 3e-5 to 5e-5, frictionless
+  /// spheres at p/E* 1e-4 0.38, frictionless dodecahedra 3e5). Above
+  /// kPrestressRatioWarning the moduli are not those of the prestressed packing.
+  double prestress_ratio = 0;
   double seconds_assemble = 0, seconds_solve = 0;
 
   std::string brief() const;
