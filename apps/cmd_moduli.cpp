@@ -262,7 +262,7 @@ void add_moduli(CLI::App& app) {
                 "The packing was made with friction: rattlers have fewer than 2 contacts instead "
                 "of 4 (d + 1)");
   cmd->add_option("--solver", args->solver,
-                  "Sparse solver: auto (ldlt for translations only and <= 7000 unknowns, else cg; a cg that does not converge gives way to ldlt up to 20000 unknowns), ldlt (Cholesky LDL^T, "
+                  "Sparse solver: auto (ldlt for translations only and <= 7000 unknowns, else cg; a cg that has not converged after 3000 iterations gives way to ldlt up to 20000 unknowns), ldlt (Cholesky LDL^T, "
                   "certifies rigidity), cg "
                   "(Jacobi-preconditioned conjugate gradient) or cg-ic (incomplete-Cholesky "
                   "preconditioned CG); see bench/RESULTS.md")

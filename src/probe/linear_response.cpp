@@ -109,10 +109,14 @@ void check_network(const ContactNetwork& net) {
 
 // Six right-hand sides, one CG solve each (the preconditioner is set up once).
 template <class CG>
+// auto_cap > 0: the iteration cap when a stalled CG gives way to LDL^T (Auto),
+// unless the user set cg_max_iterations.
 void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixXd& Xi,
-              Eigen::MatrixXd& X, const LinearResponseOptions& opt, LinearResponseSummary& sum) {
+              Eigen::MatrixXd& X, const LinearResponseOptions& opt, LinearResponseSummary& sum,
+              int auto_cap = 0) {
   const int n = static_cast<int>(H.rows());
-  const int max_it = opt.cg_max_iterations > 0 ? opt.cg_max_iterations : 10 * n;
+  const int max_it = opt.cg_max_iterations > 0 ? opt.cg_max_iterations
+                                                : (auto_cap > 0 ? std::min(10 * n, auto_cap) : 10 * n);
   // Columns are independent: with threads, each thread solves whole columns
   // with its own solver (same H, same preconditioner, same arithmetic), so the
   // result does not depend on the thread count. Errors are collected per
@@ -157,7 +161,10 @@ void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixX
     cg.compute(H);
     if (cg.info() != Eigen::Success)
       throw NumericalError("conjugate gradient: the preconditioner could not be built");
-    for (int k = 0; k < 6; ++k) solve_column(cg, k);
+    for (int k = 0; k < 6; ++k) {
+      solve_column(cg, k);
+      if (!ok[k]) break;  // the error below names this column; the others would stall too
+    }
   }
   for (int k = 0; k < 6; ++k) {
     sum.iterations = std::max(sum.iterations, iterations[k]);
@@ -173,6 +180,12 @@ void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixX
 // Auto: largest system for which a stalled CG gives way to LDL^T (frictional
 // N = 1000, 6000 unknowns: 1.7 s, bench/RESULTS.md; the fill-in grows ~N^2.8).
 constexpr int kAutoLdltFallbackUnknowns = 20000;
+// Auto, below that size: CG iterations before it gives way. Networks with
+// rotations converge in 130-520 iterations (bench/RESULTS.md: N = 150-8000,
+// sticking contacts, spheres and polyhedra); a stalled one (a frictionless
+// polyhedral network, hypostatic) went on to 10 n = 60 000 per column at
+// N = 1000, more than 10 minutes before the fallback.
+constexpr int kAutoCgIterationsBeforeLdlt = 3000;
 
 LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOptions& opt) {
   opt.validate();
@@ -418,7 +431,8 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
                              Eigen::DiagonalPreconditioner<double>>
         cg;
     try {
-      solve_cg(cg, H, Xi, X, opt, sum);
+      solve_cg(cg, H, Xi, X, opt, sum,
+               opt.solver == LinearSolver::Auto && n <= kAutoLdltFallbackUnknowns ? kAutoCgIterationsBeforeLdlt : 0);
     } catch (const NumericalError& e) {
       // Jacobi-preconditioned CG stalls on ill-conditioned networks (measured:
       // a frictionless-compacted N = 150 dodecahedra packing with every contact

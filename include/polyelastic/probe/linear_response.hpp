@@ -64,6 +64,8 @@ enum class LinearSolver {
   /// otherwise (the factorisation's fill-in grows ~N^2.8, CG ~N^1.4). Measured
   /// in bench/RESULTS.md: N = 1000 frictionless LDLT 0.1 s vs CG 0.36 s;
   /// N = 8000 frictionless 35 s vs 5.3 s; frictional N = 1000 1.7 s vs 0.32 s.
+  /// A CG that does not converge within 3000 iterations (or cg_max_iterations,
+  /// when set) gives way to LDLT up to 20000 unknowns.
   Auto,
   SimplicialLDLT,     ///< sparse LDL^T (AMD ordering), detects singular networks
   ConjugateGradient,  ///< Jacobi-preconditioned CG; cannot tell a floppy cluster from a soft one
