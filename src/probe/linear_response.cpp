@@ -90,6 +90,32 @@ Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& r) {
   return m;
 }
 
+// One contact point's operators: its stiffness K (k_n along the normal, k_t
+// across it), the projector P across the normal, and the relative displacement
+// Delta = G_i q_i + G_j q_j + B e of the contact from the particles' dofs
+// q = (u, theta) and the strain e (Voigt, engineering shears).
+struct ContactOperators {
+  Eigen::Matrix3d K, P;
+  Eigen::Matrix<double, 3, 6> Gi, Gj, B;
+};
+
+ContactOperators contact_operators(const ContactPoint& p, double kt, bool rot) {
+  ContactOperators op;
+  const Eigen::Matrix3d nn = p.normal * p.normal.transpose();
+  op.P = Eigen::Matrix3d::Identity() - nn;
+  op.K = p.kn * nn + kt * op.P;
+  op.Gi.setZero();
+  op.Gj.setZero();
+  op.Gi.leftCols<3>() = -Eigen::Matrix3d::Identity();
+  op.Gj.leftCols<3>() = Eigen::Matrix3d::Identity();
+  if (rot) {
+    op.Gi.rightCols<3>() = cross_matrix(p.ri);   // -theta_i x r_i = r_i x theta_i
+    op.Gj.rightCols<3>() = -cross_matrix(p.rj);  //  theta_j x r_j
+  }
+  op.B = affine_operator(p.branch);
+  return op;
+}
+
 void check_network(const ContactNetwork& net) {
   const int np = net.n_particles();
   if (np == 0) throw ConfigError("contact network has no particle");
@@ -108,9 +134,9 @@ void check_network(const ContactNetwork& net) {
 }
 
 // Six right-hand sides, one CG solve each (the preconditioner is set up once).
-template <class CG>
 // auto_cap > 0: the iteration cap when a stalled CG gives way to LDL^T (Auto),
 // unless the user set cg_max_iterations.
+template <class CG>
 void solve_cg(CG& cg, const Eigen::SparseMatrix<double>& H, const Eigen::MatrixXd& Xi,
               Eigen::MatrixXd& X, const LinearResponseOptions& opt, LinearResponseSummary& sum,
               int auto_cap = 0) {
@@ -301,18 +327,13 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   double kscale = 0;
   for (std::size_t c : used) {
     const ContactPoint& p = net.points[c];
-    const Eigen::Matrix3d nn = p.normal * p.normal.transpose();
-    const Eigen::Matrix3d K = p.kn * nn + kt[c] * (Eigen::Matrix3d::Identity() - nn);
     kscale = std::max(kscale, std::max(p.kn, kt[c]));
     // G = [G_i | G_j], each 3 x ndp: Delta = G_i q_i + G_j q_j + B e.
-    Eigen::Matrix<double, 3, 6> Gi = Eigen::Matrix<double, 3, 6>::Zero(), Gj = Gi;
-    Gi.leftCols<3>() = -Eigen::Matrix3d::Identity();
-    Gj.leftCols<3>() = Eigen::Matrix3d::Identity();
-    if (rot) {
-      Gi.rightCols<3>() = cross_matrix(p.ri);   // -theta_i x r_i = r_i x theta_i
-      Gj.rightCols<3>() = -cross_matrix(p.rj);  //  theta_j x r_j
-    }
-    const Eigen::Matrix<double, 3, 6> B = affine_operator(p.branch);
+    const ContactOperators op = contact_operators(p, kt[c], rot);
+    const Eigen::Matrix3d& K = op.K;
+    const Eigen::Matrix<double, 3, 6>& Gi = op.Gi;
+    const Eigen::Matrix<double, 3, 6>& Gj = op.Gj;
+    const Eigen::Matrix<double, 3, 6>& B = op.B;
     const Eigen::Matrix<double, 3, 6> KB = K * B;
     A += B.transpose() * KB;
     const int parts[2] = {p.i, p.j};
@@ -487,18 +508,13 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
     };
     for (std::size_t c : used) {
       const ContactPoint& p = net.points[c];
-      const Eigen::Matrix3d nn = p.normal * p.normal.transpose();
-      const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - nn;
-      const Eigen::Matrix3d K = p.kn * nn + kt[c] * P;
+      const ContactOperators op = contact_operators(p, kt[c], rot);
       const double len = p.branch.norm();
       const double kgeo = len > 0 ? p.force.norm() / len : 0.0;
-      const Eigen::Matrix<double, 3, 6> B = affine_operator(p.branch);
       for (int k = 0; k < 6; ++k) {
-        const Eigen::Matrix<double, 6, 1> qi = q_of(p.i, k), qj = q_of(p.j, k);
-        Eigen::Vector3d delta = -qi.head<3>() + qj.head<3>() + B.col(k);
-        if (rot) delta += p.ri.cross(qi.tail<3>()) - p.rj.cross(qj.tail<3>());
-        e_el(k) += delta.dot(K * delta);
-        e_geo(k) += kgeo * (P * delta).squaredNorm();
+        const Eigen::Vector3d delta = op.Gi * q_of(p.i, k) + op.Gj * q_of(p.j, k) + op.B.col(k);
+        e_el(k) += delta.dot(op.K * delta);
+        e_geo(k) += kgeo * (op.P * delta).squaredNorm();
       }
     }
     double ratio = 0;
