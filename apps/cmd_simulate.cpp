@@ -303,10 +303,13 @@ void add_isotropic(CLI::App& sim) {
       std::printf("polish        FIRE stopped at step %lld (every static criterion met but E_k/E_el for %d checks: a "
                   "flickering contact point); drag %.3g / tau from there\n",
                   static_cast<long long>(s.polish_step), o->fire_polish_checks, o->polish_drag);
-    if (o->preload_pressure > 0)
-      std::printf("preload       p/E* %.3g: %s (step %lld, Phi %.5f, Z_c %.4f), then decompressed\n",
-                  o->preload_pressure, s.preload_steps > 0 ? "static" : "not reached",
-                  static_cast<long long>(s.preload_steps), s.preload_phi, s.preload_zc);
+    if (o->preload_pressure > 0) {
+      if (s.preload_steps > 0)
+        std::printf("preload       p/E* %.3g: static (step %lld, Phi %.5f, Z_c %.4f), then decompressed\n",
+                    o->preload_pressure, static_cast<long long>(s.preload_steps), s.preload_phi, s.preload_zc);
+      else  // stopped (or failed) before the preload state was static: no decompression yet
+        std::printf("preload       p/E* %.3g: not static yet, so not decompressed\n", o->preload_pressure);
+    }
     std::printf("wrote         %s, %s\n", s.snapshot_path.c_str(), s.state_path.c_str());
     if (*vtk > 0 && !s.snapshot_path.empty()) {
       const auto e = interop::export_vtk(s.snapshot_path, *out + "/vtk/isotropic");
