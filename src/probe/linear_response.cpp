@@ -495,7 +495,9 @@ LinearResponse linear_response(const ContactNetwork& net, const LinearResponseOp
   // The prestress check (LinearResponseSummary::prestress_ratio): the energy the
   // neglected geometric stiffness would add to each unit strain's field, over
   // the contact energy of that field (= V C_kk). Delta = G_i q_i + G_j q_j + B e
-  // with q = -X e, as in the assembly.
+  // with q = -X e, as in the assembly. The contact energy is summed here rather
+  // than read off V raw(k, k) = (A - Xi^T X)_kk: on a near-floppy network that
+  // difference cancels to ~1e-5 of A, while the sum of squares stays positive.
   {
     Eigen::Matrix<double, 6, 1> e_el = Eigen::Matrix<double, 6, 1>::Zero(), e_geo = e_el;
     auto q_of = [&](int part, int k) {
