@@ -13,6 +13,7 @@
 
 #include "support/json_line.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 namespace {
 
@@ -33,7 +34,7 @@ std::string shape_line(const std::string& snapshot) {
 }  // namespace
 
 TEST(AppContactNormal, PairNormalIsWrittenAndKeptByFrom) {
-  const std::string dir = ::testing::TempDir() + "/app_contact_normal_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("app_contact_normal_", "dir");
   std::filesystem::remove_all(dir);
   // A short, unfinished compaction of 50 dodecahedra: enough to write a snapshot.
   Result r = run("simulate isotropic --shape dodecahedron --particles 50 --pressure 1e-3 --contact-normal pair "
@@ -59,7 +60,7 @@ TEST(AppContactNormal, PairNormalIsWrittenAndKeptByFrom) {
 }
 
 TEST(AppContactNormal, SpheresAndUnknownValuesAreRefused) {
-  const std::string dir = ::testing::TempDir() + "/app_contact_normal_bad_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("app_contact_normal_", "bad");
   Result r = run("simulate isotropic --particles 20 --contact-normal pair --out " + dir);
   EXPECT_NE(r.status, 0);
   EXPECT_NE((r.out + r.err).find("--contact-normal applies to polyhedral shapes only"), std::string::npos)

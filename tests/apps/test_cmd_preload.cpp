@@ -12,6 +12,7 @@
 
 #include "support/json_line.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 namespace {
 
@@ -31,7 +32,7 @@ double preload_of(const std::string& args, const std::string& dir) {
 }  // namespace
 
 TEST(AppPreload, AutoPreloadsPolyhedraBelow1e3Only) {
-  const std::string dir = ::testing::TempDir() + "/app_preload_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("app_preload_", "dir");
   EXPECT_DOUBLE_EQ(preload_of("--shape dodecahedron --particles 30 --pressure 1e-4", dir), 1e-3);
   EXPECT_DOUBLE_EQ(preload_of("--shape dodecahedron --particles 30 --pressure 2e-3", dir), 0.0);
   EXPECT_DOUBLE_EQ(preload_of("--shape dodecahedron --particles 30 --pressure 1e-4 --preload 0", dir), 0.0);
@@ -40,7 +41,7 @@ TEST(AppPreload, AutoPreloadsPolyhedraBelow1e3Only) {
 }
 
 TEST(AppPreload, RefusesWhatIsNotAPressure) {
-  const std::string dir = ::testing::TempDir() + "/app_preload_bad_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("app_preload_", "bad");
   const auto r = run_exe("simulate isotropic --shape dodecahedron --particles 30 --preload fast --out " + dir);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("expected auto or a pressure"), std::string::npos) << r.err;

@@ -14,6 +14,7 @@
 #include "support/run_exe.hpp"
 
 #include "polyelastic/model/trajectory.hpp"
+#include "support/temp_path.hpp"
 
 namespace {
 
@@ -26,7 +27,7 @@ using polyelastic::test::last_json_line;
 }  // namespace
 
 TEST(AppTriaxial, RunsResumesAndItsSnapshotIsMeasurable) {
-  const std::string dir = ::testing::TempDir() + "/app_triaxial_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("app_triaxial_", "dir");
   std::filesystem::remove_all(dir);
   Result r = run("simulate isotropic --particles 64 --pressure 1e-3 --seed 4 --quiet --out " + dir + "/iso");
   ASSERT_EQ(r.status, 0) << r.out;

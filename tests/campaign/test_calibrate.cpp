@@ -26,6 +26,7 @@
 #include "polyelastic/model/trajectory.hpp"
 #include "support/folder_busy.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 namespace fs = std::filesystem;
@@ -33,7 +34,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string temp_dir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "/calibrate_" + name + "_" + std::to_string(::getpid());
+  const std::string d = polyelastic::test::temp_path("calibrate_" + name + "_", "dir");
   fs::remove_all(d);
   return d;
 }

@@ -10,13 +10,14 @@
 #include <gtest/gtest.h>
 
 #include "polyelastic/campaign/stability.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 
 namespace {
 
 std::string work(const std::string& name) {
-  return ::testing::TempDir() + "/stability_dem_" + name + "_" + std::to_string(::getpid());
+  return polyelastic::test::temp_path("stability_dem_" + name + "_", "dir");
 }
 
 StabilityCase small(const std::string& label) {

@@ -13,6 +13,7 @@
 #include "polyelastic/dem/protocol.hpp"
 #include "support/folder_busy.hpp"
 #include "polyelastic/dem/snapshot.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -95,7 +96,7 @@ TEST(Isotropic, SoftWidePolydisperseFrictionalCompactionStaysWithinTheRelativeOv
   const double dmin = 1 - opt.polydispersity;
   opt.engine.dt_fraction =
       0.8 * critical_time_step(frictional, M_PI / 6 * dmin * dmin * dmin) / std::sqrt(M_PI / 6);
-  opt.out_dir = ::testing::TempDir() + "/soft_wide";
+  opt.out_dir = polyelastic::test::temp_path("isotropic_", "soft_wide");
   std::filesystem::create_directories(opt.out_dir);
   const IsotropicSummary s = run_isotropic(opt);
   ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
@@ -157,7 +158,8 @@ TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
   IsotropicOptions opt;
   opt.n_particles = 100;
   opt.engine.max_overlap = 2e-3;  // an artificially tight bound: the fast compression exceeds it
-  opt.out_dir = ::testing::TempDir();
+  opt.out_dir = polyelastic::test::temp_path("isotropic_", "blow_up");
+  std::filesystem::create_directories(opt.out_dir);
   const IsotropicSummary s = run_isotropic(opt);
   ASSERT_EQ(s.status, RunStatus::Failed);
   EXPECT_NE(s.message.find("overlap"), std::string::npos) << s.message;
@@ -176,7 +178,8 @@ TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
 TEST(Isotropic, StopRequestWritesTheStateOfThatCheck) {
   IsotropicOptions opt;
   opt.n_particles = 100;
-  opt.out_dir = ::testing::TempDir();
+  opt.out_dir = polyelastic::test::temp_path("isotropic_", "stop_request");
+  std::filesystem::create_directories(opt.out_dir);
   int checks = 0;
   opt.stop = [&] { return ++checks > 3; };
   const IsotropicSummary s = run_isotropic(opt);
@@ -193,7 +196,7 @@ TEST(Isotropic, StopRequestWritesTheStateOfThatCheck) {
 TEST(Isotropic, FromAnInterruptedSnapshotTheHoldResumesAndEndsStatic) {
   IsotropicOptions opt;
   opt.n_particles = 100;
-  const std::string dir = ::testing::TempDir() + "/resume-from";
+  const std::string dir = polyelastic::test::temp_path("isotropic_", "resume_from");
   std::filesystem::create_directories(dir + "/first");
   opt.out_dir = dir + "/first";
   int checks = 0;
@@ -238,7 +241,7 @@ TEST(Isotropic, FromAnInterruptedSnapshotTheHoldResumesAndEndsStatic) {
 void check_stopped_twice_and_resumed(IsotropicOptions opt, const std::string& name, std::vector<int> limits,
                                      IsotropicSummary* ref_out = nullptr) {
   namespace fs = std::filesystem;
-  const std::string dir = ::testing::TempDir() + "/iso-checkpoint-" + name;
+  const std::string dir = polyelastic::test::temp_path("isotropic_", "checkpoint_" + name);
   fs::remove_all(dir);
   auto in = [&](const std::string& sub) {
     IsotropicOptions o = opt;

@@ -21,6 +21,7 @@
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/geometry/polyhedron_contact.hpp"
 #include "polyelastic/micro/microstructure.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -519,7 +520,7 @@ TEST(PolyhedralEngine, EnergyIsConservedThroughCollisionsWithoutSubElementSwitch
 TEST(PolyhedralEngine, TorqueFreeAsymmetricBodyConservesAngularMomentumAndEnergy) {
   // A brick 1 x 0.7 x 0.4 (three distinct principal moments) spinning about
   // an axis off its principal axes, far from the other particle.
-  const std::string path = ::testing::TempDir() + "brick_" + std::to_string(::getpid()) + ".txt";
+  const std::string path = polyelastic::test::temp_path("polyhedra_", "brick.txt");
   {
     std::ofstream f(path);
     for (int a : {-1, 1})

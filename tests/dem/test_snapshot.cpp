@@ -7,6 +7,7 @@
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/snapshot.hpp"
 #include "test_helpers.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -39,7 +40,7 @@ TEST(Snapshot, RoundTripIsExactAndResumeContinuesTheRun) {
   for (const auto& c : snap.scene.contacts) with_history += c.history.norm() > 0;
   EXPECT_GT(with_history, 20);
 
-  const std::string path = ::testing::TempDir() + "/snap_roundtrip.txt";
+  const std::string path = polyelastic::test::temp_path("snapshot_", "roundtrip.txt");
   write_snapshot(path, snap);
   const Snapshot back = read_snapshot(path);
   std::remove(path.c_str());

@@ -17,6 +17,7 @@
 #include "polyelastic/dem/triaxial.hpp"
 #include "polyelastic/model/trajectory.hpp"
 #include "polyelastic/probe/linear_response.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::dem;
@@ -174,7 +175,7 @@ namespace {
 // protocol, shortened rates), made once for the tests below.
 const std::string& small_packing() {
   static const std::string path = [] {
-    const std::string dir = ::testing::TempDir() + "/triaxial_iso_" + std::to_string(::getpid());
+    const std::string dir = polyelastic::test::temp_path("triaxial_", "iso");
     std::filesystem::create_directories(dir);
     IsotropicOptions o;
     o.n_particles = 216;
@@ -321,7 +322,7 @@ TEST(StrainProbe, PaperSchemeAgreesWithLinearResponseOnAJammedFrictionalPacking)
 // The triaxial protocol writes its rows as it goes and a stopped run started
 // again continues to the same rows as an uninterrupted one.
 TEST(Triaxial, StoppedRunResumesToTheSameRows) {
-  const std::string base = ::testing::TempDir() + "/triaxial_run_" + std::to_string(::getpid());
+  const std::string base = polyelastic::test::temp_path("triaxial_", "run");
   std::filesystem::remove_all(base);
   TriaxialOptions o = tiny_run();
   o.out_dir = base + "/a";
@@ -411,7 +412,7 @@ TEST(Triaxial, StoppedRunResumesToTheSameRows) {
 // at known places: the first loading step after instance 1's row, and the last
 // relaxation check of instance 3.
 TEST(Triaxial, StopAskedWhileLoadingOrRelaxingResumesToTheSameRows) {
-  const std::string base = ::testing::TempDir() + "/triaxial_stop_" + std::to_string(::getpid());
+  const std::string base = polyelastic::test::temp_path("triaxial_", "stop");
   std::filesystem::remove_all(base);
   TriaxialOptions o = tiny_run();
   long calls = 0;

@@ -15,6 +15,7 @@
 #include "polyelastic/fit/fit.hpp"
 #include "polyelastic/model/calibration.hpp"
 #include "synthetic.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 
@@ -536,9 +537,7 @@ TEST(FitCalibrationFile, WrittenCalibrationReadsBackValidated) {
   EXPECT_LT(c.fit.phi_zc_min, 4.5);
   EXPECT_DOUBLE_EQ(c.fit.ac_min, 0.0);
   EXPECT_NEAR(c.fit.ac_max, 0.40, 1e-12);
-  const auto dir = std::filesystem::temp_directory_path() / "polyelastic-test-fit";
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "cal.json").string();
+  const std::string path = polyelastic::test::temp_path("fit_", "cal.json");
   write_calibration(path, c);
   const Calibration back = read_calibration(path);  // validates PSD covariance etc.
   EXPECT_LT(max_abs_diff(back.params, c.params), 1e-15);

@@ -11,19 +11,14 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/model/trajectory.hpp"
+#include "support/temp_path.hpp"
 #include "synthetic.hpp"
 
 using namespace polyelastic;
 
 namespace {
 
-std::string temp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / "polyelastic-test-fit";
-  std::filesystem::create_directories(dir);
-  const auto p = dir / name;
-  std::filesystem::remove(p);
-  return p.string();
-}
+std::string temp_path(const std::string& name) { return polyelastic::test::temp_path("trajectory_", name); }
 
 Trajectory sample(int n_pre = 5, int n_post = 3) {
   synthetic::Rng rng(7);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
@@ -11,6 +12,7 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/geometry/convex_polyhedron.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using Eigen::Matrix3d;
@@ -28,7 +30,13 @@ std::map<int, int> face_sizes(const ConvexPolyhedron& p) {
 }
 
 std::string write_temp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/" + name;
+  // In a folder of this process: the file's stem is the shape's name.
+  static const std::string dir = [] {
+    const std::string d = polyelastic::test::temp_path("convex_polyhedron_", "shapes");
+    std::filesystem::create_directories(d);
+    return d;
+  }();
+  const std::string path = dir + "/" + name;
   std::ofstream(path) << text;
   return path;
 }

@@ -10,13 +10,14 @@
 #include "polyelastic/interop/export_vtk.hpp"
 #include "support/run_exe.hpp"
 #include "vis/vtk_reader.hpp"
+#include "support/temp_path.hpp"
 
 namespace {
 
 const std::string kDump = std::string(POLYELASTIC_SOURCE_DIR) + "/data/examples/jammed-spheres-N250.dump";
 
 std::string tmpdir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "polyelastic_interop_" + name;
+  const std::string d = polyelastic::test::temp_path("interop_", name);
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

@@ -15,6 +15,7 @@
 #include "polyelastic/interop/packing_files.hpp"
 #include "polyelastic/io/lammps_dump.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 
@@ -62,7 +63,7 @@ void expect_same(const io::SpherePacking& a, const io::SpherePacking& b, const s
 TEST(LammpsRoundTrip, DumpToSnapshotToDataAndDumpBackInLammps) {
   const std::string lmp = find_lmp();
   if (lmp.empty()) GTEST_SKIP() << "LAMMPS (lmp) is not installed: round trip not run";
-  const std::string dir = ::testing::TempDir() + "polyelastic_lammps_rt";
+  const std::string dir = polyelastic::test::temp_path("lammps_rt_", "dir");
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   // A bidisperse packing in a box that does not start at 0.

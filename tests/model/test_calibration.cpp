@@ -16,6 +16,7 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/model/calibration.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using nlohmann::json;
@@ -83,7 +84,7 @@ Calibration full_calibration() {
 json valid_json() { return json::parse(calibration_to_json(full_calibration())); }
 
 std::string temp_path(const std::string& name) {
-  return ::testing::TempDir() + "polyelastic_cal_" + std::to_string(::getpid()) + "_" + name;
+  return polyelastic::test::temp_path("cal_", name);
 }
 
 // Parses `text` as file "cal.json" and expects an InputError naming the file

@@ -14,6 +14,7 @@
 #include "polyelastic/model/trajectory.hpp"
 #include "polyelastic/plot/plot.hpp"
 #include "support/run_exe.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 
@@ -26,7 +27,7 @@ const std::string kTrajectories = " -t " + kData + "examples/synthetic-dodecahed
 const std::string kCalibration = kData + "calibrations/paper-table1-dodecahedra.json";
 
 std::string tmpdir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "polyelastic_plot_" + name;
+  const std::string d = polyelastic::test::temp_path("plot_", name);
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

@@ -8,6 +8,7 @@
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
 #include "polyelastic/probe/ti_probes.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::probe;
@@ -72,7 +73,7 @@ TEST(PackingModuli, RejectsWhatItCannotDo) {
 }
 
 TEST(PackingModuli, PackingWithoutContactsIsAnInputError) {
-  const std::string path = testing::TempDir() + "/no_contacts.dump";
+  const std::string path = polyelastic::test::temp_path("packing_moduli_", "no_contacts.dump");
   {
     std::ofstream f(path);
     f << "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS pp pp pp\n0 5\n0 5\n0 5\n"

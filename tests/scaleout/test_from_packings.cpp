@@ -18,6 +18,7 @@
 #include "polyelastic/dem/snapshot.hpp"
 #include "polyelastic/io/lammps_dump.hpp"
 #include "polyelastic/model/trajectory.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 namespace fs = std::filesystem;
@@ -45,7 +46,7 @@ CalibrateOptions from_dumps(const std::string& dir) {
 }  // namespace
 
 TEST(CalibrateFromPackings, LammpsDumpsSkipTheCompaction) {
-  const std::string dir = ::testing::TempDir() + "/from_packings_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("from_packings_", "dir");
   fs::remove_all(dir);
   const CalibrateSummary s = calibrate(from_dumps(dir));
   ASSERT_EQ(s.status, CampaignStatus::kCompleted) << s.message;
@@ -95,7 +96,7 @@ TEST(CalibrateFromPackings, OnePackingPerSeedAndReadableFiles) {
   CalibrateOptions o = from_dumps("x");
   o.seeds = 3;
   EXPECT_THROW(o.validate(), ConfigError);
-  const std::string dir = ::testing::TempDir() + "/from_packings_bad_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path("from_packings_", "bad");
   CalibrateOptions missing = from_dumps(dir);
   missing.from_packings[0] = dir + "/none.dump";
   EXPECT_THROW(calibrate(missing), InputError);

@@ -11,12 +11,13 @@
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/common/folder_lock.hpp"
+#include "support/temp_path.hpp"
 
 namespace polyelastic::test {
 
 template <class Run>
 void expect_folder_busy(const std::string& name, Run run) {
-  const std::string dir = ::testing::TempDir() + "/" + name + "_locked_" + std::to_string(::getpid());
+  const std::string dir = polyelastic::test::temp_path(name + "_locked_", "dir");
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   {

@@ -13,6 +13,7 @@
 #include "polyelastic/micro/polyhedron_points.hpp"
 #include "polyelastic/vis/vtk.hpp"
 #include "vis/vtk_reader.hpp"
+#include "support/temp_path.hpp"
 
 using namespace polyelastic;
 using polyelastic::test::read_vtp;
@@ -20,7 +21,7 @@ using polyelastic::test::read_vtp;
 namespace {
 
 std::string tmpdir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "polyelastic_vtk_" + name;
+  const std::string d = polyelastic::test::temp_path("vtk_", name);
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
