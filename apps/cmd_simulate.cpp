@@ -252,9 +252,11 @@ void add_isotropic(CLI::App& sim) {
     dem::ProgressFn progress;
     if (!*quiet)
       progress = [](const dem::StateRow& r) {
-        std::fprintf(stderr, "\r[phase %d] t=%.4g tau  steps=%lld  phi=%.5f  p/E*=%.4e  Z=%.3f  Ek/Ee=%.2e  unb=%.2e   ",
+        // In a hold, what its last check found missing (padded: the line is rewritten in place).
+        const std::string w = r.waiting > 0 ? "waiting: " + dem::waiting_names(r.waiting) : "";
+        std::fprintf(stderr, "\r[phase %d] t=%.4g tau  steps=%lld  phi=%.5f  p/E*=%.4e  Z=%.3f  Ek/Ee=%.2e  unb=%.2e  %-42s",
                      r.phase, r.time, static_cast<long long>(r.steps), r.phi, r.p_over_estar, r.z,
-                     r.ke_ratio, r.unbalanced);
+                     r.ke_ratio, r.unbalanced, w.c_str());
         std::fflush(stderr);
       };
     interop::VtkSeriesOptions vs;

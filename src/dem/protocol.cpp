@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <random>
 #include <sstream>
+#include <utility>
 
 #include "polyelastic/common/csv.hpp"
 #include "polyelastic/common/error.hpp"
@@ -317,6 +318,18 @@ void IsotropicOptions::validate() const {
                       "interaction range 2 R_max + skin; use at least ~20 particles");
 }
 
+std::string waiting_names(int waiting) {
+  if (waiting <= 0) return "";
+  std::string out;
+  const std::pair<int, const char*> names[] = {{kWaitKineticEnergy, "E_k/E_el"},
+                                               {kWaitUnbalanced, "unbalanced"},
+                                               {kWaitPressure, "p"},
+                                               {kWaitContacts, "contacts"}};
+  for (const auto& [bit, name] : names)
+    if (waiting & bit) out += (out.empty() ? "" : " ") + std::string(name);
+  return out;
+}
+
 namespace {
 
 std::string csv_header() {
@@ -449,6 +462,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
   double ke_max = 0;  // largest E_k/E_el since the last check (hold phases)
   double last_ke_max = NAN;  // of the last check interval
   int ke_only = 0;           // consecutive checks failing E_k/E_el alone (FIRE hold)
+  int waiting = -1;          // StateRow::waiting: what the last check of this hold failed
   if (opt.resume) {
     phase = static_cast<int>(rint("iso_phase"));
     stable = static_cast<int>(rint("iso_stable"));
@@ -568,6 +582,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     const std::int64_t s = eng->steps();
     if ((s - s0) % per_state == 0) {
       row = state_of(*eng, phase);
+      row.waiting = phase >= 3 ? waiting : -1;
       csv += csv_row(row);
       if (progress) progress(row);
       if (opt.on_state) opt.on_state(*eng, row);
@@ -587,6 +602,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         if ((phase == 4 || from_initial) && row.p_over_estar >= (1 - opt.pressure_tol) * target) jammed = true;
         const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
         done = all_but_ke && ke_max < opt.ke_tol;
+        waiting = (ke_max < opt.ke_tol ? 0 : kWaitKineticEnergy) |
+                  (row.unbalanced < opt.unbalanced_tol ? 0 : kWaitUnbalanced) | (on_target ? 0 : kWaitPressure) |
+                  (stable >= opt.stable_checks ? 0 : kWaitContacts);
         last_ke_max = ke_max;
         ke_max = 0;
         if (fire && poly && opt.fire_polish_checks > 0) {
@@ -609,6 +627,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
           sum.preload_phi = m.phi;
           done = false;
           phase = 4;
+          waiting = -1;  // a new hold
           target = opt.pressure;
           servo = StressServo::isotropic(target, opt.servo);
           stable = 0;

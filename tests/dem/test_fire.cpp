@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/dem/fire.hpp"
@@ -171,7 +172,8 @@ TEST(Fire, PreloadThenDecompressionEndsStaticAtTheTarget) {
   opt.seed = 4;
   opt.pressure = 1e-4;
   opt.preload_pressure = 1e-3;
-  const IsotropicSummary s = run_isotropic(opt);
+  std::vector<StateRow> rows;
+  const IsotropicSummary s = run_isotropic(opt, [&](const StateRow& r) { rows.push_back(r); });
   ASSERT_EQ(s.status, RunStatus::Converged) << s.message;
   EXPECT_GT(s.preload_steps, 0);
   EXPECT_LT(s.preload_steps, s.steps);
@@ -185,6 +187,25 @@ TEST(Fire, PreloadThenDecompressionEndsStaticAtTheTarget) {
   std::printf("[ preload ] static at 1e-3 after %lld steps (Z' %.4f, phi %.5f); at 1e-4 after %lld (Z' %.4f, phi %.5f)\n",
               static_cast<long long>(s.preload_steps), s.preload_zc, s.preload_phi,
               static_cast<long long>(s.steps), s.micro.z_nonrattler, s.phi);
+
+  // What the progress rows say a hold waits for (StateRow::waiting): nothing
+  // before the first check of a hold; never "all met" (that check ends the
+  // hold); in each of the two holds something at some row, since neither was
+  // static at its first check.
+  ASSERT_FALSE(rows.empty());
+  bool waited[5] = {false, false, false, false, false};
+  for (const StateRow& r : rows) {
+    if (r.phase < 3) EXPECT_EQ(r.waiting, -1) << "step " << r.steps;
+    EXPECT_NE(r.waiting, 0) << "step " << r.steps;
+    EXPECT_LE(r.waiting, kWaitKineticEnergy | kWaitUnbalanced | kWaitPressure | kWaitContacts);
+    if (r.waiting > 0) waited[r.phase] = true;
+  }
+  EXPECT_TRUE(waited[3]);
+  EXPECT_TRUE(waited[4]);
+  EXPECT_EQ(waiting_names(kWaitKineticEnergy | kWaitContacts), "E_k/E_el contacts");
+  EXPECT_EQ(waiting_names(kWaitUnbalanced | kWaitPressure), "unbalanced p");
+  EXPECT_EQ(waiting_names(0), "");
+  EXPECT_EQ(waiting_names(-1), "");
 
   IsotropicOptions bad = opt;
   bad.preload_pressure = 0.5e-4;  // below the target: not a preload

@@ -220,7 +220,20 @@ struct StateRow {
   double unbalanced = 0;          ///< Engine::unbalanced_ratio (polyhedra: forces and torques)
   double unbalanced_force = 0;    ///< forces only: the trigger of FIRE's volume steps
   int n_contacts = 0;
+  /// The static criteria (IsotropicOptions, "Static means") that the last check of
+  /// this hold failed, as bits kWait*; -1 when the hold has had no check yet (the
+  /// compaction phases, the start of a hold or of a resumed call). Never 0 in a row:
+  /// the check that finds every criterion met ends the hold. Not written to the CSV;
+  /// the progress line shows it, so that a long hold says what it waits for.
+  int waiting = -1;
 };
+
+inline constexpr int kWaitKineticEnergy = 1;  ///< E_kin/E_el (largest since the check before) >= ke_tol
+inline constexpr int kWaitUnbalanced = 2;     ///< unbalanced ratio >= unbalanced_tol
+inline constexpr int kWaitPressure = 4;       ///< p off the held pressure by pressure_tol or more
+inline constexpr int kWaitContacts = 8;       ///< contact count changed within the last stable_checks checks
+/// "E_k/E_el unbalanced p contacts" for the bits set ("" for 0 or -1).
+std::string waiting_names(int waiting);
 
 enum class RunStatus { Converged, NotConverged, Failed };
 const char* to_string(RunStatus s);
