@@ -600,11 +600,11 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
         last_contacts = nc;
         const bool on_target = std::abs(row.p_over_estar / target - 1) < opt.pressure_tol;
         if ((phase == 4 || from_initial) && row.p_over_estar >= (1 - opt.pressure_tol) * target) jammed = true;
-        const bool all_but_ke = row.unbalanced < opt.unbalanced_tol && on_target && stable >= opt.stable_checks;
-        done = all_but_ke && ke_max < opt.ke_tol;
         waiting = (ke_max < opt.ke_tol ? 0 : kWaitKineticEnergy) |
                   (row.unbalanced < opt.unbalanced_tol ? 0 : kWaitUnbalanced) | (on_target ? 0 : kWaitPressure) |
                   (stable >= opt.stable_checks ? 0 : kWaitContacts);
+        const bool all_but_ke = (waiting & ~kWaitKineticEnergy) == 0;
+        done = waiting == 0;
         last_ke_max = ke_max;
         ke_max = 0;
         if (fire && poly && opt.fire_polish_checks > 0) {
