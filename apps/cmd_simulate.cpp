@@ -88,6 +88,15 @@ void add_isotropic(CLI::App& sim) {
                   "With --from: the snapshot's unless given (docs/relaxation.md)")
       ->check(CLI::IsMember({"point", "pair"}))
       ->capture_default_str();
+  auto* merge_opt = cmd->add_option("--merge-length", o->merge_length,
+                  "Polyhedra: points of one contact closer than this (in d, in [0, 0.2]) share their spring "
+                  "(weights 1 / sum of (1 - s^2)^2 over the pair's points at distance s x LENGTH), so that a "
+                  "point born where a face corner crosses an edge does not add a whole spring at once. 0: one "
+                  "spring per point, the paper's model; the points then flicker in some dense packings, which "
+                  "never become static. 0.05 settled such packings (docs/polyhedral-contact-continuity.md). "
+                  "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "
+                  "given")
+      ->capture_default_str();
   auto* particles_opt =
       cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
           ->capture_default_str();
@@ -214,6 +223,7 @@ void add_isotropic(CLI::App& sim) {
       *shape = snap.scene.polyhedral() ? snap.scene.shape : "sphere";
       o->rounding = snap.scene.polyhedral() ? snap.scene.rounding : o->rounding;
       if (normal_opt->count() == 0) *normal = contact_normal_name(snap.scene.contact_normal);
+      if (merge_opt->count() == 0) o->merge_length = snap.scene.merge_length;
       o->n_particles = static_cast<int>(snap.scene.particles.radius.size());
       o->seed = static_cast<std::uint64_t>(meta("seed", static_cast<double>(o->seed)));
       o->polydispersity = meta("polydispersity", 0.0);
@@ -234,6 +244,7 @@ void add_isotropic(CLI::App& sim) {
     const bool poly = *shape != "sphere";
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
+    if (!poly && merge_opt->count() > 0) throw ConfigError("--merge-length applies to polyhedral shapes only");
     o->contact_normal = parse_contact_normal(*normal);
     if (*preload == "auto")
       o->preload_pressure = from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0;
@@ -289,8 +300,10 @@ void add_isotropic(CLI::App& sim) {
     std::printf("a_c           %.4f\n", m.ac);
     if (poly) {
       const int np = m.n_simple + m.n_double + m.n_triple;
-      std::printf("shape         %s, rounding r_s = %.4g d, contact normal per %s\n", shape->c_str(), o->rounding,
+      std::printf("shape         %s, rounding r_s = %.4g d, contact normal per %s", shape->c_str(), o->rounding,
                   contact_normal_name(o->contact_normal));
+      if (o->merge_length > 0) std::printf(", points merged within %.4g d", o->merge_length);
+      std::printf("\n");
       std::printf("contacts      simple %d  double %d  triple %d  (fractions %.3f / %.3f / %.3f; paper, "
                   "dodecahedra: 0.50 / 0.36 / 0.14); %d points; Z_c (all particles) %.4f\n",
                   m.n_simple, m.n_double, m.n_triple, np ? double(m.n_simple) / np : 0.0,
@@ -353,6 +366,7 @@ void add_isotropic(CLI::App& sim) {
       j["shape"] = *shape;
       j["rounding"] = poly ? o->rounding : 0.0;
       j["contact_normal"] = poly ? contact_normal_name(o->contact_normal) : "point";
+      j["merge_length"] = poly ? o->merge_length : 0.0;
       j["n_simple"] = m.n_simple;
       j["n_double"] = m.n_double;
       j["n_triple"] = m.n_triple;

@@ -170,6 +170,7 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
     // polyhedra creep at 1e-4 and never become static; at ten times the
     // pressure they jam (docs/relaxation.md, "Polyhedra").
     p.preload_pressure = dem::default_preload_pressure(true, o.scene.pressure);
+    p.merge_length = o.scene.merge_length;
     p.engine.dt_fraction =
         std::min(p.engine.dt_fraction, 0.9 * dem::polyhedron_dt_limit_tau(o.shape, p.rounding, p.engine));
   }
@@ -231,6 +232,8 @@ void CalibrateOptions::validate() const {
   if (scene.instances < 3)
     throw ConfigError("--instances must be >= 3 (the fit needs pre-peak rows beyond the isotropic one)");
   if (!(scene.relax_max_time > 0)) throw ConfigError("relaxation time must be positive");
+  if (is_sphere(shape) && scene.merge_length != 0)
+    throw ConfigError("--merge-length applies to polyhedral shapes only");
   if (scene.moduli != "linear" && scene.moduli != "probe")
     throw ConfigError("--moduli '" + scene.moduli + "': expected linear or probe");
   // The engine's own checks, before anything runs.
@@ -254,6 +257,8 @@ nlohmann::json scene_json(const CalibrateOptions& o, const std::vector<std::stri
           {"relax_max_time_tau", s.relax_max_time},
           {"moduli", s.moduli},
           {"probe_relax_time_tau", s.moduli == "probe" ? s.probe_relax_time : 0.0}};
+  // Only when set, so that the campaigns made before the option resume as they were.
+  if (s.merge_length != 0) j["merge_length"] = s.merge_length;
   // Packings given (--from-packings): their runs are valid for those files only.
   if (!sources.empty()) j["from_packings"] = sources;
   return j;

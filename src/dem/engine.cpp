@@ -341,6 +341,7 @@ PairLoopInput Engine::loop_input() const {
   in.sqrt_meff = uniform_sqrt_meff_;
   in.law = law_;
   in.contact_normal = scene_.contact_normal;
+  in.merge_length = scene_.merge_length;
   return in;
 }
 
@@ -824,7 +825,7 @@ void visit_poly_contacts(const PairLoopInput& in0, const double* q, const Sphero
       pj.position = E(l);
       pj.orientation = Eigen::Quaterniond(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
       pts.clear();
-      detect(shape, pi, shape, pj, pts, nullptr, in.contact_normal);
+      detect(shape, pi, shape, pj, pts, nullptr, in.contact_normal, in.merge_length);
       const int m = static_cast<int>(pts.size());
       if (m == 0) continue;
       xis.assign(m, V3{});
@@ -840,7 +841,8 @@ void visit_poly_contacts(const PairLoopInput& in0, const double* q, const Sphero
         const V3 vrel = vaff + cross(wj, g.rj) - cross(wi, g.ri);
         typename Law::History h{};
         if constexpr (Law::kHistory) h = xis[c];
-        const ContactResult r = Law::force({g.n, g.overlap, vrel, std::sqrt(mi * mj / (mi + mj))}, in.law, h);
+        ContactResult r = Law::force({g.n, g.overlap, vrel, std::sqrt(mi * mj / (mi + mj))}, in.law, h);
+        weigh(r, g.weight);
         V3 xi_out{};
         if constexpr (Law::kHistory) xi_out = h;
         visit(i, j, k, l, g, r, xi_out, xis[c]);
@@ -856,7 +858,7 @@ double Engine::elastic_energy() const {
   const double kt = law_.kt;
   if (poly_) {
     auto addp = [&](int, int, int, const V3&, const ContactGeometry& g, const ContactResult&, const V3& xi,
-                    const V3&) { e += 0.5 * law_.kn * g.overlap * g.overlap + 0.5 * kt * norm2(xi); };
+                    const V3&) { e += g.weight * (0.5 * law_.kn * g.overlap * g.overlap + 0.5 * kt * norm2(xi)); };
     if (frictional_)
       visit_poly_contacts<FrictionalLinear>(loop_input(), scene_.particles.q.data(), *poly_, n_particles(), pstate_, addp);
     else
@@ -895,8 +897,9 @@ ContactNetwork Engine::contact_network() const {
     c.rj = E(g.rj);
     c.overlap = g.overlap;
     c.force = E(r.force);
-    c.kn = law_.kn;
-    c.kt = frictional_ ? law_.kt : 0.0;
+    // A merged point's share of the spring (apply_point_merge) is its stiffness.
+    c.kn = g.weight * law_.kn;
+    c.kt = frictional_ ? g.weight * law_.kt : 0.0;
     c.sliding = r.sliding;
     net.points.push_back(c);
   };

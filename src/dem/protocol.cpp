@@ -259,6 +259,9 @@ void IsotropicOptions::validate() const {
         !is("p_over_estar_preload", format_exact(preload_pressure)) || !is("shape", poly ? shape : "sphere") ||
         static_cast<int>(resume->scene.particles.radius.size()) != n_particles)
       throw ConfigError("the checkpoint is of another run (seed, N, shape or pressures differ)");
+    if (poly && resume->scene.merge_length != merge_length)
+      throw ConfigError("the checkpoint's run merged points within " + std::to_string(resume->scene.merge_length) +
+                        " d, this one within " + std::to_string(merge_length) + " d: resume with the same --merge-length");
   }
   if (initial) {
     if (initial->polyhedral() != poly || (poly && initial->shape != shape))
@@ -270,10 +273,14 @@ void IsotropicOptions::validate() const {
       throw ConfigError("the initial scene holds " + std::to_string(initial->particles.radius.size()) +
                         " particles, not " + std::to_string(n_particles));
   }
+  if (!poly && merge_length != 0) throw ConfigError("--merge-length applies to polyhedral shapes only");
   if (poly) {
     if (!(rounding > 0) || rounding > 0.2)
       throw ConfigError("--rounding r_s must be in (0, 0.2] d for polyhedra");
     if (polydispersity != 0) throw ConfigError("polyhedral scenes are monodisperse: --polydispersity must be 0");
+    if (!(merge_length >= 0) || merge_length > 0.2)
+      throw ConfigError("--merge-length must be in [0, 0.2] d (0 = no merging; it should stay well below the edge "
+                        "length, so that only near-coincident points of a contact share their spring)");
     const double limit = polyhedron_dt_limit_tau(shape, rounding, engine);
     if (engine.dt_fraction > limit)
       throw ConfigError("time step " + std::to_string(engine.dt_fraction) + " tau is above the stability limit " +
@@ -395,7 +402,10 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                 : poly       ? random_polyhedra_gas(opt.n_particles, opt.phi_gas, opt.shape, opt.rounding, opt.seed,
                                                     opt.engine.density)
                              : random_gas(opt.n_particles, opt.phi_gas, opt.polydispersity, opt.seed, opt.engine.density);
-  if (poly) start.contact_normal = opt.contact_normal;
+  if (poly) {
+    start.contact_normal = opt.contact_normal;
+    start.merge_length = opt.merge_length;
+  }
   // Rebuilt at every checkpoint (see checkpoint below).
   std::optional<Engine> eng;
   eng.emplace(std::move(start), opt.engine);
@@ -719,6 +729,7 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
                      {"shape", poly ? opt.shape : "sphere"},
                      {"rounding", num(poly ? opt.rounding : 0.0)},
                      {"contact_normal", poly ? contact_normal_name(opt.contact_normal) : "point"},
+                     {"merge_length", num(poly ? opt.merge_length : 0.0)},
                      {"status", to_string(sum.status)},
                      {"seed", std::to_string(opt.seed)},
                      {"p_over_estar_target", num(opt.pressure)},

@@ -39,6 +39,11 @@ std::string format_snapshot(const Snapshot& snap) {
     put(s, sc.rounding);
     // The default (per-point normals) keeps the line of the files written before the choice existed.
     if (sc.contact_normal != ContactNormal::PerPoint) s += std::string(" ") + contact_normal_name(sc.contact_normal);
+    // Likewise no merging (0) writes nothing.
+    if (sc.merge_length != 0) {
+      s += " merge";
+      put(s, sc.merge_length);
+    }
     s += "\n";
   } else {
     s += "shape sphere\n";
@@ -151,18 +156,28 @@ Snapshot parse_snapshot(const std::string& text, const std::string& path) {
   bool poly = false;
   if (!r.tok.empty() && r.tok[0] == "shape" && r.tok.size() >= 2 && r.tok[1] == "polyhedron") {
     if (version < kSnapshotVersionPolyhedra) r.fail("polyhedral shapes need snapshot version 2");
-    if (r.tok.size() != 4 && r.tok.size() != 5)
-      r.fail("'shape polyhedron' needs a name, a rounding radius and optionally the contact normal (point|pair)");
+    if (r.tok.size() < 4 || r.tok.size() > 7)
+      r.fail("'shape polyhedron' needs a name, a rounding radius, and optionally the contact normal "
+             "(point|pair) and 'merge LENGTH'");
     poly = true;
     sc.shape = r.tok[2];
     sc.rounding = r.num(3, "rounding radius");
     if (!(sc.rounding > 0)) r.fail("rounding radius must be positive");
-    if (r.tok.size() == 5) {
+    std::size_t t = 4;
+    if (t < r.tok.size() && r.tok[t] != "merge") {
       try {
-        sc.contact_normal = parse_contact_normal(r.tok[4]);
+        sc.contact_normal = parse_contact_normal(r.tok[t]);
       } catch (const ConfigError& e) {
         r.fail(e.what());
       }
+      ++t;
+    }
+    if (t < r.tok.size()) {
+      if (r.tok[t] != "merge" || t + 2 != r.tok.size())
+        r.fail("after the rounding radius: the contact normal (point|pair), then 'merge LENGTH'; got '" +
+               r.tok[t] + "'");
+      sc.merge_length = r.num(t + 1, "merge length");
+      if (!(sc.merge_length >= 0)) r.fail("merge length must be >= 0");
     }
   } else {
     r.keyword("shape", 1);

@@ -723,6 +723,20 @@ void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first) {
   for (std::size_t c = first; c < out.size(); ++c) out[c].normal = s;
 }
 
+void apply_point_merge(std::vector<ContactFeature>& out, double merge_length, std::size_t first) {
+  const std::size_t n = out.size();
+  if (!(merge_length > 0) || n < first + 2) return;
+  const double inv2 = 1.0 / (merge_length * merge_length);
+  for (std::size_t c = first; c < n; ++c) {
+    double sum = 0;
+    for (std::size_t p = first; p < n; ++p) {
+      const double s2 = (out[p].point - out[c].point).squaredNorm() * inv2;
+      if (s2 < 1) sum += (1 - s2) * (1 - s2);
+    }
+    out[c].weight = 1.0 / sum;  // sum >= K(0) = 1 (the point itself)
+  }
+}
+
 double core_distance(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb) {
   const Body A{&a.core, pa.orientation.toRotationMatrix(), Vector3d::Zero(), a.radius};
   const Body B{&b.core, pb.orientation.toRotationMatrix(), pb.position - pa.position, b.radius};

@@ -90,6 +90,11 @@ TEST(CalibrateOptions, RejectsWhatCannotRun) {
     CalibrateOptions b = o;
     b.shape = "dodecahedron";
     b.validate();
+    b.scene.merge_length = 0.05;  // merged points (apply_point_merge): polyhedra only, in [0, 0.2]
+    b.validate();
+    b.scene.merge_length = 0.3;
+    EXPECT_THROW(b.validate(), ConfigError);
+    b.scene.merge_length = 0;
     b.scene.polydispersity = 0.2;
     try {
       b.validate();
@@ -113,6 +118,7 @@ TEST(CalibrateOptions, RejectsWhatCannotRun) {
     change(b);
     EXPECT_THROW(b.validate(), ConfigError) << what;
   };
+  rejects([](CalibrateOptions& b) { b.scene.merge_length = 0.05; }, "merged points of spheres");
   rejects([](CalibrateOptions& b) { b.holdout = {0.25}; }, "hold-out not among the frictions");
   rejects([](CalibrateOptions& b) { b.holdout = {0.2, 0.3, 0.4}; }, "everything held out");
   rejects([](CalibrateOptions& b) { b.frictions = {0.2, 0.2}; b.holdout.clear(); }, "friction twice");

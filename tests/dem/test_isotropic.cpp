@@ -152,6 +152,18 @@ TEST(Isotropic, RejectsBadRequests) {
   bad([](IsotropicOptions& o) { o.engine.alpha_t = 1.2; });
   bad([](IsotropicOptions& o) { o.phi_gas = 0.45; });  // too dense a gas
   bad([](IsotropicOptions& o) { o.engine.dt_fraction = 0.45; });
+  bad([](IsotropicOptions& o) { o.merge_length = 0.05; });  // spheres have one point per contact
+  // A polyhedral request that is valid but for its merge length.
+  auto polyhedral = [](IsotropicOptions& o, double ell) {
+    o.shape = "dodecahedron";
+    o.phi_gas = 0.2;
+    o.engine.dt_fraction = 0.9 * polyhedron_dt_limit_tau(o.shape, o.rounding, o.engine);
+    o.merge_length = ell;
+  };
+  for (double ell : {-0.01, 0.3}) bad([&](IsotropicOptions& o) { polyhedral(o, ell); });
+  IsotropicOptions poly;
+  polyhedral(poly, 0.05);
+  EXPECT_NO_THROW(poly.validate());
 }
 
 TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
@@ -303,6 +315,11 @@ void check_stopped_twice_and_resumed(IsotropicOptions opt, const std::string& na
   other = o;
   other.initial = o.resume->scene;
   EXPECT_THROW(other.validate(), ConfigError);
+  if (o.shape != "sphere") {  // nor with another merge length
+    other = o;
+    other.merge_length = o.merge_length + 0.05;
+    EXPECT_THROW(other.validate(), ConfigError);
+  }
 }
 
 TEST(Isotropic, CheckpointedRunStoppedTwiceAndResumedEqualsUninterrupted) {

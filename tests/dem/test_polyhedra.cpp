@@ -106,6 +106,45 @@ TEST(PolyhedralEngine, CubesFaceToFaceGiveOneTripleContactWithTheContactSumForce
   EXPECT_NEAR(r.micro.zc, 3.0, 1e-12);
 }
 
+TEST(PolyhedralEngine, MergedPointsShareTheirSpringInForceEnergyNetworkAndSnapshot) {
+  // Cubes face to face along x, B shifted sideways by nearly a face width: the
+  // faces overlap in a strip 0.01 d wide, whose four corners lie in two pairs
+  // 0.01 d apart. Merged within 0.05 d, each point of a pair carries
+  // w = 1 / (1 + K(0.2)), K(s) = (1 - s^2)^2 (apply_point_merge), in the force,
+  // the torques, the elastic energy and the network's stiffness; the snapshot
+  // keeps the length.
+  const double h = cube_half_core(), delta = 1e-3, strip = 0.01;
+  const Eigen::Vector3d xa(4, 4, 4), xb = xa + Eigen::Vector3d(2 * (h + kRs) - delta, 2 * h - strip, 0.3);
+  Scene s = pair_scene("cube", xa, Eigen::Quaterniond::Identity(), xb, Eigen::Quaterniond::Identity());
+  const PairResult raw = evaluate(s);
+  ASSERT_EQ(raw.net.points.size(), 4u);
+  s.merge_length = 0.05;
+  const PairResult m = evaluate(s);
+  ASSERT_EQ(m.net.points.size(), 4u);
+  const double k = std::pow(1 - std::pow(strip / 0.05, 2), 2), w = 1 / (1 + k);
+  EXPECT_NEAR(raw.fb.x(), 4 * delta, 1e-12);
+  EXPECT_NEAR(m.fb.x(), 4 * w * delta, 1e-12);
+  EXPECT_LT((m.ta - w * raw.ta).norm(), 1e-13);
+  for (const auto& p : m.net.points) EXPECT_NEAR(p.kn, w, 1e-12);
+  EXPECT_EQ(m.micro.n_triple, raw.micro.n_triple);  // the count of Eq. 12 is the points', unchanged
+  Engine e(s, static_options());
+  EXPECT_NEAR(e.elastic_energy(), 4 * w * 0.5 * delta * delta, 1e-15);
+  const std::string path = polyelastic::test::temp_path("merge", "snapshot.txt");
+  Snapshot snap;
+  snap.scene = e.scene();
+  write_snapshot(path, snap);
+  const Snapshot back = read_snapshot(path);
+  EXPECT_EQ(back.scene.merge_length, 0.05);
+  EXPECT_EQ(back.scene.contact_normal, ContactNormal::PerPoint);
+  Engine f(back.scene, static_options());
+  EXPECT_EQ(f.elastic_energy(), e.elastic_energy());
+  // Without merging the shape line is that of the files written before the option.
+  s.merge_length = 0;
+  snap.scene = Engine(s, static_options()).scene();
+  EXPECT_EQ(format_snapshot(snap).find("merge"), std::string::npos);
+  std::remove(path.c_str());
+}
+
 TEST(PolyhedralEngine, EdgeOnFaceIsADoubleContact) {
   const double h = cube_half_core(), delta = 1e-3;
   // B turned 45 degrees about z: its edge along z faces A's +x face; shifted
@@ -436,6 +475,30 @@ TEST(PolyhedralEngine, PairNormalTumblingClusterSharesOneNormalPerPairAndStaysBo
   EXPECT_GT(t.steps_in_contact, 2000);
   EXPECT_GT(t.drift_smooth, 1e-4);  // not conservative: the documented price (ContactNormal)
   EXPECT_LT(t.drift_smooth, 2e-2);
+  EXPECT_LT(t.max_drift, 0.1);
+}
+
+TEST(PolyhedralEngine, MergedTumblingClusterStaysBoundedWithoutTheWeightsGradient) {
+  // The cluster above with Scene::merge_length = 0.05 d. The weights' gradient,
+  // -(k_n delta^2 / 2) grad w, is left out of the force (apply_point_merge), so
+  // the energy is not conserved between point-set changes: by O(delta / ell) of
+  // the work, large here where collisions reach delta ~ 0.03 d (1e-3 of it at a
+  // packing's p/E* = 1e-4). Measured (2026-12-24): drift between point-set
+  // changes 6.2e-2 (none: 8.4e-6), max |E/E0 - 1| 5.2e-2 (6.0e-2) over 202
+  // changes. Bounds: the excursion as for the other conventions (0.1), and the
+  // drift shows that the term is missing (> 1e-4).
+  EngineOptions o = static_options(0.0);
+  o.dt_fraction = 0.01;
+  o.max_overlap = 0.1;
+  Scene sc = tumbling_cluster("dodecahedron", 8, 2.9, 11);
+  sc.merge_length = 0.05;
+  Engine e(sc, o);
+  const EnergyTrace t = trace_energy(e, 20000);
+  std::printf("[ energy ] merged within 0.05 d, 8 dodecahedra, mu = 0: drift between point-set changes %.3e; "
+              "max |E/E0 - 1| %.3e; %d steps in contact, %d point-set changes\n",
+              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+  EXPECT_GT(t.steps_in_contact, 2000);
+  EXPECT_GT(t.drift_smooth, 1e-4);
   EXPECT_LT(t.max_drift, 0.1);
 }
 

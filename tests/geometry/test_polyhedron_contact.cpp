@@ -585,3 +585,102 @@ TEST(PolyhedronContact, PairNormalLeavesSinglePointsAloneAndNamesParse) {
   EXPECT_STREQ(contact_normal_name(ContactNormal::PerPair), "pair");
   EXPECT_THROW(parse_contact_normal("mean"), ConfigError);
 }
+
+namespace {
+
+// Sum of the pair's point forces k_n w delta n (k_n = 1) and their torque about A's centre.
+std::pair<Vector3d, Vector3d> pair_force(const Pose& pa, const Pose& pb, double merge_length) {
+  std::vector<ContactFeature> c;
+  polyhedron_contacts(cube(), pa, cube(), pb, c);
+  apply_point_merge(c, merge_length);
+  Vector3d f = Vector3d::Zero(), t = Vector3d::Zero();
+  for (const auto& x : c) {
+    f += x.weight * x.overlap * x.normal;
+    t += x.lever_a.cross(x.weight * x.overlap * x.normal);
+  }
+  return {f, t};
+}
+
+struct Sweep {
+  double largest_jump = 0;   // of |F| between neighbouring positions
+  double largest_tjump = 0;  // of the torque
+  int events = 0;            // positions where the point count changed
+};
+
+// B, twisted by 0.3 rad and tilted by 1 mrad, slides along x over A's top face
+// so that its corners and edges cross the edge x = 1 of that face one after
+// the other: every crossing changes the corner count of the contact polygon.
+Sweep slide(double merge_length, double h) {
+  const Quaterniond qb(AngleAxisd(0.001, Vector3d::UnitX()) * AngleAxisd(0.3, Vector3d::UnitZ()));
+  const Pose pa = pose({0, 0, 0});
+  Sweep s;
+  std::vector<ContactFeature> c;
+  std::size_t last_n = 0;
+  std::pair<Vector3d, Vector3d> last;
+  for (int k = 0;; ++k) {
+    const double x = 0.2 + k * h;
+    if (x > 2.0) break;
+    const Pose pb = pose({x, 0.15, 2 + kGap}, qb);
+    c.clear();
+    polyhedron_contacts(cube(), pa, cube(), pb, c);
+    const auto ft = pair_force(pa, pb, merge_length);
+    if (k > 0) {
+      s.largest_jump = std::max(s.largest_jump, (ft.first - last.first).norm());
+      s.largest_tjump = std::max(s.largest_tjump, (ft.second - last.second).norm());
+      s.events += c.size() != last_n;
+    }
+    last = ft;
+    last_n = c.size();
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(PolyhedronContact, PointMergeWeighsCoincidentPointsAndLeavesDistantOnesAlone) {
+  std::vector<ContactFeature> c(4);
+  c[0].point = Vector3d(0, 0, 0);
+  c[1].point = Vector3d(0, 0, 0);      // coincident with 0
+  c[2].point = Vector3d(0.025, 0, 0);  // at half the merge length from 0 and 1
+  c[3].point = Vector3d(1, 0, 0);      // far from all
+  std::vector<ContactFeature> none = c;
+  apply_point_merge(none, 0);
+  for (const auto& x : none) EXPECT_EQ(x.weight, 1);
+  apply_point_merge(c, 0.05);
+  const double k = (1 - 0.25) * (1 - 0.25);  // K(1/2)
+  EXPECT_DOUBLE_EQ(c[0].weight, 1 / (2 + k));
+  EXPECT_DOUBLE_EQ(c[1].weight, 1 / (2 + k));
+  EXPECT_DOUBLE_EQ(c[2].weight, 1 / (1 + 2 * k));
+  EXPECT_EQ(c[3].weight, 1);
+  // Only the points from `first` on are the pair's.
+  std::vector<ContactFeature> d(3);
+  apply_point_merge(d, 0.05, 1);
+  EXPECT_EQ(d[0].weight, 1);
+  EXPECT_DOUBLE_EQ(d[1].weight, 0.5);
+  EXPECT_DOUBLE_EQ(d[2].weight, 0.5);
+  // One point alone is never weighed.
+  std::vector<ContactFeature> one(1);
+  apply_point_merge(one, 0.05);
+  EXPECT_EQ(one[0].weight, 1);
+}
+
+TEST(PolyhedronContact, PointMergeMakesTheForceContinuousAcrossCornerCrossings) {
+  // With one spring per point the pair's force jumps by k_n delta at every
+  // crossing (a corner born or lost where another corner is); with the merge
+  // it changes by O(h) between neighbouring positions, up to the overlap
+  // differences that the 1 mrad tilt gives coincident points.
+  const Sweep raw = slide(0, 1e-4), raw_fine = slide(0, 1e-5);
+  const Sweep merged = slide(0.05, 1e-4), merged_fine = slide(0.05, 1e-5);
+  std::printf("[ merge ] slide over an edge, %d point-count changes: largest force jump between positions "
+              "h = 1e-4 / 1e-5 apart: one spring per point %.3e / %.3e, merged within 0.05 %.3e / %.3e "
+              "(delta = %.2g); torque %.3e / %.3e, merged %.3e / %.3e\n",
+              raw.events, raw.largest_jump, raw_fine.largest_jump, merged.largest_jump, merged_fine.largest_jump,
+              kDelta, raw.largest_tjump, raw_fine.largest_tjump, merged.largest_tjump, merged_fine.largest_tjump);
+  EXPECT_GE(raw.events, 4);
+  EXPECT_EQ(merged.events, raw.events);  // the points are the same, only their weights differ
+  // Without the merge: a whole spring at once, whatever the resolution.
+  EXPECT_GT(raw_fine.largest_jump, 0.5 * kDelta);
+  // With it: the jump shrinks with the step, far below a spring.
+  EXPECT_LT(merged_fine.largest_jump, 0.05 * kDelta);
+  EXPECT_LT(merged_fine.largest_jump, 0.5 * merged.largest_jump);
+}

@@ -58,6 +58,9 @@ struct CampaignScene {
   double pressure = 1e-4;        ///< p / E* of the packing and the lateral stress
   double inertial_number = 1e-3; ///< bound on I = eps_dot_z d sqrt(rho / p)
   double alpha_t = 0.8;          ///< k_t / k_n
+  /// Polyhedra: points of a contact closer than this (in d) share their spring
+  /// (Scene::merge_length, apply_point_merge); 0 = none, the paper's model.
+  double merge_length = 0;
   int instances = 16;            ///< probe instances per run (the first at eps_q = 0)
   double max_strain = 0.3;       ///< eps_q of the last instance
   double polydispersity = 0.0;   ///< radius spread w of the packings (dem/protocol.hpp)

@@ -23,6 +23,9 @@ struct ContactGeometry {
   double overlap = 0;    ///< > 0 in contact
   V3 ri, rj;             ///< lever arms: centre of i (resp. j) to the contact point
   std::uint64_t feature = 0;  ///< sub-element pair key: 0 for spheres, FeaturePair::key() for polyhedra
+  /// Share of the point's spring (apply_point_merge; 1 for spheres and without merging):
+  /// the pair loops scale the law's force by it, the energy is weight x k delta^2 / 2.
+  double weight = 1;
 };
 
 /// Sphere-sphere: contact when |l| < R_i + R_j. The contact point is placed in
@@ -53,10 +56,12 @@ inline bool detect(const Sphere& a, const Sphere& b, const V3& branch, ContactGe
 /// evaluations. The summary's cores_intersect flags a pair whose cores overlap
 /// (overlap >= r_a + r_b): its points are then incomplete and the engine fails
 /// the run. `normal` = PerPair gives all points of the pair one normal
-/// (apply_pair_normal: a face-face contact is exactly 3 constraints). Never
-/// throws; does not allocate once `out` has its working size.
+/// (apply_pair_normal: a face-face contact is exactly 3 constraints).
+/// merge_length > 0 weighs near-coincident points (apply_point_merge, after the
+/// normals). Never throws; does not allocate once `out` has its working size.
 ContactSummary detect(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b,
                       const Pose& pb, std::vector<ContactGeometry>& out,
-                      SeparationCache* cache = nullptr, ContactNormal normal = ContactNormal::PerPoint);
+                      SeparationCache* cache = nullptr, ContactNormal normal = ContactNormal::PerPoint,
+                      double merge_length = 0);
 
 }  // namespace polyelastic::dem

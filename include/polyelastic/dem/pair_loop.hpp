@@ -36,7 +36,17 @@ struct PairLoopInput {
   double sqrt_meff = 0;            ///< > 0: the same sqrt(m_eff) for every pair (monodisperse)
   LawParams law;
   ContactNormal contact_normal = ContactNormal::PerPoint;  ///< polyhedra (Scene::contact_normal)
+  double merge_length = 0;         ///< polyhedra (Scene::merge_length)
 };
+
+/// A contact point's share of its spring (ContactGeometry::weight, apply_point_merge):
+/// the law's force, normal force included, scaled by it. Its history stays the
+/// law's, so a weighted point slides at weight x mu f_n, the Coulomb bound of Eq. 2
+/// on its scaled normal force.
+inline void weigh(ContactResult& r, double weight) {
+  r.force *= weight;
+  r.fn *= weight;
+}
 
 /// Per-thread sums over the contacts of one force evaluation.
 struct PairAccum {
@@ -272,7 +282,8 @@ void polyhedron_pair_loop(const PairLoopInput& in, const double* q, const Sphero
       pj.position = Eigen::Vector3d(l.x, l.y, l.z);
       pj.orientation = Eigen::Quaterniond(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]);
       pts.clear();
-      const ContactSummary cs = detect(shape, pi, shape, pj, pts, &state[k].cache, in.contact_normal);
+      const ContactSummary cs =
+          detect(shape, pi, shape, pj, pts, &state[k].cache, in.contact_normal, in.merge_length);
       if (cs.cores_intersect) {
         if (a.bad_i < 0) a.bad_i = i, a.bad_j = j;
         ++a.cores_intersect;
@@ -312,7 +323,8 @@ void polyhedron_pair_loop(const PairLoopInput& in, const double* q, const Sphero
             *h = cs_ * x0 + sn * cross(g.n, x0) + (1 - cs_) * dot(g.n, x0) * g.n;
           }
         }
-        const ContactResult r = Law::force({g.n, g.overlap, vrel, sqrt_meff}, law, *h);
+        ContactResult r = Law::force({g.n, g.overlap, vrel, sqrt_meff}, law, *h);
+        weigh(r, g.weight);
         fi -= r.force;
         fj += r.force;
         ti -= cross(g.ri, r.force);

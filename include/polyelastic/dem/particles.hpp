@@ -65,6 +65,10 @@ struct Scene {
   /// Polyhedra: one normal per sub-element point or per particle pair
   /// (geometry/polyhedron_contact.hpp, ContactNormal: the physics of the choice).
   ContactNormal contact_normal = ContactNormal::PerPoint;
+  /// Polyhedra: points of one pair closer than this (in d) share their spring
+  /// (apply_point_merge, geometry/polyhedron_contact.hpp: why, and the price);
+  /// 0 = none, the paper's one spring per point.
+  double merge_length = 0;
   bool polyhedral() const { return !(shape.empty() || shape == "sphere"); }
   PeriodicCell cell;
   SphereParticles particles;

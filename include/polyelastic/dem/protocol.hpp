@@ -89,6 +89,10 @@ struct IsotropicOptions {
   /// `initial`, the run continues under this choice whatever the scene's
   /// (simulate isotropic --from keeps the snapshot's unless told otherwise).
   ContactNormal contact_normal = ContactNormal::PerPoint;
+  /// Polyhedra: Scene::merge_length, points of a pair closer than this (in d)
+  /// share their spring (apply_point_merge). 0 = none (the paper's model). As
+  /// contact_normal, it overrides a given scene's; a resumed run must keep it.
+  double merge_length = 0;
   int n_particles = 1000;
   std::uint64_t seed = 1;
   double pressure = 1e-4;        ///< target p / E*

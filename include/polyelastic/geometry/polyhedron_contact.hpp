@@ -123,6 +123,9 @@ struct ContactFeature {
   double distance = 0;      ///< distance between the core features
   Eigen::Vector3d lever_a;  ///< point - position of A
   Eigen::Vector3d lever_b;  ///< point - position of B
+  /// Share of the point's spring, in (0, 1] (apply_point_merge; 1 without merging):
+  /// the force of the point is weight x (Eqs. 1-2), its energy weight x k delta^2 / 2.
+  double weight = 1;
 };
 
 /// Per-pair state the engine may keep between steps (one per neighbour pair).
@@ -171,6 +174,29 @@ ContactSummary polyhedron_contacts_all_features(const SpheroPolyhedron& a, const
 /// Gives the points out[first, out.size()) of one pair the PerPair normal
 /// (nothing to do for fewer than two points). Never throws, does not allocate.
 void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first = 0);
+
+/// Merging of near-coincident points (Scene::merge_length; docs/polyhedral-contact-continuity.md,
+/// section 4). Sets the weight of each point c of out[first, out.size()) of one pair to
+///
+///   w_c = 1 / sum_p K(|x_c - x_p| / ell),   K(s) = (1 - s^2)^2 for s < 1, else 0,
+///
+/// the sum running over the pair's points, c itself included (K(0) = 1). Points further
+/// than ell from every other keep w = 1 (the paper's one spring per point, Sect. 2), and k
+/// points at one place share one spring (w = 1/k each). Why: inside a face-face or
+/// edge-face contact the points are the corners of the overlap polygon, and when a corner
+/// crosses an edge of the other face the corner count changes by one, at a point where
+/// another corner already is: a vertex entering a face is born where its edge crosses the
+/// face's edge, a crossing passing a corner of the other face dies there. With one full
+/// spring per point the total force then jumps by k_n delta (docs/polyhedral-contact-
+/// continuity.md, section 2), and a packing whose equilibrium sits on such a switch never
+/// becomes static (a point born and lost every few steps). With the weights a point is born
+/// with the share its coincident partners give up, so the force of the pair is continuous
+/// up to the difference of the partners' overlaps and normals. The price: the force omits
+/// the weights' gradient, -(k_n delta^2 / 2) grad w, so it is not conservative; that term is
+/// O(delta / ell) of the force, 1e-3 at p/E* = 1e-4 with ell = 0.05 d, but O(1) in the
+/// tumbling test's collisions (overlaps ~0.03 d). ell <= 0 leaves every weight 1.
+/// Never throws, does not allocate.
+void apply_point_merge(std::vector<ContactFeature>& out, double merge_length, std::size_t first = 0);
 
 /// Distance between the cores (GJK), 0 if they intersect.
 double core_distance(const SpheroPolyhedron& a, const Pose& pa, const SpheroPolyhedron& b, const Pose& pb);
