@@ -405,6 +405,20 @@ EnergyTrace trace_energy(Engine& e, int steps) {
   return t;
 }
 
+// The trace of an undamped frictionless cluster (dt = 0.01 tau, 20000 steps),
+// printed as one line of figures.
+EnergyTrace trace_tumbling(const Scene& sc, const char* what) {
+  EngineOptions o = static_options(0.0);
+  o.dt_fraction = 0.01;
+  o.max_overlap = 0.1;
+  Engine e(sc, o);
+  const EnergyTrace t = trace_energy(e, 20000);
+  std::printf("[ energy ] %s, 8 dodecahedra, mu = 0: drift between point-set changes %.3e; max |E/E0 - 1| "
+              "%.3e; %d steps in contact, %d point-set changes\n",
+              what, t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+  return t;
+}
+
 }  // namespace
 
 TEST(PolyhedralEngine, EnergyIsConservedForATumblingClusterWithoutDamping) {
@@ -467,11 +481,7 @@ TEST(PolyhedralEngine, PairNormalTumblingClusterSharesOneNormalPerPairAndStaysBo
     }
   }
   EXPECT_GT(multi, 10);  // the check saw multi-point contacts
-  Engine f(sc, o);
-  const EnergyTrace t = trace_energy(f, 20000);
-  std::printf("[ energy ] pair normals, 8 dodecahedra, mu = 0: drift between point-set changes %.3e; max |E/E0 - 1| "
-              "%.3e; %d steps in contact, %d point-set changes\n",
-              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+  const EnergyTrace t = trace_tumbling(sc, "pair normals");
   EXPECT_GT(t.steps_in_contact, 2000);
   EXPECT_GT(t.drift_smooth, 1e-4);  // not conservative: the documented price (ContactNormal)
   EXPECT_LT(t.drift_smooth, 2e-2);
@@ -487,16 +497,9 @@ TEST(PolyhedralEngine, MergedTumblingClusterStaysBoundedWithoutTheWeightsGradien
   // changes 6.2e-2 (none: 8.4e-6), max |E/E0 - 1| 5.2e-2 (6.0e-2) over 202
   // changes. Bounds: the excursion as for the other conventions (0.1), and the
   // drift shows that the term is missing (> 1e-4).
-  EngineOptions o = static_options(0.0);
-  o.dt_fraction = 0.01;
-  o.max_overlap = 0.1;
   Scene sc = tumbling_cluster("dodecahedron", 8, 2.9, 11);
   sc.merge_length = 0.05;
-  Engine e(sc, o);
-  const EnergyTrace t = trace_energy(e, 20000);
-  std::printf("[ energy ] merged within 0.05 d, 8 dodecahedra, mu = 0: drift between point-set changes %.3e; "
-              "max |E/E0 - 1| %.3e; %d steps in contact, %d point-set changes\n",
-              t.drift_smooth, t.max_drift, t.steps_in_contact, t.switches);
+  const EnergyTrace t = trace_tumbling(sc, "merged within 0.05 d");
   EXPECT_GT(t.steps_in_contact, 2000);
   EXPECT_GT(t.drift_smooth, 1e-4);
   EXPECT_LT(t.max_drift, 0.1);
