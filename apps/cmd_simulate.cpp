@@ -93,7 +93,7 @@ void add_isotropic(CLI::App& sim) {
                   "(weights 1 / sum of (1 - s^2)^2 over the pair's points at distance s x LENGTH), so that a "
                   "point born where a face corner crosses an edge does not add a whole spring at once. 0: one "
                   "spring per point, the paper's model; the points then flicker in some dense packings, which "
-                  "never become static. 0.05 settled such packings (docs/polyhedral-contact-continuity.md). "
+                  "never become static. 0.05 settled some of them, not all (docs/polyhedral-contact-continuity.md). "
                   "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "
                   "given")
       ->capture_default_str();
