@@ -244,7 +244,6 @@ void add_isotropic(CLI::App& sim) {
     const bool poly = *shape != "sphere";
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
-    if (!poly && merge_opt->count() > 0) throw ConfigError("--merge-length applies to polyhedral shapes only");
     o->contact_normal = parse_contact_normal(*normal);
     if (*preload == "auto")
       o->preload_pressure = from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0;

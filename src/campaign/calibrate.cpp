@@ -157,6 +157,8 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
   p.engine.threads = 1;
   p.out_dir = dir;
   if (o.packing_max_steps > 0) p.max_steps = o.packing_max_steps;
+  // For every shape: IsotropicOptions::validate rejects it for spheres.
+  p.merge_length = o.scene.merge_length;
   if (is_sphere(o.shape)) {
     p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
   } else {
@@ -170,7 +172,6 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
     // polyhedra creep at 1e-4 and never become static; at ten times the
     // pressure they jam (docs/relaxation.md, "Polyhedra").
     p.preload_pressure = dem::default_preload_pressure(true, o.scene.pressure);
-    p.merge_length = o.scene.merge_length;
     p.engine.dt_fraction =
         std::min(p.engine.dt_fraction, 0.9 * dem::polyhedron_dt_limit_tau(o.shape, p.rounding, p.engine));
   }
@@ -232,8 +233,6 @@ void CalibrateOptions::validate() const {
   if (scene.instances < 3)
     throw ConfigError("--instances must be >= 3 (the fit needs pre-peak rows beyond the isotropic one)");
   if (!(scene.relax_max_time > 0)) throw ConfigError("relaxation time must be positive");
-  if (is_sphere(shape) && scene.merge_length != 0)
-    throw ConfigError("--merge-length applies to polyhedral shapes only");
   if (scene.moduli != "linear" && scene.moduli != "probe")
     throw ConfigError("--moduli '" + scene.moduli + "': expected linear or probe");
   // The engine's own checks, before anything runs.

@@ -195,7 +195,9 @@ TEST(Fire, PreloadThenDecompressionEndsStaticAtTheTarget) {
   ASSERT_FALSE(rows.empty());
   bool waited[5] = {false, false, false, false, false};
   for (const StateRow& r : rows) {
-    if (r.phase < 3) EXPECT_EQ(r.waiting, -1) << "step " << r.steps;
+    if (r.phase < 3) {
+      EXPECT_EQ(r.waiting, -1) << "step " << r.steps;
+    }
     EXPECT_NE(r.waiting, 0) << "step " << r.steps;
     EXPECT_LE(r.waiting, kWaitKineticEnergy | kWaitUnbalanced | kWaitPressure | kWaitContacts);
     if (r.waiting > 0) waited[r.phase] = true;

@@ -616,7 +616,7 @@ Sweep slide(double merge_length, double h) {
   Sweep s;
   std::vector<ContactFeature> c;
   std::size_t last_n = 0;
-  std::pair<Vector3d, Vector3d> last;
+  std::pair<Vector3d, Vector3d> last{Vector3d::Zero(), Vector3d::Zero()};
   for (int k = 0;; ++k) {
     const double x = 0.2 + k * h;
     if (x > 2.0) break;
