@@ -90,8 +90,9 @@ void add_isotropic(CLI::App& sim) {
       ->capture_default_str();
   auto* merge_opt = cmd->add_option("--merge-length", o->merge_length,
                   "Polyhedra: points of one contact closer than this (in d, in [0, 0.2]) share their spring "
-                  "(weights 1 / sum of (1 - s^2)^2 over the pair's points at distance s x LENGTH), so that a "
-                  "point born where a face corner crosses an edge does not add a whole spring at once. 0: one "
+                  "(each point's share of the elastic energy delta^2 of its neighbours within LENGTH, weighted by "
+                  "(1 - s^2)^2 at distance s x LENGTH; an edge-edge point born beside a vertex on a face fades in over "
+                  "LENGTH), so that a point born beside another does not add a whole spring at once. 0: one "
                   "spring per point, the paper's model; the points then flicker in some dense packings, which "
                   "never become static. 0.05 settled some of them, not all (docs/polyhedral-contact-continuity.md). "
                   "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "

@@ -365,6 +365,33 @@ class Narrow {
 
   double R() const { return R_; }
 
+  // Margins of the edge-edge points among out[first, ...) (one pair): the distance of the
+  // closest points from the nearest end of either edge whose vertex is on a face of the
+  // other body (a vertex-face point of the same pair). There the edge-edge rule begins or
+  // ends while the vertex-face point goes on with another overlap: a birth, not a hand-over.
+  // Ends without such a point hand over to the vertex-edge rule at the same overlap.
+  void set_margins(std::vector<ContactFeature>& out, std::size_t first) const {
+    using FT = FeatureType;
+    for (std::size_t c = first; c < out.size(); ++c) {
+      ContactFeature& x = out[c];
+      if (x.id.type_a != FT::Edge || x.id.type_b != FT::Edge) continue;
+      double ends[4];
+      if (!ee_interior(x.id.index_a, x.id.index_b, nullptr, nullptr, ends)) continue;
+      const auto& ea = A_.p->edges()[x.id.index_a];
+      const auto& eb = B_.p->edges()[x.id.index_b];
+      for (std::size_t p = first; p < out.size(); ++p) {
+        const FeaturePair& k = out[p].id;
+        if (k.type_a == FT::Vertex && k.type_b == FT::Face) {
+          for (int e = 0; e < 2; ++e)
+            if (k.index_a == ea.v[e]) x.margin = std::min(x.margin, ends[e]);
+        } else if (k.type_a == FT::Face && k.type_b == FT::Vertex) {
+          for (int e = 0; e < 2; ++e)
+            if (k.index_b == eb.v[e]) x.margin = std::min(x.margin, ends[2 + e]);
+        }
+      }
+    }
+  }
+
  private:
   static bool adjacent(const PolyFace& f, int k0, int k1) {
     const int m = static_cast<int>(f.v.size());
@@ -384,6 +411,7 @@ class Narrow {
     c.point = p;       // pair frame; shifted to world by the caller
     c.lever_a = p;
     c.lever_b = p - B_.t;
+    c.margin = std::numeric_limits<double>::infinity();
   }
 
   bool vertex_face(bool a_vertex, int vi, int fi, ContactFeature& c) const {
@@ -401,16 +429,23 @@ class Narrow {
     return true;
   }
 
-  bool ee_interior(int i, int j, Vector3d* pa = nullptr, Vector3d* pb = nullptr) const {
+  // ends: the closest points' distances from the ends ea.v[0], ea.v[1], eb.v[0], eb.v[1].
+  bool ee_interior(int i, int j, Vector3d* pa = nullptr, Vector3d* pb = nullptr, double* ends = nullptr) const {
     const auto& ea = A_.p->edges()[i];
     const auto& eb = B_.p->edges()[j];
     const Vector3d &p0 = w_.va[ea.v[0]], &p1 = w_.va[ea.v[1]];
     const Vector3d &q0 = w_.vb[eb.v[0]], &q1 = w_.vb[eb.v[1]];
     const SegSeg s = closest_segments(p0, p1, q0, q1);
-    if (s.parallel || snap(s.s, (p1 - p0).norm(), tol_) != 1 || snap(s.t, (q1 - q0).norm(), tol_) != 1)
-      return false;
+    const double la = (p1 - p0).norm(), lb = (q1 - q0).norm();
+    if (s.parallel || snap(s.s, la, tol_) != 1 || snap(s.t, lb, tol_) != 1) return false;
     if (pa) *pa = p0 + s.s * (p1 - p0);
     if (pb) *pb = q0 + s.t * (q1 - q0);
+    if (ends) {
+      ends[0] = s.s * la;
+      ends[1] = (1 - s.s) * la;
+      ends[2] = s.t * lb;
+      ends[3] = (1 - s.t) * lb;
+    }
     return true;
   }
 
@@ -598,6 +633,7 @@ FeatureResult feature_stage(const SpheroPolyhedron& a, const Pose& pa, const Sph
     }
 
   ContactFeature c;
+  const std::size_t first = out.size();
   for (const auto& k : w.keys) {
     if (!nar.evaluate(k, c)) continue;
     c.id = k;
@@ -606,6 +642,7 @@ FeatureResult feature_stage(const SpheroPolyhedron& a, const Pose& pa, const Sph
     ++res.n_points;
     if (c.distance < res.min_distance) res.min_distance = c.distance, res.min_normal = c.normal;
   }
+  nar.set_margins(out, first);
   return res;
 }
 
@@ -726,14 +763,26 @@ void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first) {
 void apply_point_merge(std::vector<ContactFeature>& out, double merge_length, std::size_t first) {
   const std::size_t n = out.size();
   if (!(merge_length > 0) || n < first + 2) return;
-  const double inv2 = 1.0 / (merge_length * merge_length);
+  const double inv = 1.0 / merge_length, inv2 = inv * inv;
+  // Share of the spring before the kernel: the elastic energy (delta^2) of the point,
+  // faded in over one merge length from its margin (smoothstep; edge-edge points born
+  // beside a vertex-face point, ContactFeature::margin).
+  auto energy = [inv](const ContactFeature& x) {
+    const double m = std::min(x.margin * inv, 1.0);
+    return (m > 0 ? m * m * (3 - 2 * m) : 0.0) * x.overlap * x.overlap;
+  };
   for (std::size_t c = first; c < n; ++c) {
-    double sum = 0;
+    double sum = 0, count = 0;
     for (std::size_t p = first; p < n; ++p) {
       const double s2 = (out[p].point - out[c].point).squaredNorm() * inv2;
-      if (s2 < 1) sum += (1 - s2) * (1 - s2);
+      if (!(s2 < 1)) continue;
+      const double k = (1 - s2) * (1 - s2);
+      sum += k * energy(out[p]);
+      count += k;
     }
-    out[c].weight = 1.0 / sum;  // sum >= K(0) = 1 (the point itself)
+    // A point whose neighbourhood has no share at all (every margin 0, or no
+    // overlap, which the detection never returns) shares equally: count >= K(0) = 1.
+    out[c].weight = sum > 0 ? energy(out[c]) / sum : 1.0 / count;
   }
 }
 

@@ -3,8 +3,8 @@
 // rigid rotation, energy conservation, torque-free rotation, snapshots.
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <random>
 #include <fstream>
@@ -109,10 +109,13 @@ TEST(PolyhedralEngine, CubesFaceToFaceGiveOneTripleContactWithTheContactSumForce
 TEST(PolyhedralEngine, MergedPointsShareTheirSpringInForceEnergyNetworkAndSnapshot) {
   // Cubes face to face along x, B shifted sideways by nearly a face width: the
   // faces overlap in a strip 0.01 d wide, whose four corners lie in two pairs
-  // 0.01 d apart. Merged within 0.05 d, each point of a pair carries
-  // w = 1 / (1 + K(0.2)), K(s) = (1 - s^2)^2 (apply_point_merge), in the force,
-  // the torques, the elastic energy and the network's stiffness; the snapshot
-  // keeps the length.
+  // 0.01 d apart. Each pair is a vertex of B on A's face (vertex-face) and the
+  // crossing of that vertex's edge with A's edge (edge-edge, 0.01 from the
+  // vertex: its margin). Merged within 0.05 d, with one overlap, the weights of
+  // apply_point_merge are w_vf = 1 / (1 + g K) and w_ee = g / (g + K), with
+  // K = (1 - s^2)^2 and g = s^2 (3 - 2 s) at s = 0.01 / 0.05, in the force, the
+  // torques, the elastic energy and the network's stiffness; the snapshot keeps
+  // the length.
   const double h = cube_half_core(), delta = 1e-3, strip = 0.01;
   const Eigen::Vector3d xa(4, 4, 4), xb = xa + Eigen::Vector3d(2 * (h + kRs) - delta, 2 * h - strip, 0.3);
   Scene s = pair_scene("cube", xa, Eigen::Quaterniond::Identity(), xb, Eigen::Quaterniond::Identity());
@@ -121,14 +124,29 @@ TEST(PolyhedralEngine, MergedPointsShareTheirSpringInForceEnergyNetworkAndSnapsh
   s.merge_length = 0.05;
   const PairResult m = evaluate(s);
   ASSERT_EQ(m.net.points.size(), 4u);
-  const double k = std::pow(1 - std::pow(strip / 0.05, 2), 2), w = 1 / (1 + k);
+  const double x = strip / 0.05, k = std::pow(1 - x * x, 2), g = x * x * (3 - 2 * x);
+  const double w_vf = 1 / (1 + g * k), w_ee = g / (g + k);
   EXPECT_NEAR(raw.fb.x(), 4 * delta, 1e-12);
-  EXPECT_NEAR(m.fb.x(), 4 * w * delta, 1e-12);
-  EXPECT_LT((m.ta - w * raw.ta).norm(), 1e-13);
-  for (const auto& p : m.net.points) EXPECT_NEAR(p.kn, w, 1e-12);
+  EXPECT_NEAR(m.fb.x(), 2 * (w_vf + w_ee) * delta, 1e-12);
+  std::vector<double> kn;
+  for (const auto& p : m.net.points) kn.push_back(p.kn);
+  std::sort(kn.begin(), kn.end());
+  EXPECT_NEAR(kn[0], w_ee, 1e-12);
+  EXPECT_NEAR(kn[1], w_ee, 1e-12);
+  EXPECT_NEAR(kn[2], w_vf, 1e-12);
+  EXPECT_NEAR(kn[3], w_vf, 1e-12);
+  // The torque on A is the network's points' weighted lever sum, as without merging.
+  auto lever_sum = [&](const ContactNetwork& n) {
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    for (const auto& p : n.points) t -= p.ri.cross(p.kn * p.overlap * p.normal);
+    return t;
+  };
+  EXPECT_LT((raw.ta - lever_sum(raw.net)).norm(), 1e-13);
+  EXPECT_LT((m.ta - lever_sum(m.net)).norm(), 1e-13);
+  EXPECT_GT((m.ta - raw.ta).norm(), 1e-6);
   EXPECT_EQ(m.micro.n_triple, raw.micro.n_triple);  // the count of Eq. 12 is the points', unchanged
   Engine e(s, static_options());
-  EXPECT_NEAR(e.elastic_energy(), 4 * w * 0.5 * delta * delta, 1e-15);
+  EXPECT_NEAR(e.elastic_energy(), 2 * (w_vf + w_ee) * 0.5 * delta * delta, 1e-15);
   const std::string path = polyelastic::test::temp_path("merge", "snapshot.txt");
   Snapshot snap;
   snap.scene = e.scene();
@@ -489,14 +507,15 @@ TEST(PolyhedralEngine, PairNormalTumblingClusterSharesOneNormalPerPairAndStaysBo
 }
 
 TEST(PolyhedralEngine, MergedTumblingClusterStaysBoundedWithoutTheWeightsGradient) {
-  // The cluster above with Scene::merge_length = 0.05 d. The weights' gradient,
-  // -(k_n delta^2 / 2) grad w, is left out of the force (apply_point_merge), so
-  // the energy is not conserved between point-set changes: by O(delta / ell) of
-  // the work, large here where collisions reach delta ~ 0.03 d (1e-3 of it at a
-  // packing's p/E* = 1e-4). Measured (2026-12-24): drift between point-set
-  // changes 6.2e-2 (none: 8.4e-6), max |E/E0 - 1| 5.2e-2 (6.0e-2) over 202
-  // changes. Bounds: the excursion as for the other conventions (0.1), and the
-  // drift shows that the term is missing (> 1e-4).
+  // The cluster above with Scene::merge_length = 0.05 d. The weights' gradient
+  // is left out of the force (apply_point_merge), so the energy is not conserved
+  // between point-set changes: by O(delta / ell) of the work, large here where
+  // collisions reach delta ~ 0.03 d (1e-3 of it at a packing's p/E* = 1e-4).
+  // Measured (2026-12-24, energy shares faded in): drift between point-set
+  // changes 1.2e-2 (equal shares, session 20: 6.2e-2; none: 8.4e-6), max
+  // |E/E0 - 1| 2.3e-2 (5.2e-2; 6.0e-2) over 227 changes. Bounds: the excursion
+  // as for the other conventions (0.1), and the drift shows that the term is
+  // missing (> 1e-4).
   Scene sc = tumbling_cluster("dodecahedron", 8, 2.9, 11);
   sc.merge_length = 0.05;
   const EnergyTrace t = trace_tumbling(sc, "merged within 0.05 d");

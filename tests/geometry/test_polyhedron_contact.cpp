@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 
@@ -643,6 +644,7 @@ TEST(PolyhedronContact, PointMergeWeighsCoincidentPointsAndLeavesDistantOnesAlon
   c[1].point = Vector3d(0, 0, 0);      // coincident with 0
   c[2].point = Vector3d(0.025, 0, 0);  // at half the merge length from 0 and 1
   c[3].point = Vector3d(1, 0, 0);      // far from all
+  for (auto& x : c) x.overlap = 1e-3;
   std::vector<ContactFeature> none = c;
   apply_point_merge(none, 0);
   for (const auto& x : none) EXPECT_EQ(x.weight, 1);
@@ -652,16 +654,46 @@ TEST(PolyhedronContact, PointMergeWeighsCoincidentPointsAndLeavesDistantOnesAlon
   EXPECT_DOUBLE_EQ(c[1].weight, 1 / (2 + k));
   EXPECT_DOUBLE_EQ(c[2].weight, 1 / (1 + 2 * k));
   EXPECT_EQ(c[3].weight, 1);
+  // Unequal overlaps: shares by delta^2, so a shallow point beside a deep one
+  // takes little of the spring (here 1/10 of the overlap: 1/101 of the share).
+  std::vector<ContactFeature> u(2);
+  u[0].overlap = 1e-3;
+  u[1].overlap = 1e-4;
+  apply_point_merge(u, 0.05);
+  EXPECT_DOUBLE_EQ(u[0].weight, 1 / 1.01);
+  EXPECT_DOUBLE_EQ(u[1].weight, 0.01 / 1.01);
+  // A point at the boundary of its rule (margin 0) has no share yet; half a merge
+  // length inside it, smoothstep(1/2) = 1/2 of its energy share. Alone it keeps w = 1.
+  u[1].overlap = 1e-3;
+  u[1].margin = 0;
+  apply_point_merge(u, 0.05);
+  EXPECT_EQ(u[0].weight, 1);
+  EXPECT_EQ(u[1].weight, 0);
+  u[1].margin = 0.025;
+  apply_point_merge(u, 0.05);
+  EXPECT_DOUBLE_EQ(u[0].weight, 1 / 1.5);
+  EXPECT_DOUBLE_EQ(u[1].weight, 0.5 / 1.5);
+  std::vector<ContactFeature> alone(2);
+  alone[0].overlap = alone[1].overlap = 1e-3;
+  alone[0].margin = 0.01;
+  alone[1].point = Vector3d(1, 0, 0);
+  apply_point_merge(alone, 0.05);
+  EXPECT_EQ(alone[0].weight, 1);
   // Only the points from `first` on are the pair's.
   std::vector<ContactFeature> d(3);
+  for (auto& x : d) x.overlap = 1e-3;
   apply_point_merge(d, 0.05, 1);
   EXPECT_EQ(d[0].weight, 1);
   EXPECT_DOUBLE_EQ(d[1].weight, 0.5);
   EXPECT_DOUBLE_EQ(d[2].weight, 0.5);
-  // One point alone is never weighed.
+  // One point alone is never weighed; points without overlap (none come from
+  // the detection) stay finite.
   std::vector<ContactFeature> one(1);
   apply_point_merge(one, 0.05);
   EXPECT_EQ(one[0].weight, 1);
+  std::vector<ContactFeature> zero(2);
+  apply_point_merge(zero, 0.05);
+  EXPECT_DOUBLE_EQ(zero[0].weight, 0.5);
 }
 
 TEST(PolyhedronContact, PointMergeMakesTheForceContinuousAcrossCornerCrossings) {
@@ -683,4 +715,126 @@ TEST(PolyhedronContact, PointMergeMakesTheForceContinuousAcrossCornerCrossings) 
   // With it: the jump shrinks with the step, far below a spring.
   EXPECT_LT(merged_fine.largest_jump, 0.05 * kDelta);
   EXPECT_LT(merged_fine.largest_jump, 0.5 * merged.largest_jump);
+}
+
+namespace {
+
+// Sphero-cube of edge 2 with a small rounding, r = 0.02 (R = 0.04 for the pair),
+// as in the packings (r_s = 0.02 d): then the partners below lie within 0.05 of
+// each other.
+const SpheroPolyhedron& sharp_cube() {
+  static const SpheroPolyhedron c =
+      make_sphero_polyhedron(shape_by_name("cube", kShapes), 0.02, SpheroSizing::AddRadius);
+  return c;
+}
+
+struct Birth {
+  std::size_t points_before = 0, points_after = 0;
+  int events = 0;  // positions where the point set changed
+  double overlap_vf = 0, overlap_ee = 0;  // at the birth
+  double distance = 0;                     // between the two points at the birth
+  // Largest |dF| between positions h apart: one spring per point, equal shares,
+  // delta^2 shares without the fade-in, apply_point_merge (delta^2 shares, faded in).
+  double jump_raw = 0, jump_equal = 0, jump_energy = 0, jump_merged = 0;
+};
+
+// B stands on a vertex V (body diagonal vertical) inside A's top face, at height s
+// above it and h from its edge x = 1; one of V's edges rises at 35.3 degrees along +x,
+// over that edge. As h grows, the closest points of that edge and A's edge leave V:
+// an edge-edge point is born there, with the overlap R - s / cos(35.3 deg), beside
+// the vertex-face point of V with R - s (the case of docs/polyhedral-contact-
+// continuity.md, section 5, met in an icosahedra packing).
+Birth edge_birth(double s, double step, double h0 = 0.005) {
+  const Quaterniond up = Quaterniond::FromTwoVectors(Vector3d(1, 1, 1).normalized(), Vector3d::UnitZ());
+  const Vector3d e = up * Vector3d::UnitX();  // V's edge towards (1, -1, -1)
+  const Quaterniond qb = AngleAxisd(-std::atan2(e.y(), e.x()), Vector3d::UnitZ()) * up;
+  const Vector3d v_body(-1, -1, -1);
+  const Pose pa = pose({0, 0, 0});
+  Birth b;
+  std::vector<ContactFeature> c;
+  Vector3d last[4];
+  std::vector<std::uint64_t> last_ids;
+  for (int k = 0;; ++k) {
+    const double h = h0 + k * step;
+    if (h > 0.04) break;
+    const Pose pb = pose(Vector3d(1 - h, 0.3, 1 + s) - qb * v_body, qb);
+    c.clear();
+    polyhedron_contacts(sharp_cube(), pa, sharp_cube(), pb, c);
+    if (k == 0) b.points_before = c.size();
+    // Force of the pair (k_n = 1) by each rule of Birth.
+    Vector3d f[4] = {Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()};
+    for (const auto& x : c) f[0] += x.overlap * x.normal;
+    if (c.size() == 2) {
+      const double s2 = (c[0].point - c[1].point).squaredNorm() / (0.05 * 0.05);
+      const double kk = s2 < 1 ? (1 - s2) * (1 - s2) : 0;
+      for (const auto& x : c) f[1] += x.overlap * x.normal / (1 + kk);
+    } else {
+      f[1] = f[0];
+    }
+    std::vector<ContactFeature> unfaded = c;
+    for (auto& x : unfaded) x.margin = std::numeric_limits<double>::infinity();
+    apply_point_merge(unfaded, 0.05);
+    for (const auto& x : unfaded) f[2] += x.weight * x.overlap * x.normal;
+    apply_point_merge(c, 0.05);
+    for (const auto& x : c) f[3] += x.weight * x.overlap * x.normal;
+    if (c.size() > b.points_after) {
+      b.points_after = c.size();
+      for (const auto& x : c) (x.id.type_a == FT::Edge ? b.overlap_ee : b.overlap_vf) = x.overlap;
+      if (c.size() == 2) b.distance = (c[0].point - c[1].point).norm();
+    }
+    std::vector<std::uint64_t> ids;
+    for (const auto& x : c) ids.push_back(x.id.key());
+    std::sort(ids.begin(), ids.end());
+    if (k > 0 && ids != last_ids) ++b.events;
+    last_ids = ids;
+    if (k > 0) {
+      b.jump_raw = std::max(b.jump_raw, (f[0] - last[0]).norm());
+      b.jump_equal = std::max(b.jump_equal, (f[1] - last[1]).norm());
+      b.jump_energy = std::max(b.jump_energy, (f[2] - last[2]).norm());
+      b.jump_merged = std::max(b.jump_merged, (f[3] - last[3]).norm());
+    }
+    for (int i = 0; i < 4; ++i) last[i] = f[i];
+  }
+  return b;
+}
+
+}  // namespace
+
+TEST(PolyhedronContact, PointMergeLetsAShallowPointInBesideADeepPartner) {
+  // s chosen so that the edge-edge point is born with ~1/8 of the vertex-face overlap.
+  const double s = 0.0318;
+  const Birth b = edge_birth(s, 1e-5), coarse = edge_birth(s, 1e-4);
+  std::printf("[ merge ] edge-edge point born %.4f from a vertex-face point, overlaps %.3e / %.3e: largest "
+              "force jump between positions h = 1e-4 / 1e-5 apart: one spring per point %.3e / %.3e, equal "
+              "shares %.3e / %.3e, delta^2 shares %.3e / %.3e, faded in (apply_point_merge) %.3e / %.3e\n",
+              b.distance, b.overlap_ee, b.overlap_vf, coarse.jump_raw, b.jump_raw, coarse.jump_equal, b.jump_equal,
+              coarse.jump_energy, b.jump_energy, coarse.jump_merged, b.jump_merged);
+  ASSERT_EQ(b.points_before, 1u);  // V on A's face
+  ASSERT_EQ(b.points_after, 2u);   // and the edge-edge point beside it
+  ASSERT_LT(b.distance, 0.05);     // within the merge length: partners
+  ASSERT_LT(b.overlap_ee, 0.2 * b.overlap_vf);
+  // One spring per point: the newborn point's whole spring at once.
+  EXPECT_GT(b.jump_raw, 0.8 * b.overlap_ee);
+  // Equal shares: half the partner's spring moves to the shallow point, worse.
+  EXPECT_GT(b.jump_equal, 2 * b.jump_raw);
+  // delta^2 shares: ~ r^2 (1 - r) of the partner's spring, r the overlap ratio;
+  // still a jump, whatever the resolution.
+  const double r = b.overlap_ee / b.overlap_vf;
+  EXPECT_LT(b.jump_energy, 0.3 * b.jump_raw);
+  EXPECT_LT(b.jump_energy, 1.5 * r * r * (1 - r) * b.overlap_vf);
+  EXPECT_GT(b.jump_energy, 0.5 * coarse.jump_energy);
+  // Faded in from the edge's end: no jump left, the change falls with the step.
+  EXPECT_LT(b.jump_merged, 1e-3 * b.jump_raw);
+  EXPECT_LT(b.jump_merged, 0.2 * coarse.jump_merged);
+  // From beyond A's edge: V's vertex-edge point hands over to its vertex-face point where V
+  // enters the face (h = 0, one overlap), the edge-edge point is born beside it (faded in)
+  // and dies at zero overlap. Only births beside a vertex-face point fade in, so the
+  // hand-over stays continuous too.
+  const Birth across = edge_birth(s, 1e-5, -0.02), across_coarse = edge_birth(s, 1e-4, -0.02);
+  std::printf("[ merge ] from beyond the edge: %d point-set changes, largest force jump h = 1e-4 / 1e-5: one spring "
+              "per point %.3e / %.3e, merged %.3e / %.3e\n",
+              across.events, across_coarse.jump_raw, across.jump_raw, across_coarse.jump_merged, across.jump_merged);
+  EXPECT_GE(across.events, 3);
+  EXPECT_LT(across.jump_merged, 0.2 * across_coarse.jump_merged);
+  EXPECT_LT(across.jump_merged, 1e-2 * b.jump_raw);
 }

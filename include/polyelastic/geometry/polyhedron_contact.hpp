@@ -53,6 +53,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -123,9 +124,16 @@ struct ContactFeature {
   double distance = 0;      ///< distance between the core features
   Eigen::Vector3d lever_a;  ///< point - position of A
   Eigen::Vector3d lever_b;  ///< point - position of B
-  /// Share of the point's spring, in (0, 1] (apply_point_merge; 1 without merging):
+  /// Share of the point's spring, in [0, 1] (apply_point_merge; 1 without merging):
   /// the force of the point is weight x (Eqs. 1-2), its energy weight x k delta^2 / 2.
   double weight = 1;
+  /// How far the point is from where it is born or lost with a finite overlap (length):
+  /// for an edge-edge point, the distance of its closest points from the nearest end of
+  /// either edge whose vertex rests on a face of the other body (a vertex-face point of
+  /// the same pair, which goes on with another overlap where the edge-edge rule begins);
+  /// infinite otherwise, and for every other point, whose rules hand over to one another
+  /// at equal overlaps. apply_point_merge lets a point in over that distance.
+  double margin = std::numeric_limits<double>::infinity();
 };
 
 /// Per-pair state the engine may keep between steps (one per neighbour pair).
@@ -176,26 +184,36 @@ ContactSummary polyhedron_contacts_all_features(const SpheroPolyhedron& a, const
 void apply_pair_normal(std::vector<ContactFeature>& out, std::size_t first = 0);
 
 /// Merging of near-coincident points (Scene::merge_length; docs/polyhedral-contact-continuity.md,
-/// section 4). Sets the weight of each point c of out[first, out.size()) of one pair to
+/// sections 4 and 5). Sets the weight of each point c of out[first, out.size()) of one pair to
 ///
-///   w_c = 1 / sum_p K(|x_c - x_p| / ell),   K(s) = (1 - s^2)^2 for s < 1, else 0,
+///   w_c = g_c delta_c^2 / sum_p K(|x_c - x_p| / ell) g_p delta_p^2,   K(s) = (1 - s^2)^2 for s < 1,
+///   else 0,   g = smoothstep(min(margin / ell, 1)) (ContactFeature::margin),
 ///
-/// the sum running over the pair's points, c itself included (K(0) = 1). Points further
-/// than ell from every other keep w = 1 (the paper's one spring per point, Sect. 2), and k
-/// points at one place share one spring (w = 1/k each). Why: inside a face-face or
-/// edge-face contact the points are the corners of the overlap polygon, and when a corner
-/// crosses an edge of the other face the corner count changes by one, at a point where
-/// another corner already is: a vertex entering a face is born where its edge crosses the
-/// face's edge, a crossing passing a corner of the other face dies there. With one full
+/// the sum running over the pair's points, c itself included (K(0) = 1): each point's share
+/// of the spring is its share of the elastic energy of the points around it, and an
+/// edge-edge point born beside a vertex-face point (at the end of its edge) takes its share
+/// over one merge length instead of at once. Points further than ell from every other
+/// keep w = 1 (the paper's one spring per point, Sect. 2), and k
+/// points at one place with one overlap share one spring (w = 1/k each). Why: inside a
+/// face-face or edge-face contact the points are the corners of the overlap polygon, and when
+/// a corner crosses an edge of the other face the corner count changes by one, at a point
+/// where another corner already is: a vertex entering a face is born where its edge crosses
+/// the face's edge, a crossing passing a corner of the other face dies there. With one full
 /// spring per point the total force then jumps by k_n delta (docs/polyhedral-contact-
 /// continuity.md, section 2), and a packing whose equilibrium sits on such a switch never
 /// becomes static (a point born and lost every few steps). With the weights a point is born
 /// with the share its coincident partners give up, so the force of the pair is continuous
-/// up to the difference of the partners' overlaps and normals. The price: the force omits
-/// the weights' gradient, -(k_n delta^2 / 2) grad w, so it is not conservative; that term is
-/// O(delta / ell) of the force, 1e-3 at p/E* = 1e-4 with ell = 0.05 d, but O(1) in the
-/// tumbling test's collisions (overlaps ~0.03 d). ell <= 0 leaves every weight 1.
-/// Never throws, does not allocate.
+/// up to the difference of the partners' overlaps and normals. The delta^2 in the shares
+/// bounds that difference too: an edge-edge point born beside a vertex-face point with r
+/// times its overlap changes the force by ~ r^2 (1 - r) of the partner's spring (at most
+/// 0.11 of it, near r = 0.6), where equal shares would change it by (1 - r) / 2 and one
+/// spring per point by r, and the fade-in removes that remainder (section 5). The price:
+/// the force omits the weights' gradient, so it is not conservative. Through the
+/// positions that term is O(delta / ell) of the force, 1e-3 at p/E* = 1e-4 with
+/// ell = 0.05 d, but O(1) in the tumbling test's collisions (overlaps ~0.03 d); through
+/// the overlaps it is of the order of the force times the angle between coincident
+/// points' normals, and nil where their overlaps change alike.
+/// ell <= 0 leaves every weight 1. Never throws, does not allocate.
 void apply_point_merge(std::vector<ContactFeature>& out, double merge_length, std::size_t first = 0);
 
 /// Distance between the cores (GJK), 0 if they intersect.
