@@ -318,8 +318,8 @@ void add_calibrate(CLI::App& app) {
                   "Radius spread w of the packings, radii uniform in [(1-w)/2, (1+w)/2] d (default 0)");
   cmd->add_option("--merge-length", a->merge_length,
                   "Polyhedra: points of one contact closer than this (in d) share their spring, as "
-                  "`simulate isotropic --merge-length` (0 = none, the paper's model; 0.05 settled some packings "
-                  "held by a flickering point, not all: docs/polyhedral-contact-continuity.md)")
+                  "`simulate isotropic --merge-length` (0 = none, the paper's model; 0.05 settled packings held by a "
+                  "flickering point: docs/relaxation.md, docs/polyhedral-contact-continuity.md)")
       ->check(CLI::Range(0.0, 0.2))
       ->capture_default_str();
   cmd->add_option("--relax-max-time", a->relax_max_time,

@@ -94,7 +94,8 @@ void add_isotropic(CLI::App& sim) {
                   "(1 - s^2)^2 at distance s x LENGTH; an edge-edge point born beside a vertex on a face fades in over "
                   "LENGTH), so that a point born beside another does not add a whole spring at once. 0: one "
                   "spring per point, the paper's model; the points then flicker in some dense packings, which "
-                  "never become static. 0.05 settled some of them, not all (docs/polyhedral-contact-continuity.md). "
+                  "never become static. With 0.05 the N = 1000 runs tried and 15 of 16 N = 150 dodecahedra were static "
+                  "(docs/relaxation.md). "
                   "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "
                   "given")
       ->capture_default_str();
