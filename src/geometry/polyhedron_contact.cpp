@@ -370,25 +370,28 @@ class Narrow {
   // other body (a vertex-face point of the same pair). There the edge-edge rule begins or
   // ends while the vertex-face point goes on with another overlap: a birth, not a hand-over.
   // Ends without such a point hand over to the vertex-edge rule at the same overlap.
+  // Runs for every pair (the detection does not know whether the engine merges), so the
+  // common case, no vertex-face point at an end, costs only index comparisons.
   void set_margins(std::vector<ContactFeature>& out, std::size_t first) const {
     using FT = FeatureType;
     for (std::size_t c = first; c < out.size(); ++c) {
       ContactFeature& x = out[c];
       if (x.id.type_a != FT::Edge || x.id.type_b != FT::Edge) continue;
-      double ends[4];
-      if (!ee_interior(x.id.index_a, x.id.index_b, nullptr, nullptr, ends)) continue;
       const auto& ea = A_.p->edges()[x.id.index_a];
       const auto& eb = B_.p->edges()[x.id.index_b];
+      bool resting[4] = {false, false, false, false};  // ends ea.v[0], ea.v[1], eb.v[0], eb.v[1]
       for (std::size_t p = first; p < out.size(); ++p) {
         const FeaturePair& k = out[p].id;
-        if (k.type_a == FT::Vertex && k.type_b == FT::Face) {
-          for (int e = 0; e < 2; ++e)
-            if (k.index_a == ea.v[e]) x.margin = std::min(x.margin, ends[e]);
-        } else if (k.type_a == FT::Face && k.type_b == FT::Vertex) {
-          for (int e = 0; e < 2; ++e)
-            if (k.index_b == eb.v[e]) x.margin = std::min(x.margin, ends[2 + e]);
+        for (int e = 0; e < 2; ++e) {
+          if (k.type_a == FT::Vertex && k.type_b == FT::Face && k.index_a == ea.v[e]) resting[e] = true;
+          if (k.type_a == FT::Face && k.type_b == FT::Vertex && k.index_b == eb.v[e]) resting[2 + e] = true;
         }
       }
+      if (!(resting[0] || resting[1] || resting[2] || resting[3])) continue;
+      double ends[4];
+      if (!ee_interior(x.id.index_a, x.id.index_b, nullptr, nullptr, ends)) continue;
+      for (int e = 0; e < 4; ++e)
+        if (resting[e]) x.margin = std::min(x.margin, ends[e]);
     }
   }
 

@@ -52,8 +52,8 @@
 // should treat it as an error (time step too large or r_s too small).
 #include <cstddef>
 #include <cstdint>
-#include <string>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
