@@ -36,7 +36,7 @@ struct CalibrateArgs {
   int particles = 0, seeds = 0, instances = 0, jobs = 0;
   long first_seed = 1;
   double pressure = 0, inertial_number = 0, max_strain = 0, alpha_t = -1, relax_max_time = 0;
-  double polydispersity = -1, probe_relax_time = 0, merge_length = 0;
+  double polydispersity = -1, probe_relax_time = 0, merge_length = -1;  // < 0: not given
   std::string moduli = "linear";
   bool all_rows = false, quiet = false, skip_failed = false, uniform_model_error = false, scalar_growth = false;
   double peak_tolerance = 0;
@@ -66,7 +66,7 @@ std::string command_line(const CalibrateArgs& a) {
   if (a.max_strain > 0) s << " --max-strain " << a.max_strain;
   if (a.alpha_t >= 0) s << " --alpha-t " << a.alpha_t;
   if (a.polydispersity >= 0) s << " --polydispersity " << a.polydispersity;
-  if (a.merge_length > 0) s << " --merge-length " << a.merge_length;
+  if (a.merge_length >= 0) s << " --merge-length " << a.merge_length;
   if (a.relax_max_time > 0) s << " --relax-max-time " << a.relax_max_time;
   if (a.moduli != "linear") s << " --moduli " << a.moduli;
   if (a.probe_relax_time > 0) s << " --probe-relax-time " << a.probe_relax_time;
@@ -158,7 +158,10 @@ void run_calibrate(const CalibrateArgs& a) {
   if (a.max_strain > 0) o.scene.max_strain = a.max_strain;
   if (a.alpha_t >= 0) o.scene.alpha_t = a.alpha_t;
   if (a.polydispersity >= 0) o.scene.polydispersity = a.polydispersity;
-  o.scene.merge_length = a.merge_length;
+  if (a.merge_length >= 0) {
+    if (a.shape == "sphere") throw ConfigError("--merge-length applies to polyhedral shapes only");
+    o.scene.merge_length = a.merge_length;
+  }
   if (a.relax_max_time > 0) o.scene.relax_max_time = a.relax_max_time;
   o.scene.moduli = a.moduli;
   if (a.probe_relax_time > 0) o.scene.probe_relax_time = a.probe_relax_time;
@@ -318,10 +321,10 @@ void add_calibrate(CLI::App& app) {
                   "Radius spread w of the packings, radii uniform in [(1-w)/2, (1+w)/2] d (default 0)");
   cmd->add_option("--merge-length", a->merge_length,
                   "Polyhedra: points of one contact closer than this (in d) share their spring, as "
-                  "`simulate isotropic --merge-length` (0 = none, the paper's model; 0.05 settled packings held by a "
-                  "flickering point: docs/relaxation.md, docs/polyhedral-contact-continuity.md)")
-      ->check(CLI::Range(0.0, 0.2))
-      ->capture_default_str();
+                  "`simulate isotropic --merge-length` (default 0.05: it settles the packings that a flickering point "
+                  "held, docs/relaxation.md; 0 = one spring per point, the paper's model and the default of the "
+                  "campaigns made before 2026-12-24, which resume with --merge-length 0)")
+      ->check(CLI::Range(0.0, 0.2));
   cmd->add_option("--relax-max-time", a->relax_max_time,
                   "Longest relaxation of an instance to static, in tau; then measured anyway, and stderr "
                   "says so (default: 5000, quick-poly 1000)");

@@ -93,11 +93,11 @@ void add_isotropic(CLI::App& sim) {
                   "(each point's share of the elastic energy delta^2 of its neighbours within LENGTH, weighted by "
                   "(1 - s^2)^2 at distance s x LENGTH; an edge-edge point born beside a vertex on a face fades in over "
                   "LENGTH), so that a point born beside another does not add a whole spring at once. 0: one "
-                  "spring per point, the paper's model; the points then flicker in some dense packings, which "
-                  "never become static. With 0.05 the N = 1000 runs tried and 15 of 16 N = 150 dodecahedra were static "
-                  "(docs/relaxation.md). "
+                  "spring per point, the paper's model and the default before 2026-12-24; the points then flicker "
+                  "in some dense packings, which never become static. With 0.05 the N = 1000 runs tried and 15 of 16 "
+                  "N = 150 dodecahedra were static, with Z_c and Phi unchanged (docs/relaxation.md). "
                   "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "
-                  "given")
+                  "given (snapshots made before 2026-12-24 hold none: 0)")
       ->capture_default_str();
   auto* particles_opt =
       cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
@@ -246,6 +246,7 @@ void add_isotropic(CLI::App& sim) {
     const bool poly = *shape != "sphere";
     if (!poly && rounding_opt->count() > 0) throw ConfigError("--rounding applies to polyhedral shapes only");
     if (!poly && normal_opt->count() > 0) throw ConfigError("--contact-normal applies to polyhedral shapes only");
+    if (!poly && merge_opt->count() > 0) throw ConfigError("--merge-length applies to polyhedral shapes only");
     o->contact_normal = parse_contact_normal(*normal);
     if (*preload == "auto")
       o->preload_pressure = from->empty() ? dem::default_preload_pressure(poly, o->pressure) : 0.0;
@@ -304,6 +305,7 @@ void add_isotropic(CLI::App& sim) {
       std::printf("shape         %s, rounding r_s = %.4g d, contact normal per %s", shape->c_str(), o->rounding,
                   contact_normal_name(o->contact_normal));
       if (o->merge_length > 0) std::printf(", points merged within %.4g d", o->merge_length);
+      else std::printf(", one spring per point (no merging)");
       std::printf("\n");
       std::printf("contacts      simple %d  double %d  triple %d  (fractions %.3f / %.3f / %.3f; paper, "
                   "dodecahedra: 0.50 / 0.36 / 0.14); %d points; Z_c (all particles) %.4f\n",

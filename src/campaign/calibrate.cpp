@@ -157,7 +157,7 @@ dem::IsotropicOptions packing_options(const CalibrateOptions& o, std::uint64_t s
   p.engine.threads = 1;
   p.out_dir = dir;
   if (o.packing_max_steps > 0) p.max_steps = o.packing_max_steps;
-  // For every shape: IsotropicOptions::validate rejects it for spheres.
+  // For every shape: IsotropicOptions::validate checks it for polyhedra, and spheres ignore it.
   p.merge_length = o.scene.merge_length;
   if (is_sphere(o.shape)) {
     p.engine.dt_fraction = stable_dt(p);  // polydisperse packings need a smaller step
@@ -256,8 +256,10 @@ nlohmann::json scene_json(const CalibrateOptions& o, const std::vector<std::stri
           {"relax_max_time_tau", s.relax_max_time},
           {"moduli", s.moduli},
           {"probe_relax_time_tau", s.moduli == "probe" ? s.probe_relax_time : 0.0}};
-  // Only when set, so that the campaigns made before the option resume as they were.
-  if (s.merge_length != 0) j["merge_length"] = s.merge_length;
+  // Polyhedra only, and only when set: the campaigns made before the option,
+  // and sphere campaigns, resume as they were (check_existing names the option
+  // when a campaign made before merging was the default is resumed without it).
+  if (!is_sphere(o.shape) && s.merge_length != 0) j["merge_length"] = s.merge_length;
   // Packings given (--from-packings): their runs are valid for those files only.
   if (!sources.empty()) j["from_packings"] = sources;
   return j;
@@ -280,10 +282,15 @@ nlohmann::json check_existing(const std::string& path, const nlohmann::json& sce
     throw InputError(path, 0, std::string("not a campaign file (schema ") + kCampaignSchema + ")");
   const nlohmann::json& old = j["scene"];
   for (auto it = scene.begin(); it != scene.end(); ++it) {
-    if (!old.contains(it.key()) || old[it.key()] != it.value())
+    if (!old.contains(it.key()) || old[it.key()] != it.value()) {
+      // Polyhedral campaigns made before merging became the default (2026-12-24) hold no merge_length.
+      const std::string hint = it.key() == "merge_length" && !old.contains(it.key())
+                                   ? " (one spring per point, the default before 2026-12-24: --merge-length 0)"
+                                   : "";
       throw ConfigError(path + ": this folder holds a campaign with " + it.key() + " = " +
-                        (old.contains(it.key()) ? old[it.key()].dump() : "(none)") + ", the options give " +
+                        (old.contains(it.key()) ? old[it.key()].dump() : "(none)") + hint + ", the options give " +
                         it.value().dump() + "; rerun with the same options to resume it, or use another --out");
+    }
   }
   for (auto it = old.begin(); it != old.end(); ++it)
     if (!scene.contains(it.key()))

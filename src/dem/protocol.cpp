@@ -273,7 +273,6 @@ void IsotropicOptions::validate() const {
       throw ConfigError("the initial scene holds " + std::to_string(initial->particles.radius.size()) +
                         " particles, not " + std::to_string(n_particles));
   }
-  if (!poly && merge_length != 0) throw ConfigError("--merge-length applies to polyhedral shapes only");
   if (poly) {
     if (!(rounding > 0) || rounding > 0.2)
       throw ConfigError("--rounding r_s must be in (0, 0.2] d for polyhedra");

@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <string>
 
@@ -13,6 +12,7 @@
 
 #include "support/json_line.hpp"
 #include "support/run_exe.hpp"
+#include "support/snapshot_line.hpp"
 #include "support/temp_path.hpp"
 
 namespace {
@@ -23,13 +23,7 @@ Result run(const std::string& args) { return polyelastic::test::run_exe(args); }
 
 using polyelastic::test::last_json_line;
 
-std::string shape_line(const std::string& snapshot) {
-  std::ifstream in(snapshot);
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("shape ", 0) == 0) return line;
-  return "";
-}
+using polyelastic::test::snapshot_shape_line;
 
 }  // namespace
 
@@ -42,20 +36,20 @@ TEST(AppContactNormal, PairNormalIsWrittenAndKeptByFrom) {
   ASSERT_TRUE(std::filesystem::exists(dir + "/a/snapshot.txt")) << r.out << r.err;
   EXPECT_EQ(last_json_line(r.out)["contact_normal"], "pair") << r.out;
   EXPECT_NE(r.out.find("contact normal per pair"), std::string::npos) << r.out;
-  EXPECT_NE(shape_line(dir + "/a/snapshot.txt").find(" pair"), std::string::npos);
+  EXPECT_NE(snapshot_shape_line(dir + "/a/snapshot.txt").find(" pair"), std::string::npos);
 
   r = run("simulate isotropic --from " + dir + "/a/snapshot.txt --pressure 1e-3 --max-steps 500 --quiet --json --out " +
           dir + "/b");
   ASSERT_TRUE(std::filesystem::exists(dir + "/b/snapshot.txt")) << r.out << r.err;
   EXPECT_EQ(last_json_line(r.out)["contact_normal"], "pair");
-  EXPECT_NE(shape_line(dir + "/b/snapshot.txt").find(" pair"), std::string::npos);
+  EXPECT_NE(snapshot_shape_line(dir + "/b/snapshot.txt").find(" pair"), std::string::npos);
 
   // Told otherwise, the run goes on with per-point normals; the default line is the old one.
   r = run("simulate isotropic --from " + dir + "/a/snapshot.txt --contact-normal point --pressure 1e-3 "
           "--max-steps 500 --quiet --json --out " + dir + "/c");
   ASSERT_TRUE(std::filesystem::exists(dir + "/c/snapshot.txt")) << r.out << r.err;
   EXPECT_EQ(last_json_line(r.out)["contact_normal"], "point");
-  EXPECT_EQ(shape_line(dir + "/c/snapshot.txt").find(" pair"), std::string::npos);
+  EXPECT_EQ(snapshot_shape_line(dir + "/c/snapshot.txt").find(" pair"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

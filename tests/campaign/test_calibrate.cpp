@@ -118,7 +118,6 @@ TEST(CalibrateOptions, RejectsWhatCannotRun) {
     change(b);
     EXPECT_THROW(b.validate(), ConfigError) << what;
   };
-  rejects([](CalibrateOptions& b) { b.scene.merge_length = 0.05; }, "merged points of spheres");
   rejects([](CalibrateOptions& b) { b.holdout = {0.25}; }, "hold-out not among the frictions");
   rejects([](CalibrateOptions& b) { b.holdout = {0.2, 0.3, 0.4}; }, "everything held out");
   rejects([](CalibrateOptions& b) { b.frictions = {0.2, 0.2}; b.holdout.clear(); }, "friction twice");
@@ -365,6 +364,9 @@ TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaignWithoutItsPackings) {
   const std::string d = temp_dir("slope");
   const CalibrateSummary plain = calibrate(tiny(d));
   ASSERT_TRUE(fs::exists(d + "/work"));
+  // A sphere campaign's manifest holds no merge length (only polyhedra merge),
+  // so that the sphere campaigns made before merging was the default resume.
+  EXPECT_FALSE(nlohmann::json::parse(slurp(d + "/campaign.json")).at("scene").contains("merge_length"));
   fs::remove_all(d + "/work");
   ASSERT_EQ(plain.status, CampaignStatus::kCompleted) << plain.message;
   ASSERT_TRUE(plain.calibration.has_value());
@@ -382,6 +384,38 @@ TEST(Calibrate, FrictionSlopeRefitsAFinishedCampaignWithoutItsPackings) {
   // The held-out mu = 0.3 rows were inverted with their friction.
   ASSERT_TRUE(slope.holdout_validation.has_value());
   EXPECT_GT(slope.holdout_validation->pre_peak.n_inverted, 0u);
+  fs::remove_all(d);
+}
+
+// Polyhedra merge near-coincident points by default since 2026-12-24
+// (dem::kDefaultMergeLength). A polyhedral campaign made before, with one
+// spring per point (here the shipped dodecahedra's manifest), is not resumed
+// with the new default: the runs would mix two contact laws. The refusal
+// names the option that resumes it, before anything is written.
+TEST(Calibrate, PolyhedralCampaignMadeBeforeMergingWasTheDefaultNamesItsMergeLength) {
+  const std::string d = temp_dir("merge_default");
+  fs::create_directories(d);
+  fs::copy_file(std::string(POLYELASTIC_SOURCE_DIR) + "/data/campaigns/dodecahedra-N150x8/campaign.json",
+                d + "/campaign.json");
+  CalibrateOptions o;
+  o.shape = "dodecahedron";
+  o.preset = "quick-poly";
+  const Preset pre = campaign_preset("quick-poly");
+  o.scene = pre.scene;
+  o.seeds = pre.seeds;
+  o.frictions = {0.1, 0.2, 0.3, 0.4};
+  o.holdout = {0.2};
+  o.out_dir = d;
+  o.command_line = "test";
+  ASSERT_EQ(o.scene.merge_length, dem::kDefaultMergeLength);
+  try {
+    calibrate(o);
+    FAIL() << "a one-spring-per-point campaign resumed with merged points";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("merge_length = (none)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--merge-length 0"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(d + "/work/packing-seed1"));
   fs::remove_all(d);
 }
 

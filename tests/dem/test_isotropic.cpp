@@ -152,7 +152,15 @@ TEST(Isotropic, RejectsBadRequests) {
   bad([](IsotropicOptions& o) { o.engine.alpha_t = 1.2; });
   bad([](IsotropicOptions& o) { o.phi_gas = 0.45; });  // too dense a gas
   bad([](IsotropicOptions& o) { o.engine.dt_fraction = 0.45; });
-  bad([](IsotropicOptions& o) { o.merge_length = 0.05; });  // spheres have one point per contact
+  // Spheres have one point per contact: they ignore the merge length, default or not (the
+  // apps refuse --merge-length for them), as they ignore the rounding.
+  {
+    IsotropicOptions sphere;
+    EXPECT_EQ(sphere.merge_length, polyelastic::dem::kDefaultMergeLength);
+    EXPECT_NO_THROW(sphere.validate());
+    sphere.merge_length = 0.3;
+    EXPECT_NO_THROW(sphere.validate());
+  }
   // A polyhedral request that is valid but for its merge length.
   auto polyhedral = [](IsotropicOptions& o, double ell) {
     o.shape = "dodecahedron";
@@ -177,6 +185,7 @@ TEST(Isotropic, BlowUpKeepsTheLastGoodSnapshot) {
   EXPECT_NE(s.message.find("overlap"), std::string::npos) << s.message;
   const Snapshot snap = read_snapshot(s.snapshot_path);
   EXPECT_EQ(snap.metadata.at("status"), "failed");
+  EXPECT_EQ(snap.scene.merge_length, 0);  // a sphere scene whatever the option's default
   EXPECT_EQ(snap.scene.steps, s.steps);
   EXPECT_GT(s.steps, 0);
   // The kept state is sound: an engine accepts it and its overlaps are within the bound.
@@ -343,8 +352,9 @@ TEST(Isotropic, CheckpointedPolyhedralRunStoppedTwiceAndResumedEqualsUninterrupt
   opt.engine.dt_fraction = 0.9 * polyhedron_dt_limit_tau(opt.shape, opt.rounding, opt.engine);
   opt.preload_pressure = 1e-3;
   opt.checkpoint_interval = 100;
-  // Static at the preload at step 80 000, at the target at 126 000 (1 min
-  // of CI for the two runs): the runs end at 50 000 steps, in FIRE's hold.
+  // With the default merge length static at the preload at step 32 000 (one
+  // spring per point: 80 000), stopped twice before it, in FIRE's hold (at
+  // steps 6 000 and 26 000), and ended in the decompression at 50 000 steps.
   opt.max_steps = 50000;
   check_stopped_twice_and_resumed(opt, "dodecahedra", {13, 40});
 }

@@ -693,25 +693,35 @@ TEST(FitWeights, CorrelatedNeedsTenRowsPerModulus) {
 
 // The shipped friction-slope calibrations (data/calibrations/*-friction-slope.json)
 // are the default joint fit with --friction-slope of their campaign's training
-// frictions (data/campaigns; calibrate on a copy of the folder made them): the
-// same parameters from the shipped trajectories, bit for bit.
-TEST(FitFrictionSlope, ShippedCalibrationsRefitFromTheirCampaigns) {
+// frictions (data/campaigns; calibrate on a copy of the folder made them), and
+// the merged dodecahedra calibration (merge length 0.05, the polyhedral default
+// since 2026-12-24) is the default fit its campaign wrote: the same parameters
+// from the shipped trajectories, bit for bit.
+TEST(FitShipped, CalibrationsRefitFromTheirCampaigns) {
   const std::string root = std::string(POLYELASTIC_SOURCE_DIR) + "/data/";
-  const std::pair<const char*, int> campaigns[] = {{"dodecahedra-N150x8", 8}, {"spheres-N8000-paper", 1}};
-  for (const auto& [name, seeds] : campaigns) {
-    SCOPED_TRACE(name);
+  struct Shipped {
+    const char* campaign;
+    int seeds;
+    const char* calibration;
+    bool friction_slope;
+  };
+  const Shipped shipped_files[] = {
+      {"dodecahedra-N150x8", 8, "polyelastic-dodecahedra-N150x8-friction-slope.json", true},
+      {"spheres-N8000-paper", 1, "polyelastic-spheres-N8000-paper-friction-slope.json", true},
+      {"dodecahedra-N150x8-merge0.05", 8, "polyelastic-dodecahedra-N150x8-merge0.05.json", false}};
+  for (const Shipped& f : shipped_files) {
+    SCOPED_TRACE(f.calibration);
     std::vector<Trajectory> train;
     for (const char* mu : {"0.1", "0.3", "0.4"})  // mu = 0.2 is held out
-      for (int k = 1; k <= seeds; ++k)
-        train.push_back(read_trajectory(root + "campaigns/" + name + "/trajectory-mu" + mu + "-seed" +
+      for (int k = 1; k <= f.seeds; ++k)
+        train.push_back(read_trajectory(root + "campaigns/" + f.campaign + "/trajectory-mu" + mu + "-seed" +
                                         std::to_string(k) + ".csv"));
     FitOptions o;
-    o.friction_slope = true;
+    o.friction_slope = f.friction_slope;
     o.packing_jackknife = false;  // the parameters do not depend on it
     const Calibration c = fit_calibration(train, o);
-    const Calibration shipped =
-        read_calibration(root + "calibrations/polyelastic-" + name + "-friction-slope.json");
-    EXPECT_TRUE(shipped.params.friction_dependent());
+    const Calibration shipped = read_calibration(root + "calibrations/" + f.calibration);
+    EXPECT_EQ(shipped.params.friction_dependent(), f.friction_slope);
     EXPECT_EQ(c.params.to_vector(), shipped.params.to_vector());
   }
 }

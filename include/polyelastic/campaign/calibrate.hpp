@@ -46,6 +46,7 @@
 #include <vector>
 
 #include "polyelastic/campaign/validate.hpp"
+#include "polyelastic/dem/protocol.hpp"
 #include "polyelastic/farm/farm.hpp"
 #include "polyelastic/fit/fit.hpp"
 #include "polyelastic/model/calibration.hpp"
@@ -59,8 +60,9 @@ struct CampaignScene {
   double inertial_number = 1e-3; ///< bound on I = eps_dot_z d sqrt(rho / p)
   double alpha_t = 0.8;          ///< k_t / k_n
   /// Polyhedra: points of a contact closer than this (in d) share their spring
-  /// (Scene::merge_length, apply_point_merge); 0 = none, the paper's model.
-  double merge_length = 0;
+  /// (Scene::merge_length, apply_point_merge; dem::kDefaultMergeLength says why
+  /// 0.05); 0 = none, the paper's model. Spheres ignore it.
+  double merge_length = dem::kDefaultMergeLength;
   int instances = 16;            ///< probe instances per run (the first at eps_q = 0)
   double max_strain = 0.3;       ///< eps_q of the last instance
   double polydispersity = 0.0;   ///< radius spread w of the packings (dem/protocol.hpp)
@@ -83,7 +85,7 @@ Preset campaign_preset(const std::string& name);
 const std::vector<std::string>& preset_names();
 
 struct CalibrateOptions {
-  std::string shape = "sphere";  ///< passed through to the engine; only "sphere" runs so far
+  std::string shape = "sphere";  ///< "sphere" or a polyhedron (dem::IsotropicOptions::shape)
   std::vector<double> frictions = {0.1, 0.2, 0.3, 0.4};  ///< mu of the triaxial runs
   std::vector<double> holdout;   ///< frictions run but kept out of the fit (subset of frictions)
   int seeds = campaign_preset("quick").seeds;  ///< packings (and runs per friction)

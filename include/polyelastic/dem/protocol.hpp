@@ -80,6 +80,19 @@ struct StateRow;
 /// The `protocol` of run_isotropic's checkpoints (IsotropicOptions::checkpoint_path).
 inline constexpr const char* kIsotropicCheckpoint = "isotropic checkpoint";
 
+/// The merge length (Scene::merge_length, in d) of polyhedral compactions and
+/// campaigns unless told otherwise. Why 0.05 d: with one spring per point a
+/// corner born beside another adds a whole spring at once, and dense packings
+/// held on such a switch never become static (docs/polyhedral-contact-
+/// continuity.md, section 2). Merged within 0.05 d, 15 of 16 N = 150 dodecahedra
+/// packings became static against 10 of 12, in 0.61 of the steps, with Z_c and
+/// Phi unchanged (paired over seeds: -0.018 +- 0.029 and -0.0001 +- 0.0025), and
+/// N = 1000 seeds that had never settled did (docs/relaxation.md, "Energy shares,
+/// faded in"). 0.05 d stays far below the edges (about 0.4 d for dodecahedra,
+/// 0.6 d for icosahedra), so only near-coincident points share a spring. 0 is the
+/// paper's one spring per point (Sect. 2). Spheres have one point per contact.
+inline constexpr double kDefaultMergeLength = 0.05;
+
 struct IsotropicOptions {
   /// "sphere", or a polyhedron (name in data/shapes or vertex file) with
   /// rounding radius r_s in units of the equal-volume diameter d.
@@ -92,7 +105,8 @@ struct IsotropicOptions {
   /// Polyhedra: Scene::merge_length, points of a pair closer than this (in d)
   /// share their spring (apply_point_merge). 0 = none (the paper's model). As
   /// contact_normal, it overrides a given scene's; a resumed run must keep it.
-  double merge_length = 0;
+  /// Spheres ignore it, as they ignore `rounding`.
+  double merge_length = kDefaultMergeLength;
   int n_particles = 1000;
   std::uint64_t seed = 1;
   double pressure = 1e-4;        ///< target p / E*
