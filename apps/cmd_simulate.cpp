@@ -96,8 +96,8 @@ void add_isotropic(CLI::App& sim) {
                   "spring per point, the paper's model and the default before 2026-12-24; the points then flicker "
                   "in some dense packings, which never become static. With 0.05 the N = 1000 runs tried and 15 of 16 "
                   "N = 150 dodecahedra were static, with Z_c and Phi unchanged (docs/relaxation.md). "
-                  "Forces are then not conservative, by O(overlap / LENGTH). With --from: the snapshot's unless "
-                  "given (snapshots made before 2026-12-24 hold none: 0)")
+                  "Forces are then not conservative, by O(overlap / LENGTH). With --from or --resume: the snapshot's "
+                  "or checkpoint's unless given (files made before 2026-12-24 hold none: 0)")
       ->capture_default_str();
   auto* particles_opt =
       cmd->add_option("--particles", o->n_particles, "Number of particles N (>= 2; >= ~20 for the periodic cell)")
@@ -210,6 +210,9 @@ void add_isotropic(CLI::App& sim) {
       if (!std::filesystem::exists(checkpoint))
         throw InputError(checkpoint, 0, "no checkpoint to resume from (the run ended, or never wrote one)");
       o->resume = dem::read_snapshot(checkpoint);
+      // The run goes on with the merge length it was begun with unless told otherwise, so that a
+      // run begun before merging was the default (none in its checkpoint) resumes by the same command.
+      if (merge_opt->count() == 0 && o->resume->scene.polyhedral()) o->merge_length = o->resume->scene.merge_length;
     } else if (std::filesystem::exists(checkpoint)) {
       throw ConfigError(checkpoint + " is the checkpoint of an interrupted run: rerun the same command with "
                         "--resume to go on from it, or delete it (or use another --out) to start afresh");

@@ -261,7 +261,9 @@ void IsotropicOptions::validate() const {
       throw ConfigError("the checkpoint is of another run (seed, N, shape or pressures differ)");
     if (poly && resume->scene.merge_length != merge_length)
       throw ConfigError("the checkpoint's run merged points within " + std::to_string(resume->scene.merge_length) +
-                        " d, this one within " + std::to_string(merge_length) + " d: resume with the same --merge-length");
+                        " d, this one within " + std::to_string(merge_length) +
+                        " d: resume with the same --merge-length (a run begun before 2026-12-24 without one: "
+                        "--merge-length 0)");
   }
   if (initial) {
     if (initial->polyhedral() != poly || (poly && initial->shape != shape))

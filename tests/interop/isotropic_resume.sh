@@ -57,4 +57,17 @@ stop_after_checkpoint "$base/d" "$base/d1.log" "${from[@]}"
 "$exe" "${from[@]}" --out "$base/d" --resume > "$base/d2.log"
 cmp "$base/c/snapshot.txt" "$base/d/snapshot.txt"
 cmp "$base/c/state.csv" "$base/d/state.csv"
-echo "$first, resumed with --resume: identical to the run never stopped; a --from run: $(grep -o "interrupted at step [0-9]*" "$base/d1.log"), identical too"
+
+# Polyhedra: a run begun with one spring per point (the default before 2026-12-24, so its
+# checkpoint holds no merge length) resumes by a command without --merge-length, with the
+# checkpoint's merge length, and ends as the run never stopped.
+poly=(simulate isotropic --shape dodecahedron --particles 30 --pressure 1e-3 --max-steps 30000
+      --checkpoint-every 20 --quiet)
+"$exe" "${poly[@]}" --merge-length 0 --out "$base/e" > "$base/e.log"
+stop_after_checkpoint "$base/f" "$base/f1.log" "${poly[@]}" --merge-length 0
+if grep -q "merge" <(grep '^shape' "$base/f/checkpoint.txt"); then echo "the checkpoint holds a merge length"; exit 1; fi
+"$exe" "${poly[@]}" --out "$base/f" --resume > "$base/f2.log"
+grep -q "one spring per point" "$base/f2.log" || { echo "the resumed polyhedral run merged:"; cat "$base/f2.log"; exit 1; }
+cmp "$base/e/snapshot.txt" "$base/f/snapshot.txt"
+cmp "$base/e/state.csv" "$base/f/state.csv"
+echo "$first, resumed with --resume: identical to the run never stopped; a --from run: $(grep -o "interrupted at step [0-9]*" "$base/d1.log"), identical too; dodecahedra without merging: $(grep -o "interrupted at step [0-9]*" "$base/f1.log"), resumed without --merge-length, identical too"
