@@ -5,8 +5,13 @@ dump (ITEM: BOX BOUNDS pp pp pp; ITEM: ATOMS id type x y z radius) that
 are dropped: for an isotropic frictionless packing nothing is lost for the
 static linear response (its contacts are the overlapping pairs; with
 --alpha-t > 0 every contact sticks with zero history, as with --friction on
-the snapshot). Positions are wrapped into the cell and written with 12
-significant digits (1e-11 d at L ~ 20 d, against overlaps ~1e-4 d).
+the snapshot). Positions are wrapped into the cell and written with 17
+significant digits, i.e. exactly. 12 digits (the default before 2026-12-24,
+with which data/packings/isotropic-N1000-K.dump were written) resolve 1e-10 d:
+enough for the moduli, but not for the contact count: the static N = 27 000
+packing of data/packings has 70 contacts below 1e-10 d (rattlers pushed out
+of their cages exponentially), and 28 of them were lost (its moduli, without
+rattlers, agreed to 1e-12).
 
 usage: scripts/snapshot-to-lammps-dump.py SNAPSHOT OUT.dump
 """
@@ -51,7 +56,7 @@ def main():
         out.write("ITEM: ATOMS id type x y z radius\n")
         for pid, r, x, y, z in parts:
             w = [c % a for c, a in zip((x, y, z), L)]
-            out.write(f"{pid + 1} 1 {w[0]:.12g} {w[1]:.12g} {w[2]:.12g} {r:.12g}\n")
+            out.write(f"{pid + 1} 1 {w[0]:.17g} {w[1]:.17g} {w[2]:.17g} {r:.17g}\n")
     import os
     os.replace(dst + ".tmp", dst)
     print(f"{dst}: {len(parts)} spheres, cell {L[0]:.6g} x {L[1]:.6g} x {L[2]:.6g}, "

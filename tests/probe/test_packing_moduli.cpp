@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "polyelastic/common/error.hpp"
+#include "polyelastic/io/lammps_dump.hpp"
+#include "polyelastic/micro/microstructure.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
 #include "polyelastic/probe/ti_probes.hpp"
 #include "support/temp_path.hpp"
@@ -16,6 +18,9 @@ using namespace polyelastic::probe;
 namespace {
 const std::string kShipped =
     std::string(POLYELASTIC_SOURCE_DIR) + "/data/examples/jammed-spheres-N250.dump";
+// The static N = 27 000 packing of data/packings/README.md and its target pressure.
+const std::string kLargePacking = "isotropic-N27000-1.dump";
+constexpr double kLargePackingPressure = 1e-4;
 }
 
 TEST(PackingModuli, ShippedJammedPacking) {
@@ -128,4 +133,48 @@ TEST(PackingModuli, Eq6ResidualAtTheIsotropicStateIsZeroMeanNoise) {
   EXPECT_LT(std::abs(mean), 3 * se);
   EXPECT_GT(rms, 0.01);
   EXPECT_LT(rms, 0.04);
+}
+
+// Issue 4 acceptance, the same statement for one packing: the noise above falls
+// with N (rms 7 % at N = 216, 2.3 % at 1000, 1.1 % at 8000), so a single
+// packing is below 1 % about every axis once it is large enough. The shipped
+// packing is the first static N = 27 000 packing the protocol made at the
+// default p/E* = 1e-4 (seed 1, by decompression from 1e-3; data/packings/
+// README.md). Asserted first that the file is that state: 27 000 spheres,
+// isotropic, at its pressure, forces balanced on every non-rattler (mean
+// |F_i| over mean |f_c| below the protocol's 1e-3; positions are exact) --
+// then that all three residuals, every contact sticking (k_t = 0.8 k_n), are
+// below 1 %.
+TEST(PackingModuli, Eq6ResidualOfOneStaticPackingOf27000SpheresIsBelowOnePercentAboutEveryAxis) {
+  const std::string f = std::string(POLYELASTIC_SOURCE_DIR) + "/data/packings/" + kLargePacking;
+  PackingModuliOptions opt;
+  opt.contacts.alpha_t = 0.8;
+  const ContactNetwork net = io::sphere_network(io::read_lammps_dump(f), opt.contacts);
+  ASSERT_EQ(net.n_particles(), 27000);
+  const auto m = network_moduli(net, net.n_particles(), f, opt);
+  EXPECT_NEAR(m.p_over_estar / kLargePackingPressure, 1, 0.01);
+  EXPECT_LT(std::abs(m.micro.ac), 0.01);
+  // Force balance of the file itself (positions to 12 digits: ~1e-11 d against overlaps ~1e-3 d).
+  std::vector<Eigen::Vector3d> total(net.n_particles(), Eigen::Vector3d::Zero());
+  double contact_force = 0;
+  for (const auto& c : net.points) {
+    total[c.i] -= c.force;
+    total[c.j] += c.force;
+    contact_force += c.force.norm();
+  }
+  double unbalanced = 0;
+  int n = 0;
+  for (int i = 0; i < net.n_particles(); ++i) {
+    if (m.micro.rattler[i]) continue;
+    unbalanced += total[i].norm();
+    ++n;
+  }
+  const double ratio = (unbalanced / n) / (contact_force / net.points.size());
+  EXPECT_LT(ratio, 1e-3);
+  const auto ax = sym_residual_axes(m.voigt);
+  std::printf("N=27000: p/E* %.5g, Phi %.5f, Z' %.4f, a_c %+.5f, unbalanced %.2e; "
+              "Eq. 6 residual about x %+.4f y %+.4f z %+.4f\n",
+              m.p_over_estar, m.micro.phi, m.micro.z_nonrattler, m.micro.ac, ratio, ax[0], ax[1],
+              ax[2]);
+  for (int a = 0; a < 3; ++a) EXPECT_LT(std::abs(ax[a]), 0.01) << "axis " << a;
 }
