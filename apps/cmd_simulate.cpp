@@ -110,7 +110,8 @@ void add_isotropic(CLI::App& sim) {
                   "(0 = none; in (--pressure, 1e-2]). auto: as calibrate, min(10 --pressure, 1e-2) for polyhedra "
                   "below 1e-3, none for spheres and with --from. Frictionless polyhedra compressed from below to "
                   "1e-4 creep without becoming static, or overshoot the target and stall there; from 1e-3 they "
-                  "jam (docs/relaxation.md)")
+                  "jam. Spheres: 1e-3 makes packings of 8000 or more static sooner (N = 27 000: only so), "
+                  "denser by ~0.002 in Phi (docs/relaxation.md)")
       ->check([](const std::string& v) -> std::string {
         double x = 0;
         return v == "auto" || parse_preload(v, &x) ? "" : "expected auto or a pressure p/E* >= 0, not '" + v + "'";
