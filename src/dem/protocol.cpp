@@ -565,6 +565,9 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     }
     last_good = eng->scene();
   };
+  // A resumed run may already be past a smaller step limit: then no check is
+  // made in this call, and the message must not report an unset row.
+  const std::int64_t call_start = eng->steps();
   while (!done && eng->steps() - s0 < opt.max_steps) {
     if (phase >= 3 && hold_start < 0) {
       hold_start = eng->steps();
@@ -684,18 +687,23 @@ IsotropicSummary run_isotropic(const IsotropicOptions& opt, const ProgressFn& pr
     } else {
       // Name what was missing at the last check, so that a stalled run says why
       // (E_k/E_el as judged: its largest value over the last check interval).
+      const bool no_step = eng->steps() == call_start && !interrupted;
+      if (no_step) row = state_of(*eng, phase);
       const double ke = phase >= 3 && std::isfinite(last_ke_max) ? last_ke_max : row.ke_ratio;
       char b[480];
       std::snprintf(b, sizeof b,
-                    "max_steps reached before the relaxation criteria were met (phase %d; last check: "
-                    "p/E* %.4g for target %.4g +- %.2g, E_kin/E_el %.3g (< %.3g), unbalanced %.3g (< %.3g), "
-                    "contacts unchanged over %d of %d checks)%s",
-                    phase, row.p_over_estar, target, opt.pressure_tol * target, ke, opt.ke_tol,
-                    row.unbalanced, opt.unbalanced_tol, stable, opt.stable_checks,
+                    "phase %d; %s: p/E* %.4g for target %.4g +- %.2g, E_kin/E_el %.3g (< %.3g), "
+                    "unbalanced %.3g (< %.3g), contacts unchanged over %d of %d checks)%s",
+                    phase, no_step ? "state then" : "last check", row.p_over_estar, target,
+                    opt.pressure_tol * target, ke, opt.ke_tol, row.unbalanced, opt.unbalanced_tol, stable,
+                    opt.stable_checks,
                     row.p_over_estar < 0.5 * target && !(ke < 1)
                         ? ": the packing is not jammed (no force-bearing network)"
                         : "");
-      sum.message = b;
+      sum.message = no_step ? "max_steps " + std::to_string(opt.max_steps) +
+                                  " was already reached when this call began, at step " +
+                                  std::to_string(call_start) + ", before the relaxation criteria were met (" + b
+                            : std::string("max_steps reached before the relaxation criteria were met (") + b;
     }
     if (interrupted)
       sum.message = "interrupted at step " + std::to_string(eng->steps()) +

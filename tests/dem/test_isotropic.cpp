@@ -344,6 +344,43 @@ TEST(Isotropic, CheckpointedRunStoppedTwiceAndResumedEqualsUninterrupted) {
   EXPECT_LT(ref.preload_steps, 26000);
 }
 
+// A run resumed from a checkpoint that is already past the (smaller) step
+// limit of this call -- calibrate --packing-max-steps lowered on a rerun --
+// takes no step and fails at once. Its message says so and reports the state
+// it was resumed in, not an unset row (before 2026-12-24 it read "p/E* 0 ...
+// unbalanced 0").
+TEST(Isotropic, ResumedPastASmallerStepLimitSaysSoWithTheStateThen) {
+  namespace fs = std::filesystem;
+  IsotropicOptions o;
+  o.n_particles = 100;
+  o.checkpoint_interval = 100;
+  o.out_dir = polyelastic::test::temp_path("isotropic_", "past_limit");
+  fs::remove_all(o.out_dir);
+  fs::create_directories(o.out_dir);
+  o.checkpoint_path = o.out_dir + "/checkpoint.txt";
+  int checks = 0;
+  o.stop = [&] { return ++checks > 13; };
+  const IsotropicSummary stopped = run_isotropic(o);
+  ASSERT_NE(stopped.message.find("interrupted"), std::string::npos) << stopped.message;
+  o.resume = read_snapshot(o.checkpoint_path);
+  const std::int64_t at = o.resume->scene.steps;
+  ASSERT_GE(std::stoi(o.resume->metadata.at("iso_phase")), 3);  // in the hold: a pressure to report
+  o.stop = {};
+  o.max_steps = at / 2;
+  const IsotropicSummary s = run_isotropic(o);
+  ASSERT_EQ(s.status, RunStatus::NotConverged) << s.message;
+  EXPECT_EQ(s.steps, at);
+  EXPECT_NE(s.message.find("max_steps " + std::to_string(at / 2) + " was already reached when this call began, at step " +
+                           std::to_string(at)),
+            std::string::npos)
+      << s.message;
+  EXPECT_NE(s.message.find("state then: p/E* "), std::string::npos) << s.message;
+  EXPECT_EQ(s.message.find("p/E* 0 for"), std::string::npos) << s.message;
+  EXPECT_GT(s.p_over_estar, 0.0);
+  std::printf("[ message ] %s\n", s.message.c_str());
+  fs::remove_all(o.out_dir);
+}
+
 TEST(Isotropic, CheckpointedPolyhedralRunStoppedTwiceAndResumedEqualsUninterrupted) {
   IsotropicOptions opt;
   opt.shape = "dodecahedron";
