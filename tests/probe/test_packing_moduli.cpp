@@ -154,7 +154,7 @@ TEST(PackingModuli, Eq6ResidualOfOneStaticPackingOf27000SpheresIsBelowOnePercent
   const auto m = network_moduli(net, net.n_particles(), f, opt);
   EXPECT_NEAR(m.p_over_estar / kLargePackingPressure, 1, 0.01);
   EXPECT_LT(std::abs(m.micro.ac), 0.01);
-  // Force balance of the file itself (positions to 12 digits: ~1e-11 d against overlaps ~1e-3 d).
+  // Force balance of the file itself (exact positions; overlaps ~1e-4 d).
   std::vector<Eigen::Vector3d> total(net.n_particles(), Eigen::Vector3d::Zero());
   double contact_force = 0;
   for (const auto& c : net.points) {
