@@ -5,6 +5,7 @@
 #include "polyelastic/common/error.hpp"
 #include "polyelastic/io/lammps_dump.hpp"
 #include "polyelastic/micro/microstructure.hpp"
+#include "support/net_forces.hpp"
 
 using namespace polyelastic;
 using namespace polyelastic::io;
@@ -106,17 +107,11 @@ TEST(SphereNetwork, OverlapsForcesAndGridMatchBruteForce) {
   // LAMMPS minimised this packing to a static state with the same linear
   // spring (k_n = 1): the rebuilt contact forces balance on every sphere and
   // give back its pressure, p = 1e-4 to the 1e-3 of the release loop.
-  std::vector<Eigen::Vector3d> f(p.size(), Eigen::Vector3d::Zero());
-  double fmean = 0;
-  for (const auto& c : a.points) {
-    f[c.j] += c.force;
-    f[c.i] -= c.force;
-    fmean += c.force.norm();
-    EXPECT_LT((c.ri - c.rj - c.branch).norm(), 1e-14);
-  }
-  fmean /= a.points.size();
+  for (const auto& c : a.points) EXPECT_LT((c.ri - c.rj - c.branch).norm(), 1e-14);
+  const auto forces = polyelastic::test::net_forces(a);
+  const double fmean = forces.mean_contact_force;
   double fmax = 0;
-  for (const auto& v : f) fmax = std::max(fmax, v.norm());
+  for (const auto& v : forces.total) fmax = std::max(fmax, v.norm());
   // LAMMPS interpolates its force table linearly in r^2: its forces differ
   // from k_n delta by ~2e-10 at delta ~ 1e-4, summed over ~6 contacts.
   EXPECT_LT(fmax / fmean, 1e-5);

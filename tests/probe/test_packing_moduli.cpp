@@ -10,6 +10,7 @@
 #include "polyelastic/micro/microstructure.hpp"
 #include "polyelastic/probe/packing_moduli.hpp"
 #include "polyelastic/probe/ti_probes.hpp"
+#include "support/net_forces.hpp"
 #include "support/temp_path.hpp"
 
 using namespace polyelastic;
@@ -155,21 +156,15 @@ TEST(PackingModuli, Eq6ResidualOfOneStaticPackingOf27000SpheresIsBelowOnePercent
   EXPECT_NEAR(m.p_over_estar / kLargePackingPressure, 1, 0.01);
   EXPECT_LT(std::abs(m.micro.ac), 0.01);
   // Force balance of the file itself (exact positions; overlaps ~1e-4 d).
-  std::vector<Eigen::Vector3d> total(net.n_particles(), Eigen::Vector3d::Zero());
-  double contact_force = 0;
-  for (const auto& c : net.points) {
-    total[c.i] -= c.force;
-    total[c.j] += c.force;
-    contact_force += c.force.norm();
-  }
+  const auto forces = polyelastic::test::net_forces(net);
   double unbalanced = 0;
   int n = 0;
   for (int i = 0; i < net.n_particles(); ++i) {
     if (m.micro.rattler[i]) continue;
-    unbalanced += total[i].norm();
+    unbalanced += forces.total[i].norm();
     ++n;
   }
-  const double ratio = (unbalanced / n) / (contact_force / net.points.size());
+  const double ratio = (unbalanced / n) / forces.mean_contact_force;
   EXPECT_LT(ratio, 1e-3);
   const auto ax = sym_residual_axes(m.voigt);
   std::printf("N=27000: p/E* %.5g, Phi %.5f, Z' %.4f, a_c %+.5f, unbalanced %.2e; "
